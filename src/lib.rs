@@ -1,7 +1,44 @@
-//! mlsph: higher-order moving least-squares operators for SPH.
+//! # mlsph — higher-order moving least-squares operators for SPH
+//!
+//! This crate implements G. Bilotta, G. Russo, A. Hérault, C. Del Negro, *Moving least-squares
+//! corrections for smoothed particle hydrodynamics*, Annals of Geophysics 54(5), 2011:
+//!
+//! - [`kernel`]: smoothing kernels (Wendland C2 — the paper's ψ₃,₁ —, cubic B-spline,
+//!   Wendland C4, quintic spline), normalised in 1–3D with analytic gradient factors;
+//! - [`basis`]: the order-1 and order-2 "extended vectors" `p(x)` and the affine basis of Eq. 7;
+//! - [`solve`]: LDLᵀ (non-radical Cholesky) and the Jacobi-rotation pseudo-inverse with the
+//!   paper's `ε` rule, and an `Auto` fallback;
+//! - [`mls`]: MLS stencils (gradient, Hessian, Laplacian, divergence), the corrected kernel
+//!   gradients of Eqs. 11 and 18, the first-order kernel correction and density filter (Eq. 7);
+//! - [`sph`]: the classic SPH operators they replace (Eqs. 3–6, 13–15);
+//! - [`neighbors`]: CSR neighbour lists from a cell grid or a kd-tree.
+//!
+//! All numerics are generic over the dimension `D ∈ {1, 2, 3}` and the scalar (`f32`, `f64`).
+//!
+//! ```
+//! use mlsph::{basis::Quadratic, kernel::WendlandC2, mls::MlsStencil, solve::{Epsilon, Ldlt}};
+//! use mlsph::neighbors::NeighborList;
+//! // A 9 × 9 lattice with spacing 0.1 and the field u = x² + 3xy.
+//! let pts: Vec<[f64; 2]> = (0..81).map(|k| [(k % 9) as f64 * 0.1, (k / 9) as f64 * 0.1]).collect();
+//! let u: Vec<f64> = pts.iter().map(|p| p[0] * p[0] + 3.0 * p[0] * p[1]).collect();
+//! let h = 0.16;
+//! let nl = NeighborList::brute_force(&pts, 2.0 * h);
+//! let vol = vec![0.01; pts.len()];
+//! let st = MlsStencil::<f64, 2, _, Quadratic>::build::<WendlandC2, Ldlt>(&pts, &vol, &nl, h, Epsilon::Paper).unwrap();
+//! let i = 0; // a corner point: a one-sided neighbourhood, still exact
+//! let g = st.gradient(i, &u);
+//! assert!((g[0] - 0.0).abs() < 1e-10 && (g[1] - 0.0).abs() < 1e-10);
+//! assert!((st.laplacian(i, &u).unwrap() - 2.0).abs() < 1e-9);
+//! ```
 #![warn(missing_docs)]
 
+pub mod basis;
+pub mod cloud;
+pub mod kernel;
+pub mod mls;
 pub mod neighbors;
 pub mod real;
+pub mod solve;
+pub mod sph;
 
 pub use real::Real;

@@ -1,0 +1,439 @@
+//! Moving least-squares stencils (the paper's Sections 2–3).
+//!
+//! About a centre `i`, MLS finds the local derivative vector `c_i` minimising
+//! `Σ_j w_ij (u_ji − p(x_ji) · c_i)²` with weights `w_ij = V_j W(r_ij, h_mls)` and
+//! `x_ji = x_j − x_i`, `u_ji = u_j − u_i`. The normal equations (Eqs. 9, 16) are
+//!
+//! ```text
+//! M_i c_i = Σ_j w_ij u_ji p(x_ji),      M_i = Σ_j w_ij p(x_ji) p(x_ji)ᵀ,
+//! ```
+//!
+//! so `c_i = Σ_j α_ij u_ji` with the *stencil* `α_ij = M_i⁻¹ p(x_ji) w_ij`: computed once per
+//! particle, it differentiates any number of fields. With the [`Linear`](crate::basis::Linear)
+//! basis `c = ∇u` (exact for linear fields); with [`Quadratic`](crate::basis::Quadratic) `c` also
+//! holds the second derivatives (exact for quadratics), whose pure part sums to the Laplacian
+//! (Eq. 17). Both stay exact next to a free surface or the cloud's edge, where SPH loses its
+//! surface integral.
+//!
+//! The corrected kernel gradient of Eqs. 11 and 18 is `∇̃_i W_ij = [M_i⁻¹ p(x_ji)]_{1..D} W_ij`
+//! (= the gradient rows of `α_ij` divided by `V_j`); it satisfies `Σ_j V_j x_ji ⊗ ∇̃_i W_ij = I`.
+//!
+//! **Scaling** (a choice, see `EQUATIONS.md`): offsets are divided by `h_mls` before assembly so
+//! that the entries of `M` are O(1), which makes the solvers' absolute `ε` meaningful; the
+//! components are rescaled by `h^{-|α|}` afterwards. The support length `h_mls` is independent of
+//! the SPH smoothing length.
+//!
+//! **Neighbour lists** are the crate's CSR lists ([`NeighborList`]); neighbours outside the MLS
+//! support (`r ≥ SUPPORT · h_mls`) get zero weight, so one list built for the largest radius
+//! serves every `h_mls ≤ h`.
+
+use crate::Real;
+use crate::basis::Basis;
+use crate::kernel::Kernel;
+use crate::neighbors::NeighborList;
+use crate::real::{dist2, sub};
+use crate::solve::{Epsilon, SolveError, SymSolver};
+use rayon::prelude::*;
+use std::marker::PhantomData;
+
+/// Why a stencil could not be built.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum StencilError {
+    /// The MLS matrix of a particle is singular for LDLᵀ.
+    #[error(
+        "the MLS matrix of particle {particle} is singular ({source}); it has {in_support} \
+         neighbour(s) inside the MLS support and the basis has {basis_len} terms, which need at \
+         least as many neighbours not on one line or plane: enlarge h_mls, or use the jacobi or \
+         auto solver"
+    )]
+    Singular {
+        /// Index of the centre particle.
+        particle: usize,
+        /// Neighbours (other than itself) with non-zero weight.
+        in_support: usize,
+        /// Number of basis terms `d_M`.
+        basis_len: usize,
+        /// The solver's error.
+        source: SolveError,
+    },
+    /// An input value is unusable.
+    #[error("particle {particle}: {what}")]
+    BadInput {
+        /// Index of the offending particle.
+        particle: usize,
+        /// What is wrong, and what to change.
+        what: String,
+    },
+    /// A parameter is unusable.
+    #[error("{0}")]
+    BadParameter(String),
+}
+
+/// What building one row produced.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RowInfo {
+    /// Neighbours (other than the centre) inside the MLS support.
+    pub in_support: usize,
+    /// True when [`Auto`](crate::solve::Auto) fell back to the pseudo-inverse.
+    pub fell_back: bool,
+}
+
+/// Computes the stencil row `α_ij` of centre `i` over its neighbours `nbrs` into `out`
+/// (`out.len() == nbrs.len()`), in physical units (`c_i[k] = Σ_j out[j][k] u_ji`).
+///
+/// This is the building block that [`MlsStencil::build`] runs for every particle; the fluid
+/// code calls it directly inside its own particle loop.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn stencil_row<T, const D: usize, const N: usize, B, K, S>(
+    i: usize,
+    nbrs: &[u32],
+    points: &[[T; D]],
+    volumes: &[T],
+    h: T,
+    eps: T,
+    out: &mut [[T; N]],
+) -> Result<RowInfo, SolveError>
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+    S: SymSolver,
+{
+    debug_assert_eq!(out.len(), nbrs.len());
+    let xi = points[i];
+    let inv_h = T::one() / h;
+    let r2max = K::radius(h) * K::radius(h);
+    let mut m = [[T::zero(); N]; N];
+    let mut in_support = 0;
+    for (o, &j) in out.iter_mut().zip(nbrs) {
+        let j = j as usize;
+        let xj = points[j];
+        let r2 = dist2(&xj, &xi);
+        if !(r2 < r2max) {
+            *o = [T::zero(); N];
+            continue;
+        }
+        let w = volumes[j] * K::value::<T, D>(r2.sqrt(), h);
+        let mut y = sub(&xj, &xi);
+        for v in &mut y {
+            *v *= inv_h;
+        }
+        let p = B::eval(&y);
+        for a in 0..N {
+            let wpa = w * p[a];
+            for b in 0..=a {
+                m[a][b] += wpa * p[b];
+            }
+            o[a] = wpa;
+        }
+        if j != i {
+            in_support += 1;
+        }
+    }
+    let factor = S::factor(&m, eps)?;
+    let inv = factor.inverse();
+    let mut scale = [T::one(); N];
+    for (k, s) in scale.iter_mut().enumerate() {
+        *s = inv_h.powi(B::degree(k) as i32);
+    }
+    for o in out.iter_mut() {
+        let pw = *o;
+        for k in 0..N {
+            let mut s = T::zero();
+            for a in 0..N {
+                s += inv[k][a] * pw[a];
+            }
+            o[k] = s * scale[k];
+        }
+    }
+    Ok(RowInfo {
+        in_support,
+        fell_back: factor.fell_back(),
+    })
+}
+
+/// Splits `data` into the CSR rows given by `offsets`.
+pub(crate) fn split_rows_mut<'a, X>(mut data: &'a mut [X], offsets: &[usize]) -> Vec<&'a mut [X]> {
+    let mut rows = Vec::with_capacity(offsets.len().saturating_sub(1));
+    for w in offsets.windows(2) {
+        let (head, tail) = data.split_at_mut(w[1] - w[0]);
+        rows.push(head);
+        data = tail;
+    }
+    rows
+}
+
+/// Checks the common inputs of the stencil builders.
+pub(crate) fn check_inputs<T: Real, const D: usize>(
+    points: &[[T; D]],
+    volumes: &[T],
+    nl: &NeighborList,
+    h: T,
+) -> Result<(), StencilError> {
+    if !(h > T::zero() && h.is_finite()) {
+        return Err(StencilError::BadParameter(format!(
+            "the MLS support length h_mls must be a finite number > 0, got {h}"
+        )));
+    }
+    if volumes.len() != points.len() {
+        return Err(StencilError::BadParameter(format!(
+            "{} volumes given for {} points",
+            volumes.len(),
+            points.len()
+        )));
+    }
+    if nl.len() != points.len() {
+        return Err(StencilError::BadParameter(format!(
+            "the neighbour list has {} rows for {} points",
+            nl.len(),
+            points.len()
+        )));
+    }
+    for (i, (x, v)) in points.iter().zip(volumes).enumerate() {
+        if x.iter().any(|c| !c.is_finite()) {
+            return Err(StencilError::BadInput {
+                particle: i,
+                what: format!("position {x:?} is not finite"),
+            });
+        }
+        if !(*v > T::zero() && v.is_finite()) {
+            return Err(StencilError::BadInput {
+                particle: i,
+                what: format!("volume {v} must be finite and > 0"),
+            });
+        }
+    }
+    Ok(())
+}
+
+/// MLS stencils `α_ij` for every particle of a cloud, with the basis `B` (its `N` components
+/// are the derivatives named by [`Basis::multi_index`]).
+#[derive(Clone, Debug)]
+pub struct MlsStencil<T: Real, const D: usize, const N: usize, B: Basis<D, N>> {
+    /// The MLS support length `h_mls`.
+    pub h: T,
+    /// CSR row offsets (as the neighbour list's).
+    pub offsets: Vec<usize>,
+    /// CSR neighbour indices (as the neighbour list's, the centre included).
+    pub indices: Vec<u32>,
+    /// `α_ij`, one per (centre, neighbour) pair, in physical units.
+    pub alpha: Vec<[T; N]>,
+    /// How many rows [`Auto`](crate::solve::Auto) solved by the pseudo-inverse.
+    pub fallbacks: usize,
+    grad_idx: [usize; D],
+    _basis: PhantomData<B>,
+}
+
+impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N, B> {
+    /// Builds the stencils of all particles, in parallel, with kernel `K` and solver `S`.
+    ///
+    /// `volumes` are the `V_j = m_j/ρ_j` of the weights `w_ij = V_j W(r_ij, h)`; any positive
+    /// constant gives the same stencil (weight-scaling invariance) up to the `ε` test.
+    /// Errors name the first particle whose matrix is singular (LDLᵀ) or whose input is bad.
+    pub fn build<K: Kernel, S: SymSolver>(
+        points: &[[T; D]],
+        volumes: &[T],
+        nl: &NeighborList,
+        h: T,
+        epsilon: Epsilon,
+    ) -> Result<Self, StencilError> {
+        check_inputs(points, volumes, nl, h)?;
+        epsilon.validate().map_err(StencilError::BadParameter)?;
+        let eps = epsilon.value::<T>(N);
+        let mut alpha = vec![[T::zero(); N]; nl.indices.len()];
+        let rows = split_rows_mut(&mut alpha, &nl.offsets);
+        let results: Vec<Result<RowInfo, StencilError>> = rows
+            .into_par_iter()
+            .enumerate()
+            .map(|(i, row)| {
+                let nb = nl.neighbors(i);
+                stencil_row::<T, D, N, B, K, S>(i, nb, points, volumes, h, eps, row).map_err(
+                    |source| {
+                        let r2max = K::radius(h) * K::radius(h);
+                        let in_support = nb
+                            .iter()
+                            .filter(|&&j| {
+                                j as usize != i && dist2(&points[j as usize], &points[i]) < r2max
+                            })
+                            .count();
+                        StencilError::Singular {
+                            particle: i,
+                            in_support,
+                            basis_len: N,
+                            source,
+                        }
+                    },
+                )
+            })
+            .collect();
+        let mut fallbacks = 0;
+        for r in results {
+            fallbacks += r?.fell_back as usize;
+        }
+        Ok(MlsStencil {
+            h,
+            offsets: nl.offsets.clone(),
+            indices: nl.indices.clone(),
+            alpha,
+            fallbacks,
+            grad_idx: std::array::from_fn(|a| {
+                B::gradient_index(a).expect("every basis of this crate has the first derivatives")
+            }),
+            _basis: PhantomData,
+        })
+    }
+
+    /// Number of centres.
+    pub fn len(&self) -> usize {
+        self.offsets.len() - 1
+    }
+
+    /// True when there are no centres.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The neighbours of centre `i` and their stencil coefficients.
+    pub fn row(&self, i: usize) -> (&[u32], &[[T; N]]) {
+        let r = self.offsets[i]..self.offsets[i + 1];
+        (&self.indices[r.clone()], &self.alpha[r])
+    }
+
+    /// All `N` components `c_i = Σ_j α_ij (u_j − u_i)` of a scalar field at centre `i`.
+    pub fn apply(&self, i: usize, u: &[T]) -> [T; N] {
+        let (nb, al) = self.row(i);
+        let ui = u[i];
+        let mut c = [T::zero(); N];
+        for (&j, a) in nb.iter().zip(al) {
+            let d = u[j as usize] - ui;
+            for k in 0..N {
+                c[k] += a[k] * d;
+            }
+        }
+        c
+    }
+
+    /// The gradient `∇u` at centre `i`.
+    pub fn gradient(&self, i: usize, u: &[T]) -> [T; D] {
+        let c = self.apply(i, u);
+        std::array::from_fn(|a| c[self.grad_idx[a]])
+    }
+
+    /// The Hessian `∂²u/∂x_a∂x_b` at centre `i`; `None` for an order-1 basis.
+    pub fn hessian(&self, i: usize, u: &[T]) -> Option<[[T; D]; D]> {
+        if B::ORDER < 2 {
+            return None;
+        }
+        let c = self.apply(i, u);
+        let mut hm = [[T::zero(); D]; D];
+        for a in 0..D {
+            for b in 0..D {
+                hm[a][b] = c[B::hessian_index(a, b)?];
+            }
+        }
+        Some(hm)
+    }
+
+    /// The Laplacian `Σ_a ∂²u/∂x_a²` at centre `i` (Eq. 17); `None` for an order-1 basis.
+    pub fn laplacian(&self, i: usize, u: &[T]) -> Option<T> {
+        if B::ORDER < 2 {
+            return None;
+        }
+        let c = self.apply(i, u);
+        let mut s = T::zero();
+        for a in 0..D {
+            s += c[B::hessian_index(a, a)?];
+        }
+        Some(s)
+    }
+
+    /// The divergence `Σ_a ∂v_a/∂x_a` of a vector field at centre `i`.
+    pub fn divergence(&self, i: usize, v: &[[T; D]]) -> T {
+        let (nb, al) = self.row(i);
+        let vi = v[i];
+        let mut s = T::zero();
+        for (&j, a) in nb.iter().zip(al) {
+            let vj = v[j as usize];
+            for d in 0..D {
+                s += a[self.grad_idx[d]] * (vj[d] - vi[d]);
+            }
+        }
+        s
+    }
+
+    /// The corrected kernel gradients `∇̃_i W_ij` (Eqs. 11, 18) of all pairs, aligned with the
+    /// CSR indices: `α_ij[grad] / V_j`. They replace `∇_i W_ij = x_ij F_ij` in SPH formulas.
+    pub fn corrected_kernel_gradients(&self, volumes: &[T]) -> Vec<[T; D]> {
+        self.indices
+            .iter()
+            .zip(&self.alpha)
+            .map(|(&j, a)| {
+                let inv_v = T::one() / volumes[j as usize];
+                std::array::from_fn(|d| a[self.grad_idx[d]] * inv_v)
+            })
+            .collect()
+    }
+}
+
+/// The first-order kernel correction (Eq. 7): with `q(x) = (1, x)`,
+/// `A_i = Σ_j V_j W_ij q(x_ji) q(x_ji)ᵀ`, `b_i = A_i⁻¹ e_1` and
+/// `W̃_ij = (b_0 + b_{1..D} · x_ji) W_ij`, so that `Σ_j V_j W̃_ij u_j` reproduces linear fields.
+/// Returns `W̃_ij` aligned with the neighbour list's CSR indices (the centre included).
+/// `N` must be `D + 1` ([`Affine`](crate::basis::Affine)).
+pub fn kernel_correction<T: Real, const D: usize, const N: usize, K: Kernel, S: SymSolver>(
+    points: &[[T; D]],
+    volumes: &[T],
+    nl: &NeighborList,
+    h: T,
+    epsilon: Epsilon,
+) -> Result<Vec<T>, StencilError>
+where
+    crate::basis::Affine: Basis<D, N>,
+{
+    let st = MlsStencil::<T, D, N, crate::basis::Affine>::build::<K, S>(
+        points, volumes, nl, h, epsilon,
+    )?;
+    // α_ij[0] = b_i · q(x_ji) V_j W_ij, hence W̃_ij = α_ij[0] / V_j.
+    Ok(st
+        .indices
+        .iter()
+        .zip(&st.alpha)
+        .map(|(&j, a)| a[0] / volumes[j as usize])
+        .collect())
+}
+
+/// The MLS density filter built on the kernel correction: `ρ_i ← Σ_j m_j W̃_ij`, with
+/// `V_j = m_j / ρ_j` in the correction's moments. `N` must be `D + 1`.
+pub fn density_filter<T: Real, const D: usize, const N: usize, K: Kernel, S: SymSolver>(
+    points: &[[T; D]],
+    masses: &[T],
+    densities: &[T],
+    nl: &NeighborList,
+    h: T,
+    epsilon: Epsilon,
+) -> Result<Vec<T>, StencilError>
+where
+    crate::basis::Affine: Basis<D, N>,
+{
+    if masses.len() != points.len() || densities.len() != points.len() {
+        return Err(StencilError::BadParameter(format!(
+            "{} masses and {} densities given for {} points",
+            masses.len(),
+            densities.len(),
+            points.len()
+        )));
+    }
+    let volumes: Vec<T> = masses.iter().zip(densities).map(|(&m, &r)| m / r).collect();
+    let wt = kernel_correction::<T, D, N, K, S>(points, &volumes, nl, h, epsilon)?;
+    Ok((0..points.len())
+        .map(|i| {
+            let r = nl.offsets[i]..nl.offsets[i + 1];
+            nl.indices[r.clone()]
+                .iter()
+                .zip(&wt[r])
+                .map(|(&j, &w)| masses[j as usize] * w)
+                .sum()
+        })
+        .collect())
+}

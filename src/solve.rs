@@ -1,0 +1,456 @@
+//! Small symmetric positive semi-definite solvers (the paper's Section 5).
+//!
+//! The MLS matrices `M` are symmetric positive semi-definite, of size `d_M = N` (2 to 9). Two
+//! factorisations are offered, both generic over the scalar (`f32`, `f64`) and the size:
+//!
+//! - [`Ldlt`]: the "non-radical" Cholesky factorisation `M = L D Lᵀ` with `L` unit lower
+//!   triangular and `D` diagonal; a pivot `D_kk < ε` is a failure ([`SolveError::ZeroPivot`]).
+//! - [`Jacobi`]: the eigen-decomposition `M = Gᵀ E G` by cyclic Jacobi rotations (products of
+//!   Givens rotations) and the pseudo-inverse `M⁺ = Gᵀ E⁺ G` with `E⁺_kk = 1/E_kk` if
+//!   `|E_kk| ≥ ε`, else `0`. Always succeeds on finite input and gives the least-norm solution.
+//! - [`Auto`]: LDLᵀ, falling back to Jacobi when a pivot fails; [`Factor::fell_back`] tells.
+//!
+//! The threshold `ε` ([`Epsilon`]) is absolute, applied to matrix entries, as in the paper. The
+//! paper's single-precision finding is that `d_M ε_M / 2 ≤ ε ≤ 2 d_M ε_M` works best, with
+//! `ε_M` the machine epsilon; [`Epsilon::Paper`] is `d_M ε_M`, the window's geometric centre.
+//! Because the test is absolute, the MLS code scales offsets by `h` before assembling `M` so that
+//! its entries are O(1) whatever `h` is (see `EQUATIONS.md`).
+
+use crate::Real;
+
+/// Why a factorisation failed.
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+pub enum SolveError {
+    /// An LDLᵀ pivot fell below `ε`: the matrix is singular (or numerically indefinite).
+    #[error("LDLᵀ pivot {index} is {value:e}, below ε = {epsilon:e} (singular matrix)")]
+    ZeroPivot {
+        /// 0-based index of the failing pivot, i.e. of the basis component that is not determined.
+        index: usize,
+        /// The pivot's value.
+        value: f64,
+        /// The threshold it was tested against.
+        epsilon: f64,
+    },
+    /// The matrix has a NaN or infinite entry.
+    #[error("the matrix has a non-finite entry at ({row}, {col})")]
+    NonFinite {
+        /// Row of the first non-finite entry.
+        row: usize,
+        /// Column of the first non-finite entry.
+        col: usize,
+    },
+}
+
+/// The zero threshold `ε` of both solvers.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Epsilon {
+    /// The paper's rule: `ε = d_M · ε_M` for a `d_M × d_M` matrix in the working precision.
+    Paper,
+    /// An explicit value (must be finite and ≥ 0).
+    Value(f64),
+}
+
+impl Default for Epsilon {
+    fn default() -> Self {
+        Epsilon::Paper
+    }
+}
+
+impl Epsilon {
+    /// The threshold for a `d_m × d_m` system in precision `T`.
+    pub fn value<T: Real>(self, d_m: usize) -> T {
+        match self {
+            Epsilon::Paper => paper_epsilon::<T>(d_m),
+            Epsilon::Value(v) => T::c(v),
+        }
+    }
+    /// Checks that an explicit value is usable.
+    pub fn validate(self) -> Result<(), String> {
+        match self {
+            Epsilon::Value(v) if !(v.is_finite() && v >= 0.0) => {
+                Err(format!("epsilon must be a finite number ≥ 0, got {v}"))
+            }
+            _ => Ok(()),
+        }
+    }
+}
+
+/// The paper's default threshold `d_M · ε_M`.
+pub fn paper_epsilon<T: Real>(d_m: usize) -> T {
+    T::c(d_m as f64) * T::MACHINE_EPSILON
+}
+
+/// The paper's recommended window `[d_M ε_M / 2, 2 d_M ε_M]` (found in single precision).
+pub fn paper_window<T: Real>(d_m: usize) -> (T, T) {
+    let e = paper_epsilon::<T>(d_m);
+    (e * T::c(0.5), e * T::c(2.0))
+}
+
+/// A factorisation ready to solve `M x = b` (or apply `M⁺`).
+#[derive(Clone, Copy, Debug)]
+pub enum Factor<T: Real, const N: usize> {
+    /// `M = L D Lᵀ`; `l[i][j]` for `j < i`, `d_inv[k] = 1 / D_kk`.
+    Ldlt {
+        /// Strictly lower part of the unit lower-triangular factor.
+        l: [[T; N]; N],
+        /// Reciprocal pivots.
+        d_inv: [T; N],
+    },
+    /// The pseudo-inverse `M⁺` (explicit, symmetric).
+    Pinv {
+        /// `M⁺`.
+        m_plus: [[T; N]; N],
+        /// Number of eigenvalues treated as zero (`N − rank`).
+        dropped: usize,
+        /// True when this came from [`Auto`]'s fallback after an LDLᵀ failure.
+        fallback: bool,
+    },
+}
+
+impl<T: Real, const N: usize> Factor<T, N> {
+    /// Solves `M x = b` (or `x = M⁺ b`).
+    #[inline]
+    pub fn solve(&self, b: &[T; N]) -> [T; N] {
+        match self {
+            Factor::Ldlt { l, d_inv } => {
+                let mut x = *b;
+                for i in 0..N {
+                    let mut s = x[i];
+                    for k in 0..i {
+                        s -= l[i][k] * x[k];
+                    }
+                    x[i] = s;
+                }
+                for i in 0..N {
+                    x[i] *= d_inv[i];
+                }
+                for i in (0..N).rev() {
+                    let mut s = x[i];
+                    for k in i + 1..N {
+                        s -= l[k][i] * x[k];
+                    }
+                    x[i] = s;
+                }
+                x
+            }
+            Factor::Pinv { m_plus, .. } => mat_vec(m_plus, b),
+        }
+    }
+    /// The (pseudo-)inverse as an explicit symmetric matrix.
+    pub fn inverse(&self) -> [[T; N]; N] {
+        match self {
+            Factor::Pinv { m_plus, .. } => *m_plus,
+            Factor::Ldlt { .. } => {
+                let mut inv = [[T::zero(); N]; N];
+                for c in 0..N {
+                    let mut e = [T::zero(); N];
+                    e[c] = T::one();
+                    let col = self.solve(&e);
+                    for r in 0..N {
+                        inv[r][c] = col[r];
+                    }
+                }
+                // Symmetrise away rounding so that rows and columns agree exactly.
+                for r in 0..N {
+                    for c in r + 1..N {
+                        let a = (inv[r][c] + inv[c][r]) * T::c(0.5);
+                        inv[r][c] = a;
+                        inv[c][r] = a;
+                    }
+                }
+                inv
+            }
+        }
+    }
+    /// True when [`Auto`] fell back from LDLᵀ to the Jacobi pseudo-inverse.
+    pub fn fell_back(&self) -> bool {
+        matches!(self, Factor::Pinv { fallback: true, .. })
+    }
+}
+
+#[inline(always)]
+fn mat_vec<T: Real, const N: usize>(m: &[[T; N]; N], b: &[T; N]) -> [T; N] {
+    let mut x = [T::zero(); N];
+    for i in 0..N {
+        let mut s = T::zero();
+        for k in 0..N {
+            s += m[i][k] * b[k];
+        }
+        x[i] = s;
+    }
+    x
+}
+
+fn check_finite<T: Real, const N: usize>(m: &[[T; N]; N]) -> Result<(), SolveError> {
+    for (row, r) in m.iter().enumerate() {
+        for (col, v) in r.iter().enumerate() {
+            if !v.is_finite() {
+                return Err(SolveError::NonFinite { row, col });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// LDLᵀ of a symmetric matrix (only the lower triangle of `m` is read). Fails when a pivot is
+/// below `eps` (this includes negative pivots).
+pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T, N>, SolveError> {
+    check_finite(m)?;
+    let mut l = [[T::zero(); N]; N];
+    let mut d = [T::zero(); N];
+    let mut d_inv = [T::zero(); N];
+    for j in 0..N {
+        let mut dj = m[j][j];
+        for k in 0..j {
+            dj -= l[j][k] * l[j][k] * d[k];
+        }
+        // `!(dj >= eps)` also catches a NaN pivot.
+        if !(dj >= eps) {
+            return Err(SolveError::ZeroPivot {
+                index: j,
+                value: dj.f64(),
+                epsilon: eps.f64(),
+            });
+        }
+        d[j] = dj;
+        d_inv[j] = T::one() / dj;
+        for i in j + 1..N {
+            let mut s = m[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = s * d_inv[j];
+        }
+    }
+    Ok(Factor::Ldlt { l, d_inv })
+}
+
+/// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations: returns the eigenvalues
+/// `e` and the orthogonal `v` with `M = V diag(e) Vᵀ` (columns of `v` are eigenvectors; the
+/// paper's `G` is `Vᵀ`).
+pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
+    let mut a = *m;
+    // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the
+    // caller's assembly cannot matter.
+    for i in 0..N {
+        for j in 0..i {
+            a[j][i] = a[i][j];
+        }
+    }
+    let mut v = [[T::zero(); N]; N];
+    for (i, row) in v.iter_mut().enumerate() {
+        row[i] = T::one();
+    }
+    let tiny = T::MACHINE_EPSILON * T::MACHINE_EPSILON;
+    for _sweep in 0..60 {
+        let mut off = T::zero();
+        let mut diag = T::zero();
+        for i in 0..N {
+            diag += a[i][i] * a[i][i];
+            for j in 0..i {
+                off += a[i][j] * a[i][j];
+            }
+        }
+        if off <= tiny * diag || off == T::zero() {
+            break;
+        }
+        for p in 0..N {
+            for q in p + 1..N {
+                let apq = a[p][q];
+                if apq == T::zero() {
+                    continue;
+                }
+                // Rutishauser's stable rotation: t = tan θ with |θ| ≤ π/4.
+                let theta = (a[q][q] - a[p][p]) / (T::c(2.0) * apq);
+                let t = if theta.is_infinite() {
+                    T::zero()
+                } else {
+                    let s = if theta >= T::zero() {
+                        T::one()
+                    } else {
+                        -T::one()
+                    };
+                    s / (theta.abs() + (theta * theta + T::one()).sqrt())
+                };
+                if t == T::zero() {
+                    a[p][q] = T::zero();
+                    a[q][p] = T::zero();
+                    continue;
+                }
+                let c = T::one() / (t * t + T::one()).sqrt();
+                let s = t * c;
+                // A ← Jᵀ A J with J the rotation in the (p, q) plane.
+                for k in 0..N {
+                    let akp = a[k][p];
+                    let akq = a[k][q];
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
+                }
+                for k in 0..N {
+                    let apk = a[p][k];
+                    let aqk = a[q][k];
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
+                a[p][q] = T::zero();
+                a[q][p] = T::zero();
+                for row in v.iter_mut() {
+                    let vkp = row[p];
+                    let vkq = row[q];
+                    row[p] = c * vkp - s * vkq;
+                    row[q] = s * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    let mut e = [T::zero(); N];
+    for i in 0..N {
+        e[i] = a[i][i];
+    }
+    (e, v)
+}
+
+/// The Jacobi pseudo-inverse `M⁺ = V E⁺ Vᵀ`, dropping eigenvalues with `|E_kk| < eps`.
+pub fn jacobi_pinv<T: Real, const N: usize>(
+    m: &[[T; N]; N],
+    eps: T,
+) -> Result<Factor<T, N>, SolveError> {
+    check_finite(m)?;
+    let (e, v) = jacobi_eigen(m);
+    let mut e_plus = [T::zero(); N];
+    let mut dropped = 0;
+    for k in 0..N {
+        if e[k].abs() >= eps && e[k] != T::zero() {
+            e_plus[k] = T::one() / e[k];
+        } else {
+            dropped += 1;
+        }
+    }
+    let mut m_plus = [[T::zero(); N]; N];
+    for i in 0..N {
+        for j in 0..=i {
+            let mut s = T::zero();
+            for k in 0..N {
+                s += v[i][k] * e_plus[k] * v[j][k];
+            }
+            m_plus[i][j] = s;
+            m_plus[j][i] = s;
+        }
+    }
+    Ok(Factor::Pinv {
+        m_plus,
+        dropped,
+        fallback: false,
+    })
+}
+
+/// A solver for the small MLS systems, as a zero-sized type chosen by a generic parameter.
+pub trait SymSolver: Copy + Default + Send + Sync + std::fmt::Debug + 'static {
+    /// Name used in reports (`ldlt`, `jacobi`, `auto`).
+    const NAME: &'static str;
+    /// Factorises the symmetric PSD matrix `m` with zero threshold `eps`.
+    fn factor<T: Real, const N: usize>(m: &[[T; N]; N], eps: T)
+    -> Result<Factor<T, N>, SolveError>;
+}
+
+/// The non-radical Cholesky factorisation `M = L D Lᵀ` (fails on singular matrices).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Ldlt;
+
+/// The Jacobi-rotation pseudo-inverse (never fails on finite input).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Jacobi;
+
+/// LDLᵀ with a fallback to the Jacobi pseudo-inverse when a pivot fails.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Auto;
+
+impl SymSolver for Ldlt {
+    const NAME: &'static str = "ldlt";
+    #[inline]
+    fn factor<T: Real, const N: usize>(
+        m: &[[T; N]; N],
+        eps: T,
+    ) -> Result<Factor<T, N>, SolveError> {
+        ldlt(m, eps)
+    }
+}
+
+impl SymSolver for Jacobi {
+    const NAME: &'static str = "jacobi";
+    #[inline]
+    fn factor<T: Real, const N: usize>(
+        m: &[[T; N]; N],
+        eps: T,
+    ) -> Result<Factor<T, N>, SolveError> {
+        jacobi_pinv(m, eps)
+    }
+}
+
+impl SymSolver for Auto {
+    const NAME: &'static str = "auto";
+    #[inline]
+    fn factor<T: Real, const N: usize>(
+        m: &[[T; N]; N],
+        eps: T,
+    ) -> Result<Factor<T, N>, SolveError> {
+        match ldlt(m, eps) {
+            Ok(f) => Ok(f),
+            Err(SolveError::ZeroPivot { .. }) => match jacobi_pinv(m, eps)? {
+                Factor::Pinv {
+                    m_plus, dropped, ..
+                } => Ok(Factor::Pinv {
+                    m_plus,
+                    dropped,
+                    fallback: true,
+                }),
+                f => Ok(f),
+            },
+            Err(e) => Err(e),
+        }
+    }
+}
+
+/// The solver chosen at run time (command-line flags map onto the zero-sized types here).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SolverKind {
+    /// [`Ldlt`].
+    #[default]
+    Ldlt,
+    /// [`Jacobi`].
+    Jacobi,
+    /// [`Auto`].
+    Auto,
+}
+
+impl SolverKind {
+    /// The name used in reports and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            SolverKind::Ldlt => Ldlt::NAME,
+            SolverKind::Jacobi => Jacobi::NAME,
+            SolverKind::Auto => Auto::NAME,
+        }
+    }
+    /// Parses `ldlt`, `jacobi` or `auto`.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        match s {
+            "ldlt" => Ok(SolverKind::Ldlt),
+            "jacobi" => Ok(SolverKind::Jacobi),
+            "auto" => Ok(SolverKind::Auto),
+            _ => Err(format!("unknown solver '{s}': use ldlt, jacobi or auto")),
+        }
+    }
+    /// Factorises with the chosen solver.
+    pub fn factor<T: Real, const N: usize>(
+        self,
+        m: &[[T; N]; N],
+        eps: T,
+    ) -> Result<Factor<T, N>, SolveError> {
+        match self {
+            SolverKind::Ldlt => Ldlt::factor(m, eps),
+            SolverKind::Jacobi => Jacobi::factor(m, eps),
+            SolverKind::Auto => Auto::factor(m, eps),
+        }
+    }
+}
