@@ -1,0 +1,708 @@
+//! MLS stencils: polynomial reproduction (also on the cloud's edge), invariances, the corrected
+//! kernel gradient identity, bad neighbourhoods and single precision.
+
+use mlsph::basis::{Basis, Linear, Quadratic};
+use mlsph::cloud::{Cloud, CloudKind, Field, edge_distance};
+use mlsph::kernel::{Kernel, WendlandC2};
+use mlsph::mls::{MlsStencil, StencilError, density_filter, kernel_correction};
+use mlsph::neighbors::NeighborList;
+use mlsph::solve::{Auto, Epsilon, Jacobi, Ldlt, SymSolver};
+use mlsph::sph::{GradientForm, gradient as sph_gradient, kernel_gradients};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// `u = c + g·x + ½ xᵀ H x` with random coefficients (H = 0 for order 1).
+struct Poly<const D: usize> {
+    c: f64,
+    g: [f64; D],
+    h: [[f64; D]; D],
+}
+
+impl<const D: usize> Poly<D> {
+    fn random(rng: &mut ChaCha8Rng, order: usize) -> Self {
+        let g = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+        let mut h = [[0.0; D]; D];
+        if order >= 2 {
+            for a in 0..D {
+                for b in a..D {
+                    let v = rng.random_range(-2.0..2.0);
+                    h[a][b] = v;
+                    h[b][a] = v;
+                }
+            }
+        }
+        Poly {
+            c: rng.random_range(-5.0..5.0),
+            g,
+            h,
+        }
+    }
+    fn value(&self, x: &[f64; D]) -> f64 {
+        let mut v = self.c;
+        for a in 0..D {
+            v += self.g[a] * x[a];
+            for b in 0..D {
+                v += 0.5 * self.h[a][b] * x[a] * x[b];
+            }
+        }
+        v
+    }
+    fn grad(&self, x: &[f64; D]) -> [f64; D] {
+        std::array::from_fn(|a| self.g[a] + (0..D).map(|b| self.h[a][b] * x[b]).sum::<f64>())
+    }
+}
+
+fn cloud<const D: usize>(seed: u64, random: bool) -> Cloud<D> {
+    let n = match D {
+        1 => 24,
+        2 => 12,
+        _ => 6,
+    };
+    if random {
+        CloudKind::Random.build(n, seed)
+    } else {
+        CloudKind::Jittered.build(n, seed)
+    }
+}
+
+/// h/Δp: 1.6 on the jittered lattice (about 32 neighbours in 2D); 2.0 for uniform random clouds,
+/// whose corners may otherwise hold too few points for order 2 in 3D.
+fn h_of<const D: usize>(c: &Cloud<D>, random: bool) -> f64 {
+    c.dp * if random { 2.0 } else { 1.6 }
+}
+
+/// Max over the cloud of |estimate − exact|, divided by max |exact| (at least 1).
+fn rel_err(est: &[f64], exact: &[f64]) -> f64 {
+    let scale = exact.iter().fold(1.0f64, |a, b| a.max(b.abs()));
+    est.iter()
+        .zip(exact)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+fn reproduction<const D: usize, const N: usize, B: Basis<D, N>, S: SymSolver>(
+    seed: u64,
+    random: bool,
+) {
+    let c = cloud::<D>(seed, random);
+    let h = h_of(&c, random);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed ^ 0x5eed);
+    let poly = Poly::<D>::random(&mut rng, B::ORDER);
+    let u: Vec<f64> = c.points.iter().map(|x| poly.value(x)).collect();
+    let nl = NeighborList::brute_force(&c.points, WendlandC2::radius(h));
+    let st = MlsStencil::<f64, D, N, B>::build::<WendlandC2, S>(
+        &c.points,
+        &c.volumes,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    let radius = WendlandC2::radius(h);
+    let mut est = vec![];
+    let mut exact = vec![];
+    let mut hest = vec![];
+    let mut hexact = vec![];
+    let mut n_edge = 0;
+    for (i, x) in c.points.iter().enumerate() {
+        if edge_distance(x) < radius {
+            n_edge += 1;
+        }
+        let g = st.gradient(i, &u);
+        let ge = poly.grad(x);
+        est.extend_from_slice(&g);
+        exact.extend_from_slice(&ge);
+        if let Some(hm) = st.hessian(i, &u) {
+            hest.extend(hm.iter().flatten());
+            hexact.extend(poly.h.iter().flatten());
+        }
+    }
+    assert!(n_edge > 0);
+    // f64 exactness: rounding of u_ji (≈ ε|u| ≈ 1e-15) amplified by 1/h and 1/h² and κ(M)
+    // stays far below 1e-9.
+    let e = rel_err(&est, &exact);
+    assert!(
+        e <= 1e-9,
+        "{} {} D={D}: gradient relative error {e:e}",
+        B::NAME,
+        S::NAME
+    );
+    if B::ORDER >= 2 {
+        let e = rel_err(&hest, &hexact);
+        assert!(
+            e <= 1e-9,
+            "{} {} D={D}: Hessian relative error {e:e}",
+            B::NAME,
+            S::NAME
+        );
+    }
+}
+
+fn config() -> Config {
+    Config {
+        cases: 12,
+        rng_seed: RngSeed::Fixed(20110905),
+        ..Config::default()
+    }
+}
+
+proptest! {
+    #![proptest_config(config())]
+
+    #[test]
+    fn order1_reproduces_linear_gradients(seed in 0u64..1_000_000, random in any::<bool>()) {
+        reproduction::<1, 1, Linear, Ldlt>(seed, random);
+        reproduction::<2, 2, Linear, Ldlt>(seed, random);
+        reproduction::<3, 3, Linear, Ldlt>(seed, random);
+        reproduction::<1, 1, Linear, Jacobi>(seed, random);
+        reproduction::<2, 2, Linear, Jacobi>(seed, random);
+        reproduction::<3, 3, Linear, Jacobi>(seed, random);
+    }
+
+    #[test]
+    fn order2_reproduces_quadratic_gradients_and_hessians(seed in 0u64..1_000_000, random in any::<bool>()) {
+        reproduction::<1, 2, Quadratic, Ldlt>(seed, random);
+        reproduction::<2, 5, Quadratic, Ldlt>(seed, random);
+        reproduction::<3, 9, Quadratic, Ldlt>(seed, random);
+        reproduction::<1, 2, Quadratic, Jacobi>(seed, random);
+        reproduction::<2, 5, Quadratic, Jacobi>(seed, random);
+        reproduction::<3, 9, Quadratic, Jacobi>(seed, random);
+    }
+}
+
+/// Plain SPH (Eq. 4, minus form) on a linear field: accurate inside, wrong on the edge, where
+/// the kernel support is cut and the surface integral is missing. MLS is exact on both.
+#[test]
+fn sph_gradient_fails_on_the_edge_where_mls_is_exact() {
+    let c = CloudKind::Jittered.build::<2>(20, 7);
+    let h = 1.6 * c.dp;
+    let nl = NeighborList::brute_force(&c.points, WendlandC2::radius(h));
+    let u: Vec<f64> = c
+        .points
+        .iter()
+        .map(|x| 2.0 * x[0] - 3.0 * x[1] + 1.0)
+        .collect();
+    let grads = kernel_gradients::<f64, 2, WendlandC2>(&c.points, &nl, h);
+    let rho = vec![1.0; u.len()];
+    let sph = sph_gradient(GradientForm::Minus, &nl, &grads, &c.volumes, &rho, &u);
+    let st = MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Ldlt>(
+        &c.points,
+        &c.volumes,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    let gnorm = 13f64.sqrt();
+    let (mut edge_sph, mut int_sph, mut edge_mls) = (0.0f64, 0.0f64, 0.0f64);
+    for (i, x) in c.points.iter().enumerate() {
+        let e = ((sph[i][0] - 2.0).powi(2) + (sph[i][1] + 3.0).powi(2)).sqrt() / gnorm;
+        let m = st.gradient(i, &u);
+        let em = ((m[0] - 2.0).powi(2) + (m[1] + 3.0).powi(2)).sqrt() / gnorm;
+        if edge_distance(x) < c.dp {
+            edge_sph = edge_sph.max(e);
+            edge_mls = edge_mls.max(em);
+        } else if edge_distance(x) > WendlandC2::radius(h) {
+            int_sph = int_sph.max(e);
+        }
+    }
+    // On the edge, half the support is missing: SPH's moment matrix is about I/2 or less, so the
+    // error is tens of percent (measured 0.80). Inside, the ±25 % jitter leaves a discretisation
+    // error that does not vanish with resolution (measured 0.18).
+    assert!(edge_sph > 0.3, "SPH edge error only {edge_sph}");
+    assert!(int_sph < 0.25, "SPH interior error {int_sph}");
+    assert!(edge_mls < 1e-12, "MLS edge error {edge_mls}");
+}
+
+fn rotate2(x: &[f64; 2], t: f64) -> [f64; 2] {
+    [
+        t.cos() * x[0] - t.sin() * x[1],
+        t.sin() * x[0] + t.cos() * x[1],
+    ]
+}
+
+/// Translating, rotating, or scaling all weights leaves MLS derivatives unchanged (rotation:
+/// they rotate with the frame).
+#[test]
+fn mls_derivatives_are_invariant() {
+    let c = CloudKind::Jittered.build::<2>(14, 3);
+    let h = 1.6 * c.dp;
+    let u: Vec<f64> = c.points.iter().map(|x| Field::Trig.value(x)).collect();
+    let build = |pts: &[[f64; 2]], vol: &[f64]| {
+        let nl = NeighborList::brute_force(pts, WendlandC2::radius(h));
+        MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Ldlt>(
+            pts,
+            vol,
+            &nl,
+            h,
+            Epsilon::Paper,
+        )
+        .unwrap()
+    };
+    let base = build(&c.points, &c.volumes);
+    let shift = [10.25, -7.5];
+    let moved: Vec<[f64; 2]> = c
+        .points
+        .iter()
+        .map(|x| [x[0] + shift[0], x[1] + shift[1]])
+        .collect();
+    let t = 0.7;
+    let rotated: Vec<[f64; 2]> = c.points.iter().map(|x| rotate2(x, t)).collect();
+    let heavy: Vec<f64> = c.volumes.iter().map(|v| v * 1e3).collect();
+    let light: Vec<f64> = c.volumes.iter().map(|v| v * 1e-3).collect();
+    let st_moved = build(&moved, &c.volumes);
+    let st_rot = build(&rotated, &c.volumes);
+    let st_heavy = build(&c.points, &heavy);
+    let st_light = build(&c.points, &light);
+    // Tolerance: derivatives are O(π²) ≈ 10; the translated coordinates lose about 4 bits in
+    // x_j − x_i (|x| ≈ 10 vs spacing 0.07), amplified by 1/h² ≈ 1e4 in the Hessian: ~1e-9.
+    let tol = 1e-8;
+    let mut worst = [0.0f64; 4];
+    for i in 0..u.len() {
+        let g = base.gradient(i, &u);
+        let hm = base.hessian(i, &u).unwrap();
+        let gm = st_moved.gradient(i, &u);
+        let hmm = st_moved.hessian(i, &u).unwrap();
+        let gr = st_rot.gradient(i, &u);
+        let hr = st_rot.hessian(i, &u).unwrap();
+        // In the rotated frame, ∇'u = R ∇u and H' = R H Rᵀ.
+        let rg = rotate2(&g, t);
+        let (ct, s) = (t.cos(), t.sin());
+        let r = [[ct, -s], [s, ct]];
+        let mut rh = [[0.0; 2]; 2];
+        for a in 0..2 {
+            for b in 0..2 {
+                for k in 0..2 {
+                    for l in 0..2 {
+                        rh[a][b] += r[a][k] * hm[k][l] * r[b][l];
+                    }
+                }
+            }
+        }
+        for a in 0..2 {
+            worst[0] = worst[0]
+                .max((gm[a] - g[a]).abs())
+                .max((hmm[a][0] - hm[a][0]).abs());
+            worst[0] = worst[0].max((hmm[a][1] - hm[a][1]).abs());
+            worst[1] = worst[1].max((gr[a] - rg[a]).abs());
+            for b in 0..2 {
+                worst[1] = worst[1].max((hr[a][b] - rh[a][b]).abs());
+            }
+        }
+        for (w, st) in [(2, &st_heavy), (3, &st_light)] {
+            let (gs, hs) = (st.gradient(i, &u), st.hessian(i, &u).unwrap());
+            for a in 0..2 {
+                worst[w] = worst[w].max((gs[a] - g[a]).abs());
+                for b in 0..2 {
+                    worst[w] = worst[w].max((hs[a][b] - hm[a][b]).abs());
+                }
+            }
+        }
+    }
+    for (name, w) in ["translation", "rotation", "weights ×1e3", "weights ×1e-3"]
+        .iter()
+        .zip(worst)
+    {
+        assert!(w < tol, "{name}: derivatives changed by {w:e}");
+    }
+}
+
+/// `Σ_j V_j x_ji ⊗ ∇̃_i W_ij = I` exactly for the corrected gradients (order 2 also annihilates
+/// the quadratic moments); plain SPH meets it only approximately, even on a full lattice.
+#[test]
+fn corrected_kernel_gradient_identity() {
+    let c = CloudKind::Jittered.build::<2>(14, 5);
+    let h = 1.6 * c.dp;
+    let nl = NeighborList::brute_force(&c.points, WendlandC2::radius(h));
+    let check = |grads: &[[f64; 2]], order: usize| -> f64 {
+        let mut worst = 0.0f64;
+        for i in 0..c.points.len() {
+            let r = nl.offsets[i]..nl.offsets[i + 1];
+            let mut s = [[0.0; 2]; 2];
+            let mut q = [[0.0; 2]; 3];
+            for (&j, g) in nl.indices[r.clone()].iter().zip(&grads[r]) {
+                let j = j as usize;
+                let x = [
+                    c.points[j][0] - c.points[i][0],
+                    c.points[j][1] - c.points[i][1],
+                ];
+                let p = <Quadratic as Basis<2, 5>>::eval(&x);
+                for a in 0..2 {
+                    for b in 0..2 {
+                        s[a][b] += c.volumes[j] * x[a] * g[b];
+                    }
+                    for k in 0..3 {
+                        q[k][a] += c.volumes[j] * p[2 + k] * g[a];
+                    }
+                }
+            }
+            for a in 0..2 {
+                for b in 0..2 {
+                    worst = worst.max((s[a][b] - if a == b { 1.0 } else { 0.0 }).abs());
+                }
+            }
+            if order == 2 {
+                // Quadratic moments are O(h²); divide by h to compare with the O(1) identity.
+                for row in q {
+                    for v in row {
+                        worst = worst.max(v.abs() / h);
+                    }
+                }
+            }
+        }
+        worst
+    };
+    let st1 = MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Ldlt>(
+        &c.points,
+        &c.volumes,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    let st2 = MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Ldlt>(
+        &c.points,
+        &c.volumes,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    let e1 = check(&st1.corrected_kernel_gradients(&c.volumes), 1);
+    let e2 = check(&st2.corrected_kernel_gradients(&c.volumes), 2);
+    assert!(e1 < 1e-10, "order 1: identity off by {e1:e}");
+    assert!(e2 < 1e-10, "order 2: identity off by {e2:e}");
+
+    // Plain SPH on a perfect lattice, interior point: Σ V_j x_ji ⊗ x_ij F_ij ≈ I.
+    let n = 21;
+    let dp = 1.0 / n as f64;
+    let h = 1.6 * dp;
+    let mid = (n / 2) as f64 * dp;
+    let mut s = [[0.0; 2]; 2];
+    for a in 0..n {
+        for b in 0..n {
+            let x = [a as f64 * dp - mid, b as f64 * dp - mid];
+            let g = WendlandC2::gradient::<f64, 2>(&[-x[0], -x[1]], h);
+            for p in 0..2 {
+                for q in 0..2 {
+                    s[p][q] += dp * dp * x[p] * g[q];
+                }
+            }
+        }
+    }
+    let dev = (s[0][0] - 1.0)
+        .abs()
+        .max(s[0][1].abs())
+        .max((s[1][1] - 1.0).abs());
+    // Measured: 4.2e-3 for Wendland C2 at h/Δp = 1.6 — the lattice quadrature error of the
+    // kernel's second moment. Neither exact nor large.
+    assert!(
+        dev > 1e-6 && dev < 1e-2,
+        "SPH lattice moment deviation {dev:e}"
+    );
+}
+
+/// The first-order kernel correction reproduces linear fields, and the density filter returns a
+/// constant density exactly, also on the cloud's edge.
+#[test]
+fn kernel_correction_and_density_filter() {
+    let c = CloudKind::Jittered.build::<2>(14, 9);
+    let h = 1.6 * c.dp;
+    let nl = NeighborList::brute_force(&c.points, WendlandC2::radius(h));
+    let wt = kernel_correction::<f64, 2, 3, WendlandC2, Ldlt>(
+        &c.points,
+        &c.volumes,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    let u: Vec<f64> = c
+        .points
+        .iter()
+        .map(|x| 1.5 - 2.0 * x[0] + 0.5 * x[1])
+        .collect();
+    for i in 0..c.points.len() {
+        let r = nl.offsets[i]..nl.offsets[i + 1];
+        let v: f64 = nl.indices[r.clone()]
+            .iter()
+            .zip(&wt[r])
+            .map(|(&j, w)| c.volumes[j as usize] * w * u[j as usize])
+            .sum();
+        assert!(
+            (v - u[i]).abs() < 1e-12,
+            "corrected interpolation at {i}: {v} vs {}",
+            u[i]
+        );
+    }
+    let rho0 = 1000.0;
+    let masses: Vec<f64> = c.volumes.iter().map(|v| v * rho0).collect();
+    let rho = vec![rho0; masses.len()];
+    let filtered = density_filter::<f64, 2, 3, WendlandC2, Ldlt>(
+        &c.points,
+        &masses,
+        &rho,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    for r in filtered {
+        assert!((r - rho0).abs() < 1e-9 * rho0);
+    }
+}
+
+fn assert_all_finite<const N: usize>(alpha: &[[f64; N]]) {
+    assert!(
+        alpha.iter().flatten().all(|v| v.is_finite()),
+        "non-finite stencil entry"
+    );
+}
+
+/// Degenerate neighbourhoods: LDLᵀ names the particle, Jacobi returns a finite least-norm
+/// answer, Auto counts its fallbacks; no panic, NaN or infinity.
+#[test]
+fn bad_neighbourhoods() {
+    let h = 0.1;
+    let radius = WendlandC2::radius(h);
+    // (a) Collinear points in 2D: the y-derivative is undetermined.
+    let line: Vec<[f64; 2]> = (0..10).map(|k| [0.03 * k as f64, 0.5]).collect();
+    let vol = vec![1e-3; line.len()];
+    let nl = NeighborList::brute_force(&line, radius);
+    let err = MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Ldlt>(
+        &line,
+        &vol,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap_err();
+    match &err {
+        StencilError::Singular {
+            particle,
+            basis_len: 2,
+            ..
+        } => assert!(*particle < line.len()),
+        e => panic!("unexpected error {e:?}"),
+    }
+    assert!(err.to_string().contains("particle"), "{err}");
+    let st = MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Jacobi>(
+        &line,
+        &vol,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    assert_all_finite(&st.alpha);
+    let u: Vec<f64> = line.iter().map(|x| 3.0 * x[0] + 7.0 * x[1]).collect();
+    for i in 0..line.len() {
+        let g = st.gradient(i, &u);
+        // Least norm: the determined part (∂x = 3) exactly, the undetermined ∂y set to zero.
+        assert!(
+            (g[0] - 3.0).abs() < 1e-9 && g[1].abs() < 1e-9,
+            "collinear least-norm: {g:?}"
+        );
+    }
+    let auto = MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Auto>(
+        &line,
+        &vol,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    assert_eq!(auto.fallbacks, line.len());
+
+    // (b) Fewer neighbours than basis terms (order 2 in 2D needs 5), (c) duplicated points, and
+    // (d) an isolated particle, in one cloud.
+    let mut pts: Vec<[f64; 2]> = vec![[0.0, 0.0], [0.05, 0.0], [0.0, 0.05]]; // 3 points
+    pts.extend([[1.0, 1.0], [1.0, 1.0], [1.0, 1.0]]); // duplicates
+    pts.push([5.0, 5.0]); // isolated
+    let vol = vec![1e-3; pts.len()];
+    let nl = NeighborList::brute_force(&pts, radius);
+    let err = MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Ldlt>(
+        &pts,
+        &vol,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap_err();
+    assert!(
+        matches!(
+            err,
+            StencilError::Singular {
+                particle: 0,
+                in_support: 2,
+                basis_len: 5,
+                ..
+            }
+        ),
+        "{err:?}"
+    );
+    let st = MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Jacobi>(
+        &pts,
+        &vol,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    assert_all_finite(&st.alpha);
+    let u: Vec<f64> = pts.iter().map(|x| 1.0 + x[0] - x[1]).collect();
+    for i in 3..pts.len() {
+        // Duplicates and the isolated particle have M = 0: the least-norm answer is zero.
+        assert_eq!(st.apply(i, &u), [0.0; 5]);
+    }
+    let g0 = st.gradient(0, &u);
+    assert!(g0.iter().all(|v| v.is_finite()));
+    let auto = MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Auto>(
+        &pts,
+        &vol,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    assert_eq!(auto.fallbacks, pts.len());
+
+    // An isolated particle alone, with order 1 and LDLᵀ: an error naming particle 0.
+    let one = vec![[0.3, 0.3]];
+    let nl = NeighborList::brute_force(&one, radius);
+    let err = MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Ldlt>(
+        &one,
+        &[1e-3],
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap_err();
+    assert!(matches!(
+        err,
+        StencilError::Singular {
+            particle: 0,
+            in_support: 0,
+            ..
+        }
+    ));
+
+    // Bad input: NaN position, zero volume, bad h — errors, not panics.
+    let bad = vec![[0.0, 0.0], [f64::NAN, 0.0]];
+    let nl = NeighborList {
+        offsets: vec![0, 1, 2],
+        indices: vec![0, 1],
+    };
+    assert!(matches!(
+        MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Jacobi>(
+            &bad,
+            &[1.0, 1.0],
+            &nl,
+            h,
+            Epsilon::Paper
+        ),
+        Err(StencilError::BadInput { particle: 1, .. })
+    ));
+    let ok = vec![[0.0, 0.0], [0.1, 0.0]];
+    assert!(matches!(
+        MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Jacobi>(
+            &ok,
+            &[1.0, 0.0],
+            &nl,
+            h,
+            Epsilon::Paper
+        ),
+        Err(StencilError::BadInput { particle: 1, .. })
+    ));
+    assert!(matches!(
+        MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Jacobi>(
+            &ok,
+            &[1.0, 1.0],
+            &nl,
+            -1.0,
+            Epsilon::Paper
+        ),
+        Err(StencilError::BadParameter(_))
+    ));
+    assert!(matches!(
+        MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Jacobi>(
+            &ok,
+            &[1.0, 1.0],
+            &nl,
+            h,
+            Epsilon::Value(-1.0)
+        ),
+        Err(StencilError::BadParameter(_))
+    ));
+}
+
+/// f32 stencils under the paper's ε agree with f64 to single-precision level.
+#[test]
+fn f32_agrees_with_f64() {
+    let c = CloudKind::Jittered.build::<2>(20, 13);
+    let h = 1.6 * c.dp;
+    let nl = NeighborList::brute_force(&c.points, WendlandC2::radius(h));
+    let u: Vec<f64> = c.points.iter().map(|x| Field::Trig.value(x)).collect();
+    let st = MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Ldlt>(
+        &c.points,
+        &c.volumes,
+        &nl,
+        h,
+        Epsilon::Paper,
+    )
+    .unwrap();
+    let p32: Vec<[f32; 2]> = c
+        .points
+        .iter()
+        .map(|x| [x[0] as f32, x[1] as f32])
+        .collect();
+    let v32: Vec<f32> = c.volumes.iter().map(|&v| v as f32).collect();
+    let u32v: Vec<f32> = u.iter().map(|&v| v as f32).collect();
+    for solver in ["ldlt", "jacobi"] {
+        let st32 = if solver == "ldlt" {
+            MlsStencil::<f32, 2, 5, Quadratic>::build::<WendlandC2, Ldlt>(
+                &p32,
+                &v32,
+                &nl,
+                h as f32,
+                Epsilon::Paper,
+            )
+        } else {
+            MlsStencil::<f32, 2, 5, Quadratic>::build::<WendlandC2, Jacobi>(
+                &p32,
+                &v32,
+                &nl,
+                h as f32,
+                Epsilon::Paper,
+            )
+        }
+        .unwrap();
+        let (mut eg, mut el) = (0.0f64, 0.0f64);
+        for i in 0..u.len() {
+            let g = st.gradient(i, &u);
+            let g32 = st32.gradient(i, &u32v);
+            for a in 0..2 {
+                eg = eg.max((g[a] - g32[a] as f64).abs());
+            }
+            el = el.max(
+                (st.laplacian(i, &u).unwrap() - st32.laplacian(i, &u32v).unwrap() as f64).abs(),
+            );
+        }
+        // Single-precision rounding of positions and values, δ ≈ ε_32 ≈ 1.2e-7 relative, enters
+        // u_ji / h and u_ji / h² and is amplified by the conditioning of M (κ ≈ 10–50): bounds
+        // 50 ε_32 / h for the gradient and 50 ε_32 / h² for the Laplacian (|u| ≤ 1). Measured
+        // here: 5e-6 to 8e-6 (bound 7.5e-5) and 2.5e-4 (bound 9.3e-4).
+        let e32 = f32::EPSILON as f64;
+        assert!(
+            eg < 50.0 * e32 / h,
+            "{solver}: f32 gradient differs by {eg:e}"
+        );
+        assert!(
+            el < 50.0 * e32 / (h * h),
+            "{solver}: f32 Laplacian differs by {el:e}"
+        );
+    }
+}
