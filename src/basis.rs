@@ -189,7 +189,7 @@ mod tests {
         assert_eq!(<Affine as Basis<2, 3>>::gradient_index(1), Some(2));
         assert_eq!(<Affine as Basis<2, 3>>::degree(0), 0);
         // Every quadratic component is a monomial x^α/α!, so the Taylor coefficient is ∂^α u.
-        let x = [0.3, -0.7, 1.1];
+        let x = [0.3f64, -0.7, 1.1];
         let p = <Quadratic as Basis<3, 9>>::eval(&x);
         for (k, pk) in p.iter().enumerate() {
             let a = <Quadratic as Basis<3, 9>>::multi_index(k);

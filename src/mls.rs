@@ -78,11 +78,86 @@ pub struct RowInfo {
     pub fell_back: bool,
 }
 
+/// Assembles `M_i` for centre `i` and writes `w_ij p(y_ji)` (`y = x_ji / h`) into `pw`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn assemble<T, const D: usize, const N: usize, B, K>(
+    i: usize,
+    nbrs: &[u32],
+    points: &[[T; D]],
+    volumes: &[T],
+    h: T,
+    pw: &mut [[T; N]],
+) -> ([[T; N]; N], usize)
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+{
+    debug_assert!(pw.len() >= nbrs.len());
+    let xi = points[i];
+    let inv_h = T::one() / h;
+    // W(r, h) = σ_D w(q) / h^D with q = |y|: one normaliser per row.
+    let norm = T::c(K::sigma(D)) * inv_h.powi(D as i32);
+    let q2max = T::c(K::SUPPORT * K::SUPPORT);
+    let mut m = [[T::zero(); N]; N];
+    let mut in_support = 0;
+    for (o, &j) in pw.iter_mut().zip(nbrs) {
+        let j = j as usize;
+        let mut y = sub(&points[j], &xi);
+        for v in &mut y {
+            *v *= inv_h;
+        }
+        let q2 = crate::real::dot(&y, &y);
+        if !(q2 < q2max) {
+            *o = [T::zero(); N];
+            continue;
+        }
+        let w = volumes[j] * norm * K::w(q2.sqrt());
+        let p = B::eval(&y);
+        for a in 0..N {
+            let wpa = w * p[a];
+            for b in 0..=a {
+                m[a][b] += wpa * p[b];
+            }
+            o[a] = wpa;
+        }
+        if j != i {
+            in_support += 1;
+        }
+    }
+    (m, in_support)
+}
+
+/// `P = R · diag(h^{-|α_k|}) · M⁻¹`: the rows `R` of the solution, in physical units.
+#[inline(always)]
+fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B: Basis<D, N>>(
+    inv: &[[T; N]; N],
+    proj: &[[T; N]; R],
+    h: T,
+) -> [[T; N]; R] {
+    let inv_h = T::one() / h;
+    let mut scale = [T::one(); N];
+    for (k, s) in scale.iter_mut().enumerate() {
+        *s = inv_h.powi(B::degree(k) as i32);
+    }
+    let mut p = [[T::zero(); N]; R];
+    for r in 0..R {
+        for a in 0..N {
+            let mut s = T::zero();
+            for k in 0..N {
+                s += proj[r][k] * scale[k] * inv[k][a];
+            }
+            p[r][a] = s;
+        }
+    }
+    p
+}
+
 /// Computes the stencil row `α_ij` of centre `i` over its neighbours `nbrs` into `out`
 /// (`out.len() == nbrs.len()`), in physical units (`c_i[k] = Σ_j out[j][k] u_ji`).
 ///
-/// This is the building block that [`MlsStencil::build`] runs for every particle; the fluid
-/// code calls it directly inside its own particle loop.
+/// This is the building block that [`MlsStencil::build`] runs for every particle.
 #[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn stencil_row<T, const D: usize, const N: usize, B, K, S>(
@@ -100,57 +175,85 @@ where
     K: Kernel,
     S: SymSolver,
 {
-    debug_assert_eq!(out.len(), nbrs.len());
-    let xi = points[i];
-    let inv_h = T::one() / h;
-    let r2max = K::radius(h) * K::radius(h);
-    let mut m = [[T::zero(); N]; N];
-    let mut in_support = 0;
-    for (o, &j) in out.iter_mut().zip(nbrs) {
-        let j = j as usize;
-        let xj = points[j];
-        let r2 = dist2(&xj, &xi);
-        if !(r2 < r2max) {
-            *o = [T::zero(); N];
-            continue;
-        }
-        let w = volumes[j] * K::value::<T, D>(r2.sqrt(), h);
-        let mut y = sub(&xj, &xi);
-        for v in &mut y {
-            *v *= inv_h;
-        }
-        let p = B::eval(&y);
-        for a in 0..N {
-            let wpa = w * p[a];
-            for b in 0..=a {
-                m[a][b] += wpa * p[b];
-            }
-            o[a] = wpa;
-        }
-        if j != i {
-            in_support += 1;
-        }
-    }
+    let (m, in_support) = assemble::<T, D, N, B, K>(i, nbrs, points, volumes, h, out);
     let factor = S::factor(&m, eps)?;
-    let inv = factor.inverse();
-    let mut scale = [T::one(); N];
-    for (k, s) in scale.iter_mut().enumerate() {
-        *s = inv_h.powi(B::degree(k) as i32);
-    }
-    for o in out.iter_mut() {
-        let pw = *o;
-        for k in 0..N {
-            let mut s = T::zero();
-            for a in 0..N {
-                s += inv[k][a] * pw[a];
-            }
-            o[k] = s * scale[k];
-        }
+    let identity: [[T; N]; N] =
+        std::array::from_fn(|r| std::array::from_fn(|c| if r == c { T::one() } else { T::zero() }));
+    let p = projected_inverse::<T, D, N, N, B>(&factor.inverse(), &identity, h);
+    for o in out.iter_mut().take(nbrs.len()) {
+        *o = mat_vec_rows(&p, o);
     }
     Ok(RowInfo {
         in_support,
         fell_back: factor.fell_back(),
     })
+}
+
+/// Like [`stencil_row`], but only the `R` combinations `proj · c_i` of the solution components
+/// (for instance the gradient and the Laplacian, see [`grad_lap_projection`]): `out[j] =
+/// proj · α_ij`. `scratch` needs `nbrs.len()` entries. Cheaper than the full stencil when
+/// `R < N`; the fluid uses it inside its own particle loop.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn stencil_row_projected<T, const D: usize, const N: usize, const R: usize, B, K, S>(
+    i: usize,
+    nbrs: &[u32],
+    points: &[[T; D]],
+    volumes: &[T],
+    h: T,
+    eps: T,
+    proj: &[[T; N]; R],
+    scratch: &mut [[T; N]],
+    out: &mut [[T; R]],
+) -> Result<RowInfo, SolveError>
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+    S: SymSolver,
+{
+    let (m, in_support) = assemble::<T, D, N, B, K>(i, nbrs, points, volumes, h, scratch);
+    let factor = S::factor(&m, eps)?;
+    let p = projected_inverse::<T, D, N, R, B>(&factor.inverse(), proj, h);
+    for (o, pw) in out.iter_mut().zip(scratch.iter()).take(nbrs.len()) {
+        *o = mat_vec_rows(&p, pw);
+    }
+    Ok(RowInfo {
+        in_support,
+        fell_back: factor.fell_back(),
+    })
+}
+
+#[inline(always)]
+fn mat_vec_rows<T: Real, const N: usize, const R: usize>(p: &[[T; N]; R], v: &[T; N]) -> [T; R] {
+    let mut o = [T::zero(); R];
+    for r in 0..R {
+        let mut s = T::zero();
+        for a in 0..N {
+            s += p[r][a] * v[a];
+        }
+        o[r] = s;
+    }
+    o
+}
+
+/// The projection onto `(∂u/∂x_1, …, ∂u/∂x_D, ∇²u)` for an order-2 basis (`R = D + 1`), for
+/// [`stencil_row_projected`].
+pub fn grad_lap_projection<T: Real, const D: usize, const N: usize, const R: usize, B>()
+-> [[T; N]; R]
+where
+    B: Basis<D, N>,
+{
+    assert!(
+        R == D + 1 && B::ORDER >= 2,
+        "grad_lap_projection needs R = D + 1 and order 2"
+    );
+    let mut p = [[T::zero(); N]; R];
+    for a in 0..D {
+        p[a][B::gradient_index(a).unwrap()] = T::one();
+        p[D][B::hessian_index(a, a).unwrap()] = T::one();
+    }
+    p
 }
 
 /// Splits `data` into the CSR rows given by `offsets`.

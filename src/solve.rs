@@ -42,18 +42,13 @@ pub enum SolveError {
 }
 
 /// The zero threshold `ε` of both solvers.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub enum Epsilon {
     /// The paper's rule: `ε = d_M · ε_M` for a `d_M × d_M` matrix in the working precision.
+    #[default]
     Paper,
     /// An explicit value (must be finite and ≥ 0).
     Value(f64),
-}
-
-impl Default for Epsilon {
-    fn default() -> Self {
-        Epsilon::Paper
-    }
 }
 
 impl Epsilon {
