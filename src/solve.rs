@@ -407,7 +407,8 @@ impl SymSolver for Auto {
 }
 
 /// The solver chosen at run time (command-line flags map onto the zero-sized types here).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum SolverKind {
     /// [`Ldlt`].
     #[default]

@@ -1,0 +1,189 @@
+//! `dam_break`: the paper's dam break (Section 4) with standard SPH, MLS-corrected SPH and
+//! direct MLS. Defaults come from `experiments/dam_break.toml` (the paper's case).
+
+use clap::Parser;
+use mlsph::fluid::dam_break::{RunOptions, methods_of, run, tables_markdown, write_atomic};
+use mlsph::fluid::{FluidError, Params};
+use mlsph::solve::SolverKind;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// The default configuration: the paper's parameters.
+const DEFAULT_CONFIG: &str = include_str!("../../experiments/dam_break.toml");
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "dam_break",
+    about = "The dam break of Bilotta et al. (2011), Section 4: SPH, MLS-corrected SPH and direct MLS"
+)]
+struct Cli {
+    /// sph | mls-corr | mls | all.
+    #[arg(long, default_value = "sph")]
+    method: String,
+    /// Particle spacing Δp (m); default 0.0125.
+    #[arg(long)]
+    dp: Option<f64>,
+    /// Smoothing length h (m); default 0.02 (with --dp alone: 1.6 dp).
+    #[arg(long)]
+    h: Option<f64>,
+    /// Simulated time (s); default 1.6.
+    #[arg(long = "t-end")]
+    t_end: Option<f64>,
+    /// MLS solver: ldlt | jacobi | auto.
+    #[arg(long)]
+    solver: Option<String>,
+    /// Zero threshold ε of the MLS solvers (default d_M ε_M).
+    #[arg(long)]
+    epsilon: Option<f64>,
+    /// Output folder.
+    #[arg(long, default_value = "results/dam_break")]
+    out: PathBuf,
+    /// A TOML configuration replacing experiments/dam_break.toml.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// A coarse case: Δp = 0.025, h = 0.04, to t = 0.7 s.
+    #[arg(long)]
+    quick: bool,
+    /// Write a VTU series with a .pvd index (ParaView).
+    #[arg(long)]
+    vtk: bool,
+    /// Working precision on the CPU: f64 | f32.
+    #[arg(long, default_value = "f64")]
+    precision: String,
+    /// No progress bar.
+    #[arg(long)]
+    no_progress: bool,
+}
+
+fn params_of(cli: &Cli) -> Result<Params, String> {
+    let text = match &cli.config {
+        Some(p) => std::fs::read_to_string(p)
+            .map_err(|e| format!("cannot read the config file {}: {e}", p.display()))?,
+        None => DEFAULT_CONFIG.to_string(),
+    };
+    let mut p = Params::from_toml(&text).map_err(|e| e.to_string())?;
+    if cli.quick {
+        p.dp = 0.025;
+        p.h = 0.04;
+        p.t_end = 0.7;
+    }
+    if let Some(dp) = cli.dp {
+        p.dp = dp;
+        if cli.h.is_none() {
+            p.h = 1.6 * dp;
+        }
+    }
+    if let Some(h) = cli.h {
+        p.h = h;
+    }
+    if let Some(t) = cli.t_end {
+        p.t_end = t;
+    }
+    if let Some(s) = &cli.solver {
+        p.solver = SolverKind::parse(s)?;
+    }
+    if let Some(e) = cli.epsilon {
+        p.epsilon = Some(e);
+    }
+    p.validate().map_err(|e| e.to_string())?;
+    Ok(p)
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let base = match params_of(&cli) {
+        Ok(p) => p,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let methods = match methods_of(&cli.method) {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    if cli.precision != "f64" && cli.precision != "f32" {
+        eprintln!(
+            "error: --precision must be f64 or f32, got '{}'",
+            cli.precision
+        );
+        return ExitCode::from(2);
+    }
+    let opts = RunOptions {
+        out_dir: cli.out.clone(),
+        vtk: cli.vtk,
+        snapshots: true,
+        progress: !cli.no_progress,
+    };
+    let mut summaries = vec![];
+    let mut failed = false;
+    for m in methods.iter().copied() {
+        let mut p = base.clone();
+        p.method = m;
+        eprintln!(
+            "{}: {} fluid particles, dp = {} m, h = {} m, to t = {} s ({} on the CPU)",
+            m.name(),
+            (p.column_width / p.dp).round() * (p.column_height / p.dp).round(),
+            p.dp,
+            p.h,
+            p.t_end,
+            cli.precision
+        );
+        let r = if cli.precision == "f32" {
+            run::<f32>(&p, &opts)
+        } else {
+            run::<f64>(&p, &opts)
+        };
+        match r {
+            Ok(r) => {
+                let s = &r.summary;
+                if let Some(e) = &r.error {
+                    eprintln!(
+                        "error: {e}\n  outputs up to the failure are in {}",
+                        cli.out.join(m.name()).display()
+                    );
+                    failed = true;
+                } else {
+                    eprintln!(
+                        "{}: {} steps in {:.1} s, {:.3e} particle-steps/s (neighbours {:.1} s, forces {:.1} s, integration {:.1} s)",
+                        s.method,
+                        s.steps,
+                        s.wall_s,
+                        s.particle_steps_per_s,
+                        s.timings_s.neighbors,
+                        s.timings_s.forces,
+                        s.timings_s.integrate
+                    );
+                }
+                summaries.push(r.summary);
+            }
+            Err(e @ FluidError::Config(_)) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    }
+    let refs: Vec<_> = summaries.iter().collect();
+    let tables = tables_markdown(&refs);
+    println!("{tables}");
+    if methods.len() > 1 {
+        let p = cli.out.join("tables.md");
+        if let Err(e) = write_atomic(&p, tables.as_bytes()) {
+            eprintln!("error: cannot write {}: {e}", p.display());
+            return ExitCode::FAILURE;
+        }
+    }
+    println!("outputs: {}", cli.out.display());
+    if failed {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}

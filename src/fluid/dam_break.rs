@@ -1,0 +1,657 @@
+//! The dam-break driver: runs one method to `t_end` and writes its outputs.
+//!
+//! Under `<out>/<method>/`:
+//! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
+//!   times, mass drift, largest density ratio, and `status` (`"completed"` or `"failed"` with the
+//!   error);
+//! - `series.csv`: `t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio` every
+//!   `diag_every` steps (`front_z` = `Z/a`, `column_h` = `H/H_0`);
+//! - `density_t*.png`: density-coloured snapshots (fixed colour scale shared by all methods);
+//! - `tables.md`: Tables 1 and 2 with the experiment's range, the paper's value and ours;
+//! - with VTK on, `vtk/frame_*.vtu` and `dam_break.pvd` (ParaView).
+//!
+//! Every file is written to a temporary name and renamed, so a failed run leaves valid files.
+
+use super::diagnostics::{Sample, crossing_time, sample};
+use super::params::{Method, Params};
+use super::sim::{FluidError, Simulation, Timings};
+use super::state::{State, water_column};
+use crate::Real;
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// The paper's Tables 1 and 2 (`experiments/martin_moyce_tables.csv`).
+pub const TABLES_CSV: &str = include_str!("../../experiments/martin_moyce_tables.csv");
+
+/// One row of Tables 1–2.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TableRow {
+    /// `front` (Table 1, `Z/a`) or `column` (Table 2, `H/H_0`).
+    pub front: bool,
+    /// The value reached.
+    pub value: f64,
+    /// Experimental range of `T`.
+    pub exp: (f64, f64),
+    /// The paper's `T` for sph, mls-corr, mls.
+    pub paper: [f64; 3],
+}
+
+/// Parses [`TABLES_CSV`].
+pub fn table_rows() -> Vec<TableRow> {
+    TABLES_CSV
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("quantity") && !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let n = |k: usize| f[k].trim().parse::<f64>().expect("table value");
+            TableRow {
+                front: f[0] == "front",
+                value: n(1),
+                exp: (n(2), n(3)),
+                paper: [n(4), n(5), n(6)],
+            }
+        })
+        .collect()
+}
+
+/// Where and how to write a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Root output folder (the method's folder is created under it).
+    pub out_dir: PathBuf,
+    /// Write the VTU series.
+    pub vtk: bool,
+    /// Draw the density snapshots.
+    pub snapshots: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// A crossing time of Tables 1–2.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Crossing {
+    /// The value of `Z/a` or `H/H_0`.
+    pub value: f64,
+    /// Non-dimensional time at which it is first reached (None: never).
+    pub t_nd: Option<f64>,
+}
+
+/// Phase timings in `summary.json`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TimingsJson {
+    /// Ghosts, sorting, neighbour lists (s).
+    pub neighbors: f64,
+    /// Force evaluations (s).
+    pub forces: f64,
+    /// Integration and checks (s).
+    pub integrate: f64,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// `sph`, `mls-corr` or `mls`.
+    pub method: String,
+    /// `cpu` or `gpu`.
+    pub backend: String,
+    /// GPU adapter name (GPU runs only).
+    pub adapter: Option<String>,
+    /// `f64` or `f32`.
+    pub precision: String,
+    /// Number of fluid particles.
+    pub n_fluid: usize,
+    /// Particle spacing (m).
+    pub dp: f64,
+    /// Smoothing length (m).
+    pub h: f64,
+    /// Requested end time (s).
+    pub t_end: f64,
+    /// Time reached (s).
+    pub t_reached: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Wall-clock time of the run (s).
+    pub wall_s: f64,
+    /// `n_fluid · steps / wall_s`.
+    pub particle_steps_per_s: f64,
+    /// Wall-clock time per step (s).
+    pub step_s: f64,
+    /// Timings per phase (s).
+    pub timings_s: TimingsJson,
+    /// Table 1: times at which `Z/a` reaches each value, `T = t √(2g/a)`.
+    pub front: Vec<Crossing>,
+    /// Table 2: times at which `H/H_0` falls to each value, `T = t √(g/a)`.
+    pub column: Vec<Crossing>,
+    /// Relative change of the total mass.
+    pub mass_drift: f64,
+    /// Largest `ρ/ρ_0` seen at any diagnostic sample.
+    pub max_density_ratio: f64,
+    /// MLS solver.
+    pub solver: String,
+    /// Rows solved by the pseudo-inverse after an LDLᵀ failure.
+    pub mls_fallbacks: usize,
+    /// `completed` or `failed`.
+    pub status: String,
+    /// The error that stopped a failed run.
+    pub error: Option<String>,
+    /// The parameters of the run.
+    pub params: Params,
+}
+
+/// Writes `contents` to `path` atomically (temporary name, then rename).
+pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
+    let tmp = tmp_name(path);
+    std::fs::write(&tmp, contents)?;
+    std::fs::rename(&tmp, path)
+}
+
+fn tmp_name(path: &Path) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_string())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp.{ext}"))
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub struct RunResult {
+    /// The summary (also written as `summary.json`).
+    pub summary: Summary,
+    /// The diagnostic series.
+    pub series: Vec<Sample>,
+    /// The final state.
+    pub state: State<f64>,
+    /// The error that stopped the run early, if any (outputs are written all the same).
+    pub error: Option<FluidError>,
+}
+
+/// Runs the dam break of `params` in precision `T` and writes its outputs under
+/// `opts.out_dir/<method>/`. Errors in the parameters are returned before anything is written;
+/// a run that fails later writes its outputs and returns them with the error.
+pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, FluidError> {
+    params.validate()?;
+    let state = water_column::<T>(params);
+    let mut sim = Simulation::new(params.clone(), state)?;
+    let dir = opts.out_dir.join(params.method.name());
+    std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
+    let mass0 = sim.state.total_mass();
+
+    let bar = if opts.progress {
+        let b = indicatif::ProgressBar::new((params.t_end * 1e4).round() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:30}] t = {msg} ({elapsed} elapsed, ETA {eta})",
+            )
+            .unwrap()
+            .progress_chars("=> "),
+        );
+        b.set_prefix(format!("{:>8}", params.method.name()));
+        Some(b)
+    } else {
+        None
+    };
+
+    let mut series: Vec<Sample> = vec![];
+    let mut snaps: Vec<f64> = params
+        .snapshot_times
+        .iter()
+        .cloned()
+        .filter(|&t| t <= params.t_end + 1e-12)
+        .collect();
+    snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let mut next_snap = 0;
+    let mut vtk_frames: Vec<(f64, String)> = vec![];
+    let mut next_vtk = 0.0;
+    let t_start = Instant::now();
+    let mut error = None;
+    let record = |sim: &Simulation<T>, series: &mut Vec<Sample>| {
+        let (front, column, ke, rmax) = sample(
+            &sim.state,
+            &sim.nl,
+            params.dp,
+            params.column_width,
+            params.column_height,
+            params.rho0,
+        );
+        series.push(Sample {
+            t: sim.time,
+            step: sim.step,
+            dt: sim.last_dt,
+            front,
+            column,
+            kinetic_energy: ke,
+            max_density_ratio: rmax,
+        });
+    };
+    // The list of step 0 gives the initial sample.
+    if let Err(e) = sim.prepare() {
+        error = Some(e);
+    } else {
+        record(&sim, &mut series);
+    }
+    while error.is_none() && sim.time < params.t_end - 1e-12 {
+        if opts.vtk && sim.time >= next_vtk - 1e-12 {
+            let name = format!("frame_{:05}.vtu", vtk_frames.len());
+            let vdir = dir.join("vtk");
+            std::fs::create_dir_all(&vdir).map_err(|e| io_err(&vdir, e))?;
+            write_vtu(&vdir.join(&name), &sim).map_err(|e| io_err(&vdir, e))?;
+            vtk_frames.push((sim.time, format!("vtk/{name}")));
+            next_vtk += params.vtk_interval;
+        }
+        match sim.step() {
+            Ok(_) => {}
+            Err(e) => {
+                error = Some(e);
+                break;
+            }
+        }
+        if sim.step % params.diag_every == 0 {
+            record(&sim, &mut series);
+        }
+        while next_snap < snaps.len() && sim.time >= snaps[next_snap] - 1e-9 {
+            if opts.snapshots {
+                let path = dir.join(format!("density_t{:.2}.png", snaps[next_snap]));
+                snapshot_png(
+                    &path,
+                    &sim.state,
+                    params,
+                    &format!("{} — t = {:.3} s", params.method.name(), sim.time),
+                )
+                .map_err(|e| io_err(&path, io::Error::other(e)))?;
+            }
+            next_snap += 1;
+        }
+        if let Some(b) = &bar {
+            b.set_position((sim.time * 1e4).round() as u64);
+            b.set_message(format!(
+                "{:.4} s, step {}, Δt = {:.2e} s",
+                sim.time, sim.step, sim.last_dt
+            ));
+        }
+    }
+    if error.is_none() && series.last().map(|s| s.step) != Some(sim.step) {
+        record(&sim, &mut series);
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let wall = t_start.elapsed().as_secs_f64();
+    if opts.vtk && error.is_none() {
+        let name = format!("frame_{:05}.vtu", vtk_frames.len());
+        write_vtu(&dir.join("vtk").join(&name), &sim).map_err(|e| io_err(&dir, e))?;
+        vtk_frames.push((sim.time, format!("vtk/{name}")));
+    }
+    if opts.vtk {
+        write_pvd(&dir.join("dam_break.pvd"), &vtk_frames).map_err(|e| io_err(&dir, e))?;
+    }
+
+    let summary = summarize(params, &sim, &series, wall, mass0, T::NAME, error.as_ref());
+    write_outputs(&dir, &summary, &series)?;
+    Ok(RunResult {
+        summary,
+        series,
+        state: sim.state.cast::<f64>(),
+        error,
+    })
+}
+
+fn io_err(path: &Path, e: io::Error) -> FluidError {
+    FluidError::Config(super::params::ConfigError {
+        key: "--out".into(),
+        message: format!(
+            "cannot write {}: {e}; choose a writable output folder",
+            path.display()
+        ),
+    })
+}
+
+/// Builds the summary of a run.
+pub fn summarize<T: Real>(
+    params: &Params,
+    sim: &Simulation<T>,
+    series: &[Sample],
+    wall: f64,
+    mass0: f64,
+    precision: &str,
+    error: Option<&FluidError>,
+) -> Summary {
+    let g = params.gravity;
+    let a = params.column_width;
+    let front_series: Vec<(f64, f64)> = series
+        .iter()
+        .map(|s| (s.t * (2.0 * g / a).sqrt(), s.front))
+        .collect();
+    let column_series: Vec<(f64, f64)> = series
+        .iter()
+        .map(|s| (s.t * (g / a).sqrt(), s.column))
+        .collect();
+    let rows = table_rows();
+    let front = rows
+        .iter()
+        .filter(|r| r.front)
+        .map(|r| Crossing {
+            value: r.value,
+            t_nd: crossing_time(&front_series, r.value, true),
+        })
+        .collect();
+    let column = rows
+        .iter()
+        .filter(|r| !r.front)
+        .map(|r| Crossing {
+            value: r.value,
+            t_nd: crossing_time(&column_series, r.value, false),
+        })
+        .collect();
+    let Timings {
+        neighbors,
+        forces,
+        integrate,
+    } = sim.timings;
+    let n = sim.state.len();
+    Summary {
+        method: params.method.name().into(),
+        backend: "cpu".into(),
+        adapter: None,
+        precision: precision.into(),
+        n_fluid: n,
+        dp: params.dp,
+        h: params.h,
+        t_end: params.t_end,
+        t_reached: sim.time,
+        steps: sim.step,
+        wall_s: wall,
+        particle_steps_per_s: if wall > 0.0 {
+            n as f64 * sim.step as f64 / wall
+        } else {
+            0.0
+        },
+        step_s: if sim.step > 0 {
+            wall / sim.step as f64
+        } else {
+            0.0
+        },
+        timings_s: TimingsJson {
+            neighbors,
+            forces,
+            integrate,
+        },
+        front,
+        column,
+        mass_drift: (sim.state.total_mass() - mass0) / mass0,
+        max_density_ratio: series
+            .iter()
+            .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
+        solver: params.solver.name().into(),
+        mls_fallbacks: sim.fallbacks,
+        status: if error.is_some() {
+            "failed".into()
+        } else {
+            "completed".into()
+        },
+        error: error.map(|e| e.to_string()),
+        params: params.clone(),
+    }
+}
+
+/// Writes `summary.json`, `series.csv` and `tables.md` into `dir`.
+pub fn write_outputs(dir: &Path, summary: &Summary, series: &[Sample]) -> Result<(), FluidError> {
+    let json = serde_json::to_string_pretty(summary).expect("summary serialises");
+    let p = dir.join("summary.json");
+    write_atomic(&p, json.as_bytes()).map_err(|e| io_err(&p, e))?;
+    let mut csv = String::from("t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio\n");
+    for s in series {
+        let _ = writeln!(
+            csv,
+            "{:.6},{},{:.6e},{:.6},{:.6},{:.6e},{:.6}",
+            s.t, s.step, s.dt, s.front, s.column, s.kinetic_energy, s.max_density_ratio
+        );
+    }
+    let p = dir.join("series.csv");
+    write_atomic(&p, csv.as_bytes()).map_err(|e| io_err(&p, e))?;
+    let p = dir.join("tables.md");
+    write_atomic(&p, tables_markdown(&[summary]).as_bytes()).map_err(|e| io_err(&p, e))?;
+    Ok(())
+}
+
+fn fmt_t(t: Option<f64>) -> String {
+    t.map(|v| format!("{v:.2}")).unwrap_or_else(|| "—".into())
+}
+
+/// Tables 1 and 2 in Markdown for one or more runs (one column of ours per run).
+pub fn tables_markdown(runs: &[&Summary]) -> String {
+    let rows = table_rows();
+    let mut s = String::new();
+    for (front, title, q, scale) in [
+        (true, "Table 1 — surge front", "Z/a", "T = t √(2g/a)"),
+        (false, "Table 2 — residual column", "H/H₀", "T = t √(g/a)"),
+    ] {
+        let _ = writeln!(s, "### {title} ({scale})\n");
+        let mut head = format!("| {q} | experiment |");
+        let mut rule = String::from("|---|---|");
+        for r in runs {
+            let _ = write!(
+                head,
+                " paper {} | ours {} | Δ to range |",
+                r.method, r.method
+            );
+            rule.push_str("---|---|---|");
+        }
+        let _ = writeln!(s, "{head}\n{rule}");
+        for row in rows.iter().filter(|r| r.front == front) {
+            let mut line = format!("| {:.2} | {:.2} – {:.2} |", row.value, row.exp.0, row.exp.1);
+            for r in runs {
+                let k = match r.method.as_str() {
+                    "sph" => 0,
+                    "mls-corr" => 1,
+                    _ => 2,
+                };
+                let list = if front { &r.front } else { &r.column };
+                let ours = list
+                    .iter()
+                    .find(|c| (c.value - row.value).abs() < 1e-9)
+                    .and_then(|c| c.t_nd);
+                let delta = ours.map(|t| {
+                    let d = if t < row.exp.0 {
+                        t - row.exp.0
+                    } else if t > row.exp.1 {
+                        t - row.exp.1
+                    } else {
+                        0.0
+                    };
+                    format!("{d:+.2}")
+                });
+                let _ = write!(
+                    line,
+                    " {:.2} | {} | {} |",
+                    row.paper[k],
+                    fmt_t(ours),
+                    delta.unwrap_or_else(|| "—".into())
+                );
+            }
+            let _ = writeln!(s, "{line}");
+        }
+        s.push('\n');
+    }
+    s.push_str("Δ to range: how far our T lies outside the experimental range (0.00 inside it).\n");
+    s
+}
+
+/// The fixed density colour scale of all snapshots (kg/m³).
+pub const DENSITY_SCALE: (f64, f64) = (990.0, 1020.0);
+
+fn colormap(v: f64) -> plotters::style::RGBColor {
+    // A perceptually ordered blue–green–yellow ramp (viridis-like control points).
+    const STOPS: [(f64, [f64; 3]); 5] = [
+        (0.0, [68.0, 1.0, 84.0]),
+        (0.25, [59.0, 82.0, 139.0]),
+        (0.5, [33.0, 145.0, 140.0]),
+        (0.75, [94.0, 201.0, 98.0]),
+        (1.0, [253.0, 231.0, 37.0]),
+    ];
+    let v = v.clamp(0.0, 1.0);
+    for w in STOPS.windows(2) {
+        let ((a, ca), (b, cb)) = (w[0], w[1]);
+        if v <= b {
+            let s = (v - a) / (b - a);
+            let c = |k: usize| (ca[k] + s * (cb[k] - ca[k])).round() as u8;
+            return plotters::style::RGBColor(c(0), c(1), c(2));
+        }
+    }
+    plotters::style::RGBColor(253, 231, 37)
+}
+
+/// Draws the particles of `state` coloured by density on the fixed scale, with the box outline,
+/// a colour bar and `title`, as a PNG at `path`.
+pub fn snapshot_png<T: Real>(
+    path: &Path,
+    state: &State<T>,
+    p: &Params,
+    title: &str,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let tmp = tmp_name(path);
+    {
+        let root = BitMapBackend::new(&tmp, (900, 820)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (main, bar) = root.split_horizontally(800);
+        let mut chart = ChartBuilder::on(&main)
+            .caption(title, ("sans-serif", 22))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(45)
+            .build_cartesian_2d(0.0..p.box_width, 0.0..p.box_height)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc("x (m)")
+            .y_desc("y (m)")
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let (lo, hi) = DENSITY_SCALE;
+        let px_per_m = 740.0 / p.box_width;
+        let radius = ((0.5 * p.dp * px_per_m).round() as i32).max(1);
+        chart
+            .draw_series(state.pos.iter().zip(&state.rho).map(|(x, r)| {
+                let c = colormap((r.f64() - lo) / (hi - lo));
+                Circle::new((x[0].f64(), x[1].f64()), radius, c.filled())
+            }))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![
+                    (0.0, 0.0),
+                    (p.box_width, 0.0),
+                    (p.box_width, p.box_height),
+                    (0.0, p.box_height),
+                    (0.0, 0.0),
+                ],
+                BLACK.stroke_width(2),
+            )))
+            .map_err(|e| e.to_string())?;
+        // Colour bar.
+        let steps = 100;
+        let (top, bottom) = (60, 760);
+        for k in 0..steps {
+            let y0 = bottom - (k + 1) * (bottom - top) / steps;
+            let y1 = bottom - k * (bottom - top) / steps;
+            bar.draw(&Rectangle::new(
+                [(15, y0), (40, y1)],
+                colormap(k as f64 / (steps - 1) as f64).filled(),
+            ))
+            .map_err(|e| e.to_string())?;
+        }
+        for k in 0..=3 {
+            let v = lo + (hi - lo) * k as f64 / 3.0;
+            let y = bottom - k * (bottom - top) / 3;
+            bar.draw(&Text::new(
+                format!("{v:.0}"),
+                (44, y - 7),
+                ("sans-serif", 14),
+            ))
+            .map_err(|e| e.to_string())?;
+        }
+        bar.draw(&Text::new("ρ (kg/m³)", (5, 35), ("sans-serif", 14)))
+            .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+}
+
+/// Writes one VTU frame (ASCII): positions, velocity, density, pressure.
+pub fn write_vtu<T: Real>(path: &Path, sim: &Simulation<T>) -> io::Result<()> {
+    let s = &sim.state;
+    let n = s.len();
+    let mut x = String::with_capacity(n * 100);
+    x.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
+    let _ = writeln!(x, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
+    x.push_str(
+        "<Points>\n<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">\n",
+    );
+    for p in &s.pos {
+        let _ = writeln!(x, "{:e} {:e} 0", p[0].f64(), p[1].f64());
+    }
+    x.push_str("</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int64\" Name=\"connectivity\" format=\"ascii\">\n");
+    for k in 0..n {
+        let _ = write!(x, "{k} ");
+    }
+    x.push_str("\n</DataArray>\n<DataArray type=\"Int64\" Name=\"offsets\" format=\"ascii\">\n");
+    for k in 0..n {
+        let _ = write!(x, "{} ", k + 1);
+    }
+    x.push_str("\n</DataArray>\n<DataArray type=\"UInt8\" Name=\"types\" format=\"ascii\">\n");
+    for _ in 0..n {
+        x.push_str("1 ");
+    }
+    x.push_str("\n</DataArray>\n</Cells>\n<PointData Scalars=\"density\" Vectors=\"velocity\">\n");
+    x.push_str("<DataArray type=\"Float64\" Name=\"velocity\" NumberOfComponents=\"3\" format=\"ascii\">\n");
+    for v in &s.vel {
+        let _ = writeln!(x, "{:e} {:e} 0", v[0].f64(), v[1].f64());
+    }
+    x.push_str("</DataArray>\n<DataArray type=\"Float64\" Name=\"density\" format=\"ascii\">\n");
+    for r in &s.rho {
+        let _ = writeln!(x, "{:e}", r.f64());
+    }
+    x.push_str("</DataArray>\n<DataArray type=\"Float64\" Name=\"pressure\" format=\"ascii\">\n");
+    for r in &s.rho {
+        let _ = writeln!(x, "{:e}", sim.fp.tait.pressure(*r).f64());
+    }
+    x.push_str("</DataArray>\n<DataArray type=\"UInt32\" Name=\"id\" format=\"ascii\">\n");
+    for i in &s.id {
+        let _ = write!(x, "{i} ");
+    }
+    x.push_str("\n</DataArray>\n</PointData>\n</Piece>\n</UnstructuredGrid>\n</VTKFile>\n");
+    write_atomic(path, x.as_bytes())
+}
+
+/// Writes the `.pvd` index of a VTU series.
+pub fn write_pvd(path: &Path, frames: &[(f64, String)]) -> io::Result<()> {
+    let mut x = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n",
+    );
+    for (t, f) in frames {
+        let _ = writeln!(
+            x,
+            "<DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{f}\"/>"
+        );
+    }
+    x.push_str("</Collection>\n</VTKFile>\n");
+    write_atomic(path, x.as_bytes())
+}
+
+/// The methods a `--method` value selects (`all` for the three).
+pub fn methods_of(arg: &str) -> Result<Vec<Method>, String> {
+    if arg == "all" {
+        Ok(Method::ALL.to_vec())
+    } else {
+        Method::parse(arg).map(|m| vec![m])
+    }
+}

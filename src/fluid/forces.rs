@@ -1,0 +1,396 @@
+//! The three force evaluations of the paper's Section 4, rayon-parallel over fluid particles.
+//!
+//! With `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij = x_ij F_ij` and `η² = 0.01 h²`:
+//!
+//! - **`sph`**: `dρ_i/dt = Σ_j m_j v_ij · ∇_i W_ij`;
+//!   `dv_i/dt = −Σ_j m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇_i W_ij
+//!   + Σ_j m_j 4ν/(ρ_i + ρ_j) F_ij r_ij²/(r_ij² + η²) v_ij + g + f_LJ` (Eq. 14 viscosity), with the
+//!   artificial viscosity `Π_ij = −α c̄_ij μ_ij / ρ̄_ij`, `μ_ij = h v_ij·x_ij/(r_ij² + η²)` for
+//!   approaching pairs (`v_ij·x_ij < 0`), else 0; `c̄`, `ρ̄` pair means of the local sound speed
+//!   and density.
+//! - **`mls-corr`**: the same with `∇_i W_ij` replaced by the order-2 corrected kernel gradient
+//!   `∇̃_i W_ij` (Eq. 18), and the viscous term by `ν (∇²v)_i` from the order-2 MLS Laplacian
+//!   (Eq. 17).
+//! - **`mls`**: `dρ_i/dt = −ρ_i (∇·v)_i`, `dv_i/dt = −(∇P)_i/ρ_i + ν_i (∇²v)_i + g + f_LJ`, all
+//!   derivatives from order-2 MLS, with `ν_i = ν + α c_s h` where `(∇·v)_i < 0`, else `ν`.
+//!
+//! The MLS stencils use weights `V_j W(r_ij, h_mls)` with `V_j = m_j/ρ_j` and the Wendland C2
+//! kernel; ghosts take part as neighbours. Only the gradient and Laplacian rows are formed
+//! ([`stencil_row_projected`]), inside the particle loop, so nothing per pair is stored.
+
+use super::eos::Tait;
+use super::params::Method;
+use super::walls::BoxWalls;
+use crate::Real;
+use crate::basis::Quadratic;
+use crate::kernel::{Kernel, WendlandC2};
+use crate::mls::{grad_lap_projection, stencil_row_projected};
+use crate::neighbors::NeighborList;
+use crate::solve::{Auto, Jacobi, Ldlt, SolveError, SolverKind, SymSolver};
+use crate::sph::MORRIS_EPS;
+use rayon::prelude::*;
+
+/// The kernel of the fluid model (the paper's).
+pub type FluidKernel = WendlandC2;
+
+/// Everything the force evaluation needs besides the particles.
+#[derive(Clone, Copy, Debug)]
+pub struct ForceParams<T> {
+    /// Force evaluation.
+    pub method: Method,
+    /// Smoothing length.
+    pub h: T,
+    /// MLS support length.
+    pub h_mls: T,
+    /// Artificial viscosity coefficient.
+    pub alpha: T,
+    /// Kinematic viscosity.
+    pub nu: T,
+    /// Gravity (m/s², pointing down).
+    pub gravity: T,
+    /// Equation of state.
+    pub tait: Tait<T>,
+    /// Walls (None: free space).
+    pub walls: Option<BoxWalls<T>>,
+    /// Lennard-Jones strength `D_LJ`.
+    pub lj_strength: T,
+    /// Lennard-Jones cut-off `r_0`.
+    pub lj_r0: T,
+    /// MLS solver.
+    pub solver: SolverKind,
+    /// MLS zero threshold.
+    pub eps: T,
+}
+
+/// Fluid particles followed by ghosts, with the per-particle quantities the pair loop reads.
+#[derive(Clone, Debug, Default)]
+pub struct Particles<T> {
+    /// Number of fluid particles (the first ones).
+    pub n_fluid: usize,
+    /// Positions.
+    pub pos: Vec<[T; 2]>,
+    /// Velocities.
+    pub vel: Vec<[T; 2]>,
+    /// Densities.
+    pub rho: Vec<T>,
+    /// Masses.
+    pub mass: Vec<T>,
+    /// Pressures.
+    pub press: Vec<T>,
+    /// `P/ρ²`.
+    pub p_rho2: Vec<T>,
+    /// Local sound speeds.
+    pub sound: Vec<T>,
+    /// Volumes `m/ρ`.
+    pub vol: Vec<T>,
+}
+
+impl<T: Real> Particles<T> {
+    /// Clears and reserves room for `n` particles.
+    pub fn clear(&mut self, n_fluid: usize) {
+        self.n_fluid = n_fluid;
+        self.pos.clear();
+        self.vel.clear();
+        self.rho.clear();
+        self.mass.clear();
+    }
+    /// Fills the derived arrays (pressure, `P/ρ²`, sound speed, volume) from `rho` and `mass`.
+    pub fn derive(&mut self, tait: &Tait<T>) {
+        let n = self.pos.len();
+        self.press.resize(n, T::zero());
+        self.p_rho2.resize(n, T::zero());
+        self.sound.resize(n, T::zero());
+        self.vol.resize(n, T::zero());
+        let (rho, mass) = (&self.rho, &self.mass);
+        self.press
+            .par_iter_mut()
+            .zip(self.p_rho2.par_iter_mut())
+            .zip(self.sound.par_iter_mut())
+            .zip(self.vol.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (((p, pr2), c), v))| {
+                let r = rho[i];
+                *p = tait.pressure(r);
+                *pr2 = *p / (r * r);
+                *c = tait.sound_speed(r);
+                *v = mass[i] / r;
+            });
+    }
+}
+
+/// Time derivatives of the fluid particles and what the time step needs.
+#[derive(Clone, Debug, Default)]
+pub struct Derivs<T> {
+    /// Accelerations `dv/dt`.
+    pub acc: Vec<[T; 2]>,
+    /// `dρ/dt`.
+    pub drho: Vec<T>,
+    /// Largest `|dv/dt|` (the CFL's `f_M`).
+    pub max_acc: T,
+    /// Largest `|μ_ij|` over approaching pairs.
+    pub max_mu: T,
+    /// Largest kinematic viscosity used (`ν`, or `ν + α c_s h` in MLS).
+    pub max_nu: T,
+    /// Largest local sound speed.
+    pub max_sound: T,
+    /// Rows solved by the pseudo-inverse after an LDLᵀ failure (`auto` solver).
+    pub fallbacks: usize,
+}
+
+/// A force evaluation that could not be completed.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum ForceError {
+    /// The MLS matrix of a fluid particle is singular for LDLᵀ.
+    #[error(
+        "the MLS matrix of particle {particle} is singular ({source}); it has {neighbors} \
+         neighbours: use --solver auto or jacobi, or a larger h"
+    )]
+    Singular {
+        /// Index of the particle (in the current order).
+        particle: usize,
+        /// Its neighbours (centre excluded).
+        neighbors: usize,
+        /// The solver's error.
+        source: SolveError,
+    },
+}
+
+#[derive(Clone, Copy, Default)]
+struct One<T> {
+    acc: [T; 2],
+    drho: T,
+    mu: T,
+    nu: T,
+    fallback: bool,
+}
+
+/// Evaluates the time derivatives of the fluid particles of `parts` (neighbour list over all
+/// of `parts`, centre included, radius ≥ 2h).
+pub fn evaluate<T: Real>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T>,
+    nl: &NeighborList,
+    out: &mut Derivs<T>,
+) -> Result<(), ForceError> {
+    match fp.solver {
+        SolverKind::Ldlt => evaluate_with::<T, Ldlt>(fp, parts, nl, out),
+        SolverKind::Jacobi => evaluate_with::<T, Jacobi>(fp, parts, nl, out),
+        SolverKind::Auto => evaluate_with::<T, Auto>(fp, parts, nl, out),
+    }
+}
+
+fn evaluate_with<T: Real, S: SymSolver>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T>,
+    nl: &NeighborList,
+    out: &mut Derivs<T>,
+) -> Result<(), ForceError> {
+    let n = parts.n_fluid;
+    let results: Vec<Result<One<T>, ForceError>> = (0..n)
+        .into_par_iter()
+        .map_init(
+            || (vec![[T::zero(); 5]; 128], vec![[T::zero(); 3]; 128]),
+            |(scratch, rows), i| {
+                let mut one = match fp.method {
+                    Method::Sph => sph_particle(fp, parts, nl, i),
+                    Method::MlsCorr | Method::Mls => {
+                        mls_particle::<T, S>(fp, parts, nl, i, scratch, rows)?
+                    }
+                };
+                one.acc[1] -= fp.gravity;
+                if let Some(w) = &fp.walls {
+                    let f = w.lennard_jones(&parts.pos[i], fp.lj_strength, fp.lj_r0);
+                    one.acc[0] += f[0];
+                    one.acc[1] += f[1];
+                }
+                Ok(one)
+            },
+        )
+        .collect();
+    out.acc.resize(n, [T::zero(); 2]);
+    out.drho.resize(n, T::zero());
+    out.max_acc = T::zero();
+    out.max_mu = T::zero();
+    out.max_nu = fp.nu;
+    out.fallbacks = 0;
+    for (i, r) in results.into_iter().enumerate() {
+        let one = r?;
+        out.acc[i] = one.acc;
+        out.drho[i] = one.drho;
+        let a = (one.acc[0] * one.acc[0] + one.acc[1] * one.acc[1]).sqrt();
+        out.max_acc = out.max_acc.max(a);
+        out.max_mu = out.max_mu.max(one.mu);
+        out.max_nu = out.max_nu.max(one.nu);
+        out.fallbacks += one.fallback as usize;
+    }
+    out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
+    Ok(())
+}
+
+/// The artificial viscosity `Π_ij` and `|μ_ij|` of a pair (zero unless approaching).
+#[inline(always)]
+fn artificial<T: Real>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T>,
+    i: usize,
+    j: usize,
+    vdx: T,
+    r2: T,
+    eta2: T,
+) -> (T, T) {
+    if vdx < T::zero() {
+        let mu = fp.h * vdx / (r2 + eta2);
+        let c = (parts.sound[i] + parts.sound[j]) * T::c(0.5);
+        let rho = (parts.rho[i] + parts.rho[j]) * T::c(0.5);
+        (-fp.alpha * c * mu / rho, -mu)
+    } else {
+        (T::zero(), T::zero())
+    }
+}
+
+#[inline]
+fn sph_particle<T: Real>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T>,
+    nl: &NeighborList,
+    i: usize,
+) -> One<T> {
+    let h = fp.h;
+    let eta2 = T::c(MORRIS_EPS) * h * h;
+    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
+    let fnorm = T::c(FluidKernel::sigma(2)) / (h * h * h * h);
+    let inv_h = T::one() / h;
+    let (xi, vi, rhoi, pri) = (parts.pos[i], parts.vel[i], parts.rho[i], parts.p_rho2[i]);
+    let four_nu = T::c(4.0) * fp.nu;
+    let mut one = One {
+        nu: fp.nu,
+        ..Default::default()
+    };
+    for &j in nl.neighbors(i) {
+        let j = j as usize;
+        let xj = parts.pos[j];
+        let x = [xi[0] - xj[0], xi[1] - xj[1]];
+        let r2 = x[0] * x[0] + x[1] * x[1];
+        if !(r2 < r2max) || j == i {
+            continue;
+        }
+        let f = fnorm * FluidKernel::f((r2.sqrt()) * inv_h);
+        let vj = parts.vel[j];
+        let v = [vi[0] - vj[0], vi[1] - vj[1]];
+        let vdx = v[0] * x[0] + v[1] * x[1];
+        let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, r2, eta2);
+        one.mu = one.mu.max(mu);
+        let mj = parts.mass[j];
+        let pc = -mj * (pri + parts.p_rho2[j] + pi_ij) * f;
+        let vc = mj * four_nu / (rhoi + parts.rho[j]) * f * r2 / (r2 + eta2);
+        one.acc[0] += pc * x[0] + vc * v[0];
+        one.acc[1] += pc * x[1] + vc * v[1];
+        one.drho += mj * f * vdx;
+    }
+    one
+}
+
+#[inline]
+fn mls_particle<T: Real, S: SymSolver>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T>,
+    nl: &NeighborList,
+    i: usize,
+    scratch: &mut Vec<[T; 5]>,
+    rows: &mut Vec<[T; 3]>,
+) -> Result<One<T>, ForceError> {
+    let nb = nl.neighbors(i);
+    if scratch.len() < nb.len() {
+        scratch.resize(nb.len(), [T::zero(); 5]);
+        rows.resize(nb.len(), [T::zero(); 3]);
+    }
+    let proj = grad_lap_projection::<T, 2, 5, 3, Quadratic>();
+    let info = stencil_row_projected::<T, 2, 5, 3, Quadratic, FluidKernel, S>(
+        i,
+        nb,
+        &parts.pos,
+        &parts.vol,
+        fp.h_mls,
+        fp.eps,
+        &proj,
+        scratch,
+        &mut rows[..nb.len()],
+    )
+    .map_err(|source| ForceError::Singular {
+        particle: i,
+        neighbors: nb.len() - 1,
+        source,
+    })?;
+    let h = fp.h;
+    let eta2 = T::c(MORRIS_EPS) * h * h;
+    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
+    let (xi, vi, pi, pri, rhoi) = (
+        parts.pos[i],
+        parts.vel[i],
+        parts.press[i],
+        parts.p_rho2[i],
+        parts.rho[i],
+    );
+    let mut one: One<T> = One {
+        fallback: info.fell_back,
+        ..Default::default()
+    };
+    let mut lap = [T::zero(); 2];
+    let mut grad_p = [T::zero(); 2];
+    let mut div = T::zero();
+    for (&j, a) in nb.iter().zip(rows.iter()) {
+        let j = j as usize;
+        if j == i {
+            continue;
+        }
+        let xj = parts.pos[j];
+        let x = [xi[0] - xj[0], xi[1] - xj[1]];
+        let r2 = x[0] * x[0] + x[1] * x[1];
+        let vj = parts.vel[j];
+        let v = [vi[0] - vj[0], vi[1] - vj[1]];
+        let (pi_ij, mu) = if r2 < r2max {
+            artificial(fp, parts, i, j, v[0] * x[0] + v[1] * x[1], r2, eta2)
+        } else {
+            (T::zero(), T::zero())
+        };
+        one.mu = one.mu.max(mu);
+        // u_ji = u_j − u_i = −v_ij.
+        lap[0] -= a[2] * v[0];
+        lap[1] -= a[2] * v[1];
+        match fp.method {
+            Method::MlsCorr => {
+                // m_j ∇̃_i W_ij = m_j α_ij / V_j = ρ_j α_ij.
+                let rj = parts.rho[j];
+                let pc = -rj * (pri + parts.p_rho2[j] + pi_ij);
+                one.acc[0] += pc * a[0];
+                one.acc[1] += pc * a[1];
+                one.drho += rj * (v[0] * a[0] + v[1] * a[1]);
+            }
+            _ => {
+                let dp = parts.press[j] - pi;
+                grad_p[0] += a[0] * dp;
+                grad_p[1] += a[1] * dp;
+                div -= a[0] * v[0] + a[1] * v[1];
+            }
+        }
+    }
+    match fp.method {
+        Method::MlsCorr => {
+            one.nu = fp.nu;
+            one.acc[0] += fp.nu * lap[0];
+            one.acc[1] += fp.nu * lap[1];
+        }
+        _ => {
+            let nu = if div < T::zero() {
+                fp.nu + fp.alpha * fp.tait.c0 * h
+            } else {
+                fp.nu
+            };
+            one.nu = nu;
+            one.acc[0] += -grad_p[0] / rhoi + nu * lap[0];
+            one.acc[1] += -grad_p[1] / rhoi + nu * lap[1];
+            one.drho = -rhoi * div;
+        }
+    }
+    Ok(one)
+}

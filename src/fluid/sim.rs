@@ -1,0 +1,371 @@
+//! The time loop: ghosts, neighbour list, two force evaluations and the predictor/corrector.
+//!
+//! **Integrator** (the paper's explicit predictor/corrector, as restated in `EQUATIONS.md`):
+//! from `X^n, V^n, ρ^n` compute `F^n` and `Δt*`; predict `X̃ = X^n + Δt* V^n`,
+//! `Ṽ = V^n + Δt* F^n`, `ρ̃ = ρ^n + Δt* Dρ^n`; evaluate `F̃` and `Δt**`; take
+//! `Δt = min(Δt*, Δt**)`, `F^{n+1} = (F^n + F̃)/2`, `V^{n+1} = V^n + Δt F^{n+1}`,
+//! `X^{n+1} = X^n + Δt (V^n + V^{n+1})/2`, `ρ^{n+1} = ρ^n + Δt (Dρ^n + Dρ̃)/2`.
+//!
+//! **Time step** (CFL, `k = cfl`): `Δt = k min(√(h/f_M), h/(c_max + max|μ_ij|))`, and
+//! `Δt ≤ 0.125 h²/ν_max`; the last step is shortened to land on `t_end`.
+//!
+//! **Neighbour list**: built once per step over fluid and ghosts with radius `2h + skin`, and
+//! reused by the corrector (rebuilt if the predictor moved any particle more than `skin/2`).
+//! Every `sort_every` steps the particles are re-sorted by cell for memory locality.
+
+use super::eos::Tait;
+use super::forces::{Derivs, ForceError, ForceParams, Particles, evaluate};
+use super::params::Params;
+use super::state::State;
+use super::walls::{BoxWalls, Ghost};
+use crate::Real;
+use crate::neighbors::{CellGrid, NeighborError, NeighborList, cell_list};
+use crate::solve::Epsilon;
+use std::time::Instant;
+
+/// Why a run stopped early.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum FluidError {
+    /// A value out of range in the configuration.
+    #[error(transparent)]
+    Config(#[from] super::params::ConfigError),
+    /// The simulation blew up.
+    #[error("the simulation blew up at step {step}, t = {time:.5} s: particle {particle} {cause}")]
+    BlowUp {
+        /// Step number (the step that failed).
+        step: usize,
+        /// Simulated time at the start of that step (s).
+        time: f64,
+        /// Original id of the offending particle.
+        particle: u32,
+        /// What happened to it.
+        cause: String,
+    },
+    /// A force evaluation failed (a singular MLS matrix with LDLᵀ).
+    #[error("step {step}, t = {time:.5} s: {source}")]
+    Force {
+        /// Step number.
+        step: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// The failure.
+        source: ForceError,
+    },
+    /// The neighbour search failed (non-finite positions).
+    #[error("step {step}, t = {time:.5} s: neighbour search failed: {source}")]
+    Neighbors {
+        /// Step number.
+        step: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// The failure.
+        source: NeighborError,
+    },
+}
+
+/// Wall-clock time spent per phase (s), the paper's Figure 4 split.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Timings {
+    /// Ghosts, sorting and the neighbour list.
+    pub neighbors: f64,
+    /// Force evaluations (two per step).
+    pub forces: f64,
+    /// Predictor, corrector and checks.
+    pub integrate: f64,
+}
+
+/// A running simulation.
+pub struct Simulation<T: Real> {
+    /// The parameters it was built from.
+    pub params: Params,
+    /// Force parameters in the working precision.
+    pub fp: ForceParams<T>,
+    /// The fluid particles.
+    pub state: State<T>,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps taken.
+    pub step: usize,
+    /// The last step's Δt (s).
+    pub last_dt: f64,
+    /// Cumulative timings.
+    pub timings: Timings,
+    /// The current neighbour list (over fluid followed by ghosts).
+    pub nl: NeighborList,
+    /// Fluid + ghosts at the start of the last step.
+    pub parts: Particles<T>,
+    /// MLS fallbacks to the pseudo-inverse, summed over all evaluations.
+    pub fallbacks: usize,
+    ghosts: Vec<Ghost>,
+    d1: Derivs<T>,
+    d2: Derivs<T>,
+    pred: State<T>,
+    tmp: Particles<T>,
+}
+
+impl<T: Real> Simulation<T> {
+    /// A simulation of the given initial state (validates the parameters).
+    pub fn new(params: Params, state: State<T>) -> Result<Self, FluidError> {
+        params.validate()?;
+        let tait = Tait {
+            rho0: T::c(params.rho0),
+            c0: T::c(params.sound_speed()),
+            gamma: T::c(params.gamma),
+        };
+        let eps = params
+            .epsilon
+            .map(Epsilon::Value)
+            .unwrap_or(Epsilon::Paper)
+            .value::<T>(5);
+        let fp = ForceParams {
+            method: params.method,
+            h: T::c(params.h),
+            h_mls: T::c(params.h_mls()),
+            alpha: T::c(params.alpha),
+            nu: T::c(params.nu),
+            gravity: T::c(params.gravity),
+            tait,
+            walls: params.walls.then(|| BoxWalls {
+                width: T::c(params.box_width),
+                height: T::c(params.box_height),
+            }),
+            lj_strength: T::c(params.lj_strength * params.gravity * params.column_height),
+            lj_r0: T::c(params.lj_r0 * params.dp),
+            solver: params.solver,
+            eps,
+        };
+        Ok(Simulation {
+            params,
+            fp,
+            state,
+            time: 0.0,
+            step: 0,
+            last_dt: 0.0,
+            timings: Timings::default(),
+            nl: NeighborList::default(),
+            parts: Particles::default(),
+            fallbacks: 0,
+            ghosts: vec![],
+            d1: Derivs::default(),
+            d2: Derivs::default(),
+            pred: State::default(),
+            tmp: Particles::default(),
+        })
+    }
+
+    fn search_radius(&self) -> T {
+        T::c(2.0 * self.params.h * (1.0 + self.params.skin))
+    }
+
+    /// Fills `out` with the fluid particles of `s` followed by the ghosts of `ghosts`.
+    fn assemble(
+        fp: &ForceParams<T>,
+        s: &State<T>,
+        ghosts: &[Ghost],
+        slip: super::params::WallSlip,
+        out: &mut Particles<T>,
+    ) {
+        out.clear(s.len());
+        out.pos.extend_from_slice(&s.pos);
+        out.vel.extend_from_slice(&s.vel);
+        out.rho.extend_from_slice(&s.rho);
+        out.mass.extend_from_slice(&s.mass);
+        if let Some(w) = &fp.walls {
+            for g in ghosts {
+                let k = g.source as usize;
+                out.pos.push(w.ghost_position(g, &s.pos[k]));
+                out.vel.push(BoxWalls::ghost_velocity(g, &s.vel[k], slip));
+                out.rho.push(s.rho[k]);
+                out.mass.push(s.mass[k]);
+            }
+        }
+        out.derive(&fp.tait);
+    }
+
+    fn dt_of(&self, d: &Derivs<T>) -> f64 {
+        let h = self.params.h;
+        let fm = d.max_acc.f64();
+        let a = if fm > 0.0 {
+            (h / fm).sqrt()
+        } else {
+            f64::INFINITY
+        };
+        let b = h / (d.max_sound.f64() + d.max_mu.f64());
+        let nu = d.max_nu.f64();
+        let c = if nu > 0.0 {
+            0.125 * h * h / nu
+        } else {
+            f64::INFINITY
+        };
+        (self.params.cfl * a.min(b)).min(c)
+    }
+
+    /// Builds ghosts and the neighbour list for the current state (sorting first when due).
+    pub fn prepare(&mut self) -> Result<(), FluidError> {
+        let t0 = Instant::now();
+        let (step, time) = (self.step, self.time);
+        let nerr = |source| FluidError::Neighbors { step, time, source };
+        if self.params.sort_every > 0 && self.step % self.params.sort_every == 0 {
+            let grid = CellGrid::new(&self.state.pos, T::c(2.0 * self.params.h)).map_err(nerr)?;
+            self.state.permute(&grid.order);
+        }
+        if let Some(w) = &self.fp.walls {
+            w.ghosts(&self.state.pos, self.search_radius(), &mut self.ghosts);
+        } else {
+            self.ghosts.clear();
+        }
+        Self::assemble(
+            &self.fp,
+            &self.state,
+            &self.ghosts,
+            self.params.wall_slip,
+            &mut self.parts,
+        );
+        self.nl = cell_list(&self.parts.pos, self.search_radius()).map_err(nerr)?;
+        self.timings.neighbors += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The time derivatives at the current state (for tests and diagnostics); call
+    /// [`prepare`](Self::prepare) first.
+    pub fn derivatives(&self) -> Result<Derivs<T>, ForceError> {
+        let mut d = Derivs::default();
+        evaluate(&self.fp, &self.parts, &self.nl, &mut d)?;
+        Ok(d)
+    }
+
+    /// Advances one step; returns Δt.
+    pub fn step(&mut self) -> Result<f64, FluidError> {
+        let (step, time) = (self.step, self.time);
+        self.prepare()?;
+        let ferr = |source| FluidError::Force { step, time, source };
+
+        let t0 = Instant::now();
+        evaluate(&self.fp, &self.parts, &self.nl, &mut self.d1).map_err(ferr)?;
+        self.timings.forces += t0.elapsed().as_secs_f64();
+
+        let t1 = Instant::now();
+        let remaining = self.params.t_end - self.time;
+        let mut dt1 = self.dt_of(&self.d1);
+        if remaining > 0.0 {
+            dt1 = dt1.min(remaining);
+        }
+        let dt1t = T::c(dt1);
+        let s = &self.state;
+        self.pred.pos.clear();
+        self.pred.vel.clear();
+        self.pred.rho.clear();
+        let mut max_move = T::zero();
+        for i in 0..s.len() {
+            let (x, v, a) = (s.pos[i], s.vel[i], self.d1.acc[i]);
+            self.pred.pos.push([x[0] + dt1t * v[0], x[1] + dt1t * v[1]]);
+            self.pred.vel.push([v[0] + dt1t * a[0], v[1] + dt1t * a[1]]);
+            self.pred.rho.push(s.rho[i] + dt1t * self.d1.drho[i]);
+            max_move = max_move.max(dt1t * (v[0] * v[0] + v[1] * v[1]).sqrt());
+        }
+        self.pred.mass.clone_from(&s.mass);
+        self.timings.integrate += t1.elapsed().as_secs_f64();
+
+        let t2 = Instant::now();
+        Self::assemble(
+            &self.fp,
+            &self.pred,
+            &self.ghosts,
+            self.params.wall_slip,
+            &mut self.tmp,
+        );
+        if max_move.f64() > 0.5 * self.params.skin * 2.0 * self.params.h {
+            // The predictor moved a particle beyond half the skin: the list no longer covers 2h.
+            let nerr = |source| FluidError::Neighbors { step, time, source };
+            self.nl = cell_list(&self.tmp.pos, self.search_radius()).map_err(nerr)?;
+        }
+        self.timings.neighbors += t2.elapsed().as_secs_f64();
+
+        let t3 = Instant::now();
+        evaluate(&self.fp, &self.tmp, &self.nl, &mut self.d2).map_err(ferr)?;
+        self.timings.forces += t3.elapsed().as_secs_f64();
+
+        let t4 = Instant::now();
+        let mut dt = dt1.min(self.dt_of(&self.d2));
+        if remaining > 0.0 {
+            dt = dt.min(remaining);
+        }
+        let dtt = T::c(dt);
+        let half = T::c(0.5);
+        let s = &mut self.state;
+        for i in 0..s.len() {
+            let a1 = self.d1.acc[i];
+            let a2 = self.d2.acc[i];
+            let v0 = s.vel[i];
+            let v1 = [
+                v0[0] + dtt * half * (a1[0] + a2[0]),
+                v0[1] + dtt * half * (a1[1] + a2[1]),
+            ];
+            s.pos[i][0] += dtt * half * (v0[0] + v1[0]);
+            s.pos[i][1] += dtt * half * (v0[1] + v1[1]);
+            s.vel[i] = v1;
+            s.rho[i] += dtt * half * (self.d1.drho[i] + self.d2.drho[i]);
+        }
+        self.fallbacks += self.d1.fallbacks + self.d2.fallbacks;
+        self.check(step, time, dt)?;
+        self.time += dt;
+        self.step += 1;
+        self.last_dt = dt;
+        self.timings.integrate += t4.elapsed().as_secs_f64();
+        Ok(dt)
+    }
+
+    /// Stops the run on a non-finite value, a particle outside the box or a collapsed Δt.
+    fn check(&self, step: usize, time: f64, dt: f64) -> Result<(), FluidError> {
+        let s = &self.state;
+        let blow = |k: usize, cause: String| FluidError::BlowUp {
+            step,
+            time,
+            particle: s.id[k],
+            cause,
+        };
+        if !(dt.is_finite() && dt > 1e-12) {
+            let k = (0..s.len())
+                .max_by(|&a, &b| {
+                    let na = self.d1.acc[a][0].f64().hypot(self.d1.acc[a][1].f64());
+                    let nb = self.d1.acc[b][0].f64().hypot(self.d1.acc[b][1].f64());
+                    na.partial_cmp(&nb).unwrap_or(std::cmp::Ordering::Equal)
+                })
+                .unwrap_or(0);
+            return Err(blow(
+                k,
+                format!("has the largest acceleration and the time step collapsed to {dt:e} s"),
+            ));
+        }
+        for k in 0..s.len() {
+            let (x, v, r) = (s.pos[k], s.vel[k], s.rho[k]);
+            if !(x[0].is_finite() && x[1].is_finite()) {
+                return Err(blow(
+                    k,
+                    format!("has a non-finite position {:?}", x.map(|c| c.f64())),
+                ));
+            }
+            if !(v[0].is_finite() && v[1].is_finite()) {
+                return Err(blow(
+                    k,
+                    format!("has a non-finite velocity {:?}", v.map(|c| c.f64())),
+                ));
+            }
+            if !(r.is_finite() && r > T::zero()) {
+                return Err(blow(
+                    k,
+                    format!("has density {} (not finite and positive)", r.f64()),
+                ));
+            }
+            if let Some(w) = &self.fp.walls {
+                if !w.contains(&x) {
+                    return Err(blow(
+                        k,
+                        format!("left the box at ({:.4}, {:.4}) m", x[0].f64(), x[1].f64()),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
