@@ -142,12 +142,17 @@ pub struct Derivs<T> {
 pub enum ForceError {
     /// The MLS matrix of a fluid particle is singular for LDLᵀ.
     #[error(
-        "the MLS matrix of particle {particle} is singular ({source}); it has {neighbors} \
-         neighbours: use --solver auto or jacobi, or a larger h"
+        "the MLS matrix of particle {particle} at ({x:.4}, {y:.4}) m is singular ({source}); it \
+         has {neighbors} neighbours within the search radius: use --solver auto or jacobi, or a \
+         larger h"
     )]
     Singular {
-        /// Index of the particle (in the current order).
+        /// Index of the particle (in the current order; the simulation maps it to the id).
         particle: usize,
+        /// Its x position (m).
+        x: f64,
+        /// Its y position (m).
+        y: f64,
         /// Its neighbours (centre excluded).
         neighbors: usize,
         /// The solver's error.
@@ -318,6 +323,8 @@ fn mls_particle<T: Real, S: SymSolver>(
     )
     .map_err(|source| ForceError::Singular {
         particle: i,
+        x: parts.pos[i][0].f64(),
+        y: parts.pos[i][1].f64(),
         neighbors: nb.len() - 1,
         source,
     })?;

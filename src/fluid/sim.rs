@@ -238,7 +238,25 @@ impl<T: Real> Simulation<T> {
     pub fn step(&mut self) -> Result<f64, FluidError> {
         let (step, time) = (self.step, self.time);
         self.prepare()?;
-        let ferr = |source| FluidError::Force { step, time, source };
+        let ids = self.state.id.clone();
+        let ferr = |source: ForceError| {
+            let source = match source {
+                ForceError::Singular {
+                    particle,
+                    x,
+                    y,
+                    neighbors,
+                    source,
+                } => ForceError::Singular {
+                    particle: ids[particle] as usize,
+                    x,
+                    y,
+                    neighbors,
+                    source,
+                },
+            };
+            FluidError::Force { step, time, source }
+        };
 
         let t0 = Instant::now();
         evaluate(&self.fp, &self.parts, &self.nl, &mut self.d1).map_err(ferr)?;

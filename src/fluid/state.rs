@@ -29,9 +29,14 @@ impl<T: Real> State<T> {
     pub fn is_empty(&self) -> bool {
         self.pos.is_empty()
     }
-    /// Total mass.
+    /// Total mass, summed in the order of the original ids (so re-sorting the particles does
+    /// not change the rounding).
     pub fn total_mass(&self) -> f64 {
-        self.mass.iter().map(|m| m.f64()).sum()
+        let mut by_id = vec![0.0f64; self.len()];
+        for (m, &i) in self.mass.iter().zip(&self.id) {
+            by_id[i as usize] = m.f64();
+        }
+        by_id.iter().sum()
     }
     /// Total kinetic energy `Σ m |v|² / 2` (J per metre of depth).
     pub fn kinetic_energy(&self) -> f64 {

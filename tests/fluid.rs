@@ -1,0 +1,348 @@
+//! The weakly compressible model: hydrostatics, conservation, the coarse dam break, determinism
+//! and failure handling.
+
+use mlsph::fluid::dam_break::{RunOptions, run};
+use mlsph::fluid::eos::Tait;
+use mlsph::fluid::state::water_column;
+use mlsph::fluid::{FluidError, Method, Params, Simulation, State};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A 1 m wide, 0.5 m deep tank at rest, coarse (Δp = 0.025 m, 800 particles).
+fn tank(method: Method) -> Params {
+    Params {
+        method,
+        dp: 0.025,
+        h: 0.04,
+        box_width: 1.0,
+        box_height: 1.0,
+        column_width: 1.0,
+        column_height: 0.5,
+        t_end: 0.5,
+        snapshot_times: vec![],
+        ..Params::default()
+    }
+}
+
+fn hydrostatic(method: Method, solver_eps: Option<f64>) {
+    let mut p = tank(method);
+    if let Some(e) = solver_eps {
+        p.solver = mlsph::solve::SolverKind::Jacobi;
+        p.epsilon = Some(e);
+    }
+    let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+    while sim.time < p.t_end - 1e-12 {
+        sim.step().unwrap();
+    }
+    let g = p.gravity;
+    let depth = p.column_height;
+    let vmax = sim
+        .state
+        .vel
+        .iter()
+        .map(|v| v[0].hypot(v[1]))
+        .fold(0.0, f64::max);
+    let tait = Tait {
+        rho0: p.rho0,
+        c0: p.sound_speed(),
+        gamma: p.gamma,
+    };
+    // Bottom pressure: the bottom layer's mean pressure, extrapolated to y = 0 with the
+    // hydrostatic gradient over the layer's mean height (≈ Δp/2).
+    let (mut ps, mut ys, mut n) = (0.0, 0.0, 0.0);
+    for (x, r) in sim.state.pos.iter().zip(&sim.state.rho) {
+        if x[1] < p.dp {
+            ps += tait.pressure(*r);
+            ys += x[1];
+            n += 1.0;
+        }
+    }
+    let p_bottom = ps / n + p.rho0 * g * ys / n;
+    let p_exact = p.rho0 * g * depth;
+    let vref = (g * depth).sqrt();
+    eprintln!(
+        "{}: after {} steps, max speed {vmax:.4} m/s ({:.2}% of √(gH)), bottom pressure {p_bottom:.0} Pa vs ρ₀gH = {p_exact:.0} Pa ({:+.2}%)",
+        method.name(),
+        sim.step,
+        100.0 * vmax / vref,
+        100.0 * (p_bottom / p_exact - 1.0)
+    );
+    assert!(
+        vmax < 0.02 * vref,
+        "{}: max speed {vmax} ≥ 2% of √(gH) = {}",
+        method.name(),
+        0.02 * vref
+    );
+    assert!(
+        (p_bottom / p_exact - 1.0).abs() < 0.05,
+        "{}: bottom pressure {p_bottom} vs {p_exact}",
+        method.name()
+    );
+}
+
+#[test]
+fn hydrostatic_tank_stays_at_rest_sph() {
+    hydrostatic(Method::Sph, None);
+}
+
+#[test]
+fn hydrostatic_tank_stays_at_rest_mls_corr() {
+    hydrostatic(Method::MlsCorr, Some(1e-2));
+}
+
+/// A jittered blob with random velocities in free space (no walls, no gravity).
+fn blob(seed: u64) -> (Params, State<f64>) {
+    let p = Params {
+        walls: false,
+        gravity: 0.0,
+        sound_speed: Some(20.0),
+        nu: 1e-3,
+        column_width: 0.5,
+        column_height: 0.5,
+        dp: 0.025,
+        h: 0.04,
+        snapshot_times: vec![],
+        ..Params::default()
+    };
+    let mut s = water_column::<f64>(&p);
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    for k in 0..s.len() {
+        s.pos[k][0] += rng.random_range(-0.2..0.2) * p.dp + 1.0;
+        s.pos[k][1] += rng.random_range(-0.2..0.2) * p.dp + 1.0;
+        s.vel[k] = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
+        s.rho[k] = p.rho0 * (1.0 + rng.random_range(-0.01..0.01));
+    }
+    (p, s)
+}
+
+/// Σ m_i dv_i/dt = 0 for the symmetric SPH forces (pressure, artificial and Morris viscosity),
+/// and the mass never changes.
+#[test]
+fn sph_conserves_momentum_and_mass() {
+    let (p, s) = blob(3);
+    let mass0: Vec<f64> = s.mass.clone();
+    let mut sim = Simulation::new(p, s).unwrap();
+    sim.prepare().unwrap();
+    let d = sim.derivatives().unwrap();
+    let (mut fx, mut fy, mut scale) = (0.0f64, 0.0f64, 0.0f64);
+    for (m, a) in sim.state.mass.iter().zip(&d.acc) {
+        fx += m * a[0];
+        fy += m * a[1];
+        scale += m * a[0].hypot(a[1]);
+    }
+    // Pairwise-antisymmetric terms cancel up to rounding: |Σ m a| ≤ 1e-12 Σ |m a|.
+    assert!(
+        fx.abs() < 1e-12 * scale && fy.abs() < 1e-12 * scale,
+        "Σ m a = ({fx:e}, {fy:e}), scale {scale:e}"
+    );
+    for _ in 0..20 {
+        sim.step().unwrap();
+    }
+    // Masses are never modified (only reordered): the total is exact.
+    let mut now = sim.state.mass.clone();
+    let mut before = mass0;
+    now.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    before.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    assert_eq!(now, before);
+    // Linear momentum after 20 steps stays at its rounding level.
+    let px: f64 = sim
+        .state
+        .mass
+        .iter()
+        .zip(&sim.state.vel)
+        .map(|(m, v)| m * v[0])
+        .sum();
+    let py: f64 = sim
+        .state
+        .mass
+        .iter()
+        .zip(&sim.state.vel)
+        .map(|(m, v)| m * v[1])
+        .sum();
+    let (p0x, p0y) = {
+        let (_, s) = blob(3);
+        (
+            s.mass
+                .iter()
+                .zip(&s.vel)
+                .map(|(m, v)| m * v[0])
+                .sum::<f64>(),
+            s.mass
+                .iter()
+                .zip(&s.vel)
+                .map(|(m, v)| m * v[1])
+                .sum::<f64>(),
+        )
+    };
+    let pscale: f64 = sim
+        .state
+        .mass
+        .iter()
+        .zip(&sim.state.vel)
+        .map(|(m, v)| m * v[0].hypot(v[1]))
+        .sum();
+    assert!((px - p0x).abs() < 1e-10 * pscale && (py - p0y).abs() < 1e-10 * pscale);
+}
+
+/// Table 1's Z/a = 1.89 with SPH at Δp = 0.025: the experiment says T ∈ [1.56, 1.67], the paper's
+/// SPH 1.46; we accept [1.40, 1.80].
+#[test]
+fn coarse_dam_break_front() {
+    let p = Params {
+        dp: 0.025,
+        h: 0.04,
+        t_end: 0.45,
+        snapshot_times: vec![],
+        ..Params::default()
+    };
+    let dir = tempdir("front");
+    let opts = RunOptions {
+        out_dir: dir.clone(),
+        vtk: false,
+        snapshots: false,
+        progress: false,
+    };
+    let r = run::<f64>(&p, &opts).unwrap();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let t = r
+        .summary
+        .front
+        .iter()
+        .find(|c| (c.value - 1.89).abs() < 1e-9)
+        .unwrap()
+        .t_nd;
+    eprintln!("coarse SPH: Z/a = 1.89 at T = {t:?}");
+    let t = t.expect("the front reaches Z/a = 1.89");
+    assert!((1.40..=1.80).contains(&t), "T = {t}");
+    assert!(r.summary.mass_drift == 0.0);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
+fn tempdir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("mlsph-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn without_timings(v: &mut serde_json::Value) {
+    let o = v.as_object_mut().unwrap();
+    for k in ["wall_s", "particle_steps_per_s", "step_s", "timings_s"] {
+        o.remove(k);
+    }
+}
+
+#[test]
+fn identical_runs_give_identical_summaries() {
+    let p = Params {
+        method: Method::MlsCorr,
+        dp: 0.05,
+        h: 0.08,
+        t_end: 0.05,
+        epsilon: Some(1e-2),
+        solver: mlsph::solve::SolverKind::Jacobi,
+        snapshot_times: vec![],
+        ..Params::default()
+    };
+    let mut out = vec![];
+    for k in 0..2 {
+        let dir = tempdir(&format!("det{k}"));
+        let opts = RunOptions {
+            out_dir: dir.clone(),
+            vtk: false,
+            snapshots: false,
+            progress: false,
+        };
+        run::<f64>(&p, &opts).unwrap();
+        let text = std::fs::read_to_string(dir.join("mls-corr/summary.json")).unwrap();
+        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+        without_timings(&mut v);
+        out.push((
+            v,
+            std::fs::read_to_string(dir.join("mls-corr/series.csv")).unwrap(),
+        ));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+    assert_eq!(out[0].0, out[1].0);
+    assert_eq!(out[0].1, out[1].1);
+    assert!(out[0].0["steps"].as_u64().unwrap() > 10);
+}
+
+#[test]
+fn negative_dp_is_rejected_naming_the_key() {
+    let p = Params {
+        dp: -0.01,
+        ..Params::default()
+    };
+    let err = p.validate().unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("`dp`") && msg.contains("> 0"), "{msg}");
+    let dir = tempdir("neg");
+    let opts = RunOptions {
+        out_dir: dir.clone(),
+        vtk: false,
+        snapshots: false,
+        progress: false,
+    };
+    assert!(matches!(run::<f64>(&p, &opts), Err(FluidError::Config(_))));
+    assert!(!dir.exists(), "nothing is written for a bad config");
+    let err = Params::from_toml("dp = 0.01\nbogus_key = 3\n").unwrap_err();
+    assert!(err.to_string().contains("bogus_key"), "{err}");
+}
+
+/// Without pressure support (a tiny sound speed) and without Lennard-Jones walls the column
+/// falls through the floor: the run stops naming step, time, particle and cause, and the files
+/// written so far are complete.
+#[test]
+fn a_blow_up_is_reported_and_outputs_stay_valid() {
+    let p = Params {
+        dp: 0.05,
+        h: 0.08,
+        t_end: 2.0,
+        sound_speed: Some(0.01),
+        lj_strength: 0.0,
+        snapshot_times: vec![],
+        ..Params::default()
+    };
+    let dir = tempdir("blow");
+    let opts = RunOptions {
+        out_dir: dir.clone(),
+        vtk: true,
+        snapshots: false,
+        progress: false,
+    };
+    let r = run::<f64>(&p, &opts).unwrap();
+    let err = r.error.expect("the run must fail");
+    let msg = err.to_string();
+    assert!(matches!(err, FluidError::BlowUp { .. }), "{msg}");
+    assert!(
+        msg.contains("step")
+            && msg.contains("t = ")
+            && msg.contains("particle")
+            && msg.contains("left the box"),
+        "{msg}"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("sph/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(summary["status"], "failed");
+    assert!(summary["error"].as_str().unwrap().contains("left the box"));
+    let series = std::fs::read_to_string(dir.join("sph/series.csv")).unwrap();
+    assert!(series.starts_with("t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio\n"));
+    assert!(series.lines().count() > 2);
+    for line in series.lines().skip(1) {
+        assert_eq!(line.split(',').count(), 7);
+        assert!(
+            line.split(',')
+                .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)),
+            "{line}"
+        );
+    }
+    let pvd = std::fs::read_to_string(dir.join("sph/dam_break.pvd")).unwrap();
+    assert!(pvd.contains("frame_00000.vtu") && pvd.trim_end().ends_with("</VTKFile>"));
+    // No temporary files are left behind.
+    for e in std::fs::read_dir(dir.join("sph")).unwrap() {
+        let name = e.unwrap().file_name().to_string_lossy().to_string();
+        assert!(!name.contains(".tmp"), "{name}");
+    }
+    let _ = std::fs::remove_dir_all(dir);
+}
