@@ -1,1 +1,851 @@
-//! Neighbour lists (placeholder).
+//! Fixed-radius neighbour lists.
+//!
+//! A particle `j` is a neighbour of the centre `i` when the squared distance, computed in the
+//! points' own scalar type by [`dist2`], is strictly below `radius²`:
+//! `dist2(&x[i], &x[j]) < radius * radius`. Every particle is its own neighbour.
+//!
+//! Three builders produce the same [`NeighborList`] (bit-for-bit, the rows sorted ascending):
+//!
+//! * [`NeighborList::brute_force`], the O(n²) reference;
+//! * a uniform cell grid, [`CellGrid`] and its shortcut [`cell_list`], for fluids (quasi-uniform
+//!   particle distributions); the grid also exposes the permutation that sorts the particles by
+//!   cell, so that the fluid can reorder its particles for memory locality;
+//! * a kd-tree, [`kd_tree_list`], for arbitrary scattered clouds.
+//!
+//! The cell grid and the kd-tree run in parallel with rayon.
+
+use crate::real::{Real, dist2};
+use kiddo::{ImmutableKdTree, SquaredEuclidean};
+use rayon::prelude::*;
+use std::ops::Range;
+
+/// Errors from building a neighbour search structure.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum NeighborError {
+    /// A coordinate of a particle is NaN or infinite.
+    #[error("particle {index} has a non-finite coordinate on axis {axis}")]
+    NonFiniteCoordinate {
+        /// The index of the (first) offending particle.
+        index: usize,
+        /// The axis of its first non-finite coordinate.
+        axis: usize,
+    },
+    /// The search radius is not finite and positive, or its square is not a positive finite
+    /// number (underflow or overflow).
+    #[error("invalid search radius {0}: it must be finite and positive")]
+    InvalidRadius(f64),
+    /// The cell size is not finite and positive.
+    #[error("invalid cell size {0}: it must be finite and positive")]
+    InvalidCellSize(f64),
+    /// More particles than `u32` indices can address.
+    #[error("too many particles: {0} (at most {max})", max = u32::MAX)]
+    TooManyParticles(usize),
+    /// The cell grid over the bounding box would have more than [`MAX_CELLS`] cells.
+    #[error(
+        "the cell grid would have {0:e} cells (at most {MAX_CELLS}); use a larger cell size or the kd-tree"
+    )]
+    TooManyCells(f64),
+    /// The kd-tree could not be built.
+    #[error("kd-tree construction failed: {0}")]
+    KdTree(String),
+}
+
+/// The largest number of cells a [`CellGrid`] may have (its `cell_start` costs 8 bytes a cell).
+pub const MAX_CELLS: usize = 1 << 26;
+
+/// Relative enlargement of the requested cell edge, so that a neighbour found by the rounded
+/// distance test in `f32` or `f64` can never lie more than one (reach) cell away.
+const CELL_INFLATION: f64 = 1e-5;
+
+// ---------------------------------------------------------------------------------------------
+// NeighborList
+// ---------------------------------------------------------------------------------------------
+
+/// A neighbour list in compressed sparse row (CSR) form.
+///
+/// The neighbours of centre `i` are `indices[offsets[i]..offsets[i + 1]]`, sorted ascending,
+/// and include `i` itself. `offsets` has `len() + 1` entries, starting at 0.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct NeighborList {
+    /// Row offsets into `indices`, `len() + 1` of them, non-decreasing, `offsets[0] == 0`.
+    pub offsets: Vec<usize>,
+    /// The neighbour indices, row after row, each row sorted ascending.
+    pub indices: Vec<u32>,
+}
+
+impl NeighborList {
+    /// The number of centres (rows).
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.offsets.len().saturating_sub(1)
+    }
+
+    /// Whether the list has no centres.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The neighbours of centre `i`, sorted ascending (including `i`).
+    ///
+    /// # Panics
+    /// If `i >= self.len()`.
+    #[inline]
+    pub fn neighbors(&self, i: usize) -> &[u32] {
+        &self.indices[self.offsets[i]..self.offsets[i + 1]]
+    }
+
+    /// The number of (centre, neighbour) pairs, self-pairs included.
+    #[inline]
+    pub fn n_pairs(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// The mean number of neighbours per centre (self included); 0 for an empty list.
+    pub fn mean_neighbors(&self) -> f64 {
+        if self.is_empty() {
+            0.0
+        } else {
+            self.n_pairs() as f64 / self.len() as f64
+        }
+    }
+
+    /// The largest number of neighbours of any centre (self included); 0 for an empty list.
+    pub fn max_neighbors(&self) -> usize {
+        self.offsets
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .max()
+            .unwrap_or(0)
+    }
+
+    /// The O(n²) reference: compares every pair with `dist2(&points[i], &points[j]) < radius²`.
+    ///
+    /// No validation is done: with a NaN coordinate the particle has no neighbours (not even
+    /// itself), and a radius whose square is not positive gives empty rows.
+    ///
+    /// # Panics
+    /// If there are more than `u32::MAX` points.
+    pub fn brute_force<T: Real, const D: usize>(points: &[[T; D]], radius: T) -> Self {
+        assert!(
+            points.len() <= u32::MAX as usize,
+            "too many points for u32 indices"
+        );
+        let r2 = radius * radius;
+        let mut offsets = Vec::with_capacity(points.len() + 1);
+        let mut indices = Vec::new();
+        offsets.push(0);
+        for p in points {
+            for (j, q) in points.iter().enumerate() {
+                if dist2(p, q) < r2 {
+                    indices.push(j as u32);
+                }
+            }
+            offsets.push(indices.len());
+        }
+        Self { offsets, indices }
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Validation helpers
+// ---------------------------------------------------------------------------------------------
+
+fn check_count(n: usize) -> Result<(), NeighborError> {
+    if n > u32::MAX as usize {
+        Err(NeighborError::TooManyParticles(n))
+    } else {
+        Ok(())
+    }
+}
+
+fn check_radius<T: Real>(radius: T) -> Result<(), NeighborError> {
+    let r2 = radius * radius;
+    if radius.is_finite() && radius > T::zero() && r2 > T::zero() && r2.is_finite() {
+        Ok(())
+    } else {
+        Err(NeighborError::InvalidRadius(radius.f64()))
+    }
+}
+
+/// The first particle with a non-finite coordinate, if any.
+fn check_finite<T: Real, const D: usize>(points: &[[T; D]]) -> Result<(), NeighborError> {
+    let bad = |p: &[T; D]| p.iter().any(|x| !x.is_finite());
+    let index = if points.len() >= 1 << 16 {
+        points.par_iter().position_first(bad)
+    } else {
+        points.iter().position(bad)
+    };
+    match index {
+        None => Ok(()),
+        Some(index) => {
+            let axis = points[index]
+                .iter()
+                .position(|x| !x.is_finite())
+                .unwrap_or(0);
+            Err(NeighborError::NonFiniteCoordinate { index, axis })
+        }
+    }
+}
+
+/// The bounding box of `points` in `f64` (zero for no points), checking that they are finite.
+fn bounding_box<T: Real, const D: usize>(
+    points: &[[T; D]],
+) -> Result<([f64; D], [f64; D]), NeighborError> {
+    check_finite(points)?;
+    let first: [f64; D] = match points.first() {
+        Some(p0) => p0.map(|x| x.f64()),
+        None => [0.0; D],
+    };
+    let (mut lo, mut hi) = (first, first);
+    for p in points {
+        for ((x, l), h) in p.iter().zip(&mut lo).zip(&mut hi) {
+            let x = x.f64();
+            *l = l.min(x);
+            *h = h.max(x);
+        }
+    }
+    Ok((lo, hi))
+}
+
+/// Rows of `(counts, indices)` produced chunk by chunk, in row order, into one CSR list.
+fn concat_chunks(n: usize, chunks: Vec<(Vec<u32>, Vec<u32>)>) -> NeighborList {
+    let total: usize = chunks.iter().map(|(_, idx)| idx.len()).sum();
+    let mut offsets = Vec::with_capacity(n + 1);
+    let mut indices = Vec::with_capacity(total);
+    let mut acc = 0usize;
+    offsets.push(0);
+    for (counts, idx) in chunks {
+        for c in counts {
+            acc += c as usize;
+            offsets.push(acc);
+        }
+        indices.extend_from_slice(&idx);
+    }
+    debug_assert_eq!(offsets.len(), n + 1);
+    NeighborList { offsets, indices }
+}
+
+/// The number of particles a parallel task should take.
+fn chunk_target(n: usize) -> usize {
+    (n / (rayon::current_num_threads() * 8)).clamp(256, 16_384)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cell grid
+// ---------------------------------------------------------------------------------------------
+
+/// A uniform grid of cubic cells over the bounding box of a particle cloud, with the particles
+/// counting-sorted by cell.
+///
+/// Cells are numbered linearly with axis 0 fastest: the cell with integer coordinates
+/// `c = [c0, c1, …]` has id `c0 + dims[0] * (c1 + dims[1] * (c2 + …))`. Particle `order[k]`
+/// is the `k`-th particle in cell order (stable: ascending index within a cell), and cell `c`
+/// holds particles `order[cell_start[c]..cell_start[c + 1]]`.
+///
+/// The public fields are read-only data for the fluid code (reordering particles for locality,
+/// cell-wise loops); changing them makes [`CellGrid::neighbor_list`] wrong or panic.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CellGrid<const D: usize> {
+    /// The permutation sorting the particles by cell: `order[k]` is the particle at sorted
+    /// position `k`. Stable, so ascending particle index within each cell.
+    pub order: Vec<u32>,
+    /// Cell offsets into `order`, `n_cells() + 1` of them: cell `c` holds the particles
+    /// `order[cell_start[c]..cell_start[c + 1]]`.
+    pub cell_start: Vec<usize>,
+    /// The cell id of each particle, in the original particle order.
+    pub cells: Vec<u32>,
+    origin: [f64; D],
+    cell_size: f64,
+    inv_cell_size: f64,
+    dims: [usize; D],
+    strides: [usize; D],
+}
+
+impl<const D: usize> CellGrid<D> {
+    /// Builds the grid over the bounding box of `points` with cells of edge `cell_size`
+    /// (enlarged by a relative 10⁻⁵ so that rounding can never hide a neighbour).
+    ///
+    /// With `cell_size ≥ radius`, [`neighbor_list`](Self::neighbor_list) searches the 3^D
+    /// adjacent cells; smaller cells work too, searching more cells but fewer candidates
+    /// (`radius / 2`, 5^D cells, is the fastest for a 2D fluid; [`cell_list`] uses it).
+    ///
+    /// # Errors
+    /// [`NeighborError::NonFiniteCoordinate`] naming the first particle with a NaN or infinite
+    /// coordinate, [`NeighborError::InvalidCellSize`], [`NeighborError::TooManyParticles`], or
+    /// [`NeighborError::TooManyCells`] when the box is too large for the cell size.
+    pub fn new<T: Real>(points: &[[T; D]], cell_size: T) -> Result<Self, NeighborError> {
+        check_count(points.len())?;
+        let h0 = cell_size.f64();
+        if !(h0.is_finite() && h0 > 0.0) {
+            return Err(NeighborError::InvalidCellSize(h0));
+        }
+        let (lo, hi) = bounding_box(points)?;
+        Self::from_box(points, lo, hi, h0)
+    }
+
+    /// The grid over the box `[lo, hi]` (which holds all the finite `points`), requested cell
+    /// edge `h0 > 0`.
+    fn from_box<T: Real>(
+        points: &[[T; D]],
+        lo: [f64; D],
+        hi: [f64; D],
+        h0: f64,
+    ) -> Result<Self, NeighborError> {
+        let n = points.len();
+        let h = h0 * (1.0 + CELL_INFLATION);
+        let inv_h = 1.0 / h;
+
+        // Grid dimensions.
+        let mut dims = [1usize; D];
+        let mut strides = [1usize; D];
+        let mut n_cells = 1.0f64;
+        for (dim, (l, u)) in dims.iter_mut().zip(lo.iter().zip(&hi)) {
+            let m = ((u - l) * inv_h).floor() + 1.0;
+            n_cells *= m;
+            if !(n_cells.is_finite() && n_cells <= MAX_CELLS as f64) {
+                return Err(NeighborError::TooManyCells(if n_cells.is_finite() {
+                    n_cells
+                } else {
+                    f64::INFINITY
+                }));
+            }
+            *dim = m as usize;
+        }
+        for k in 1..D {
+            strides[k] = strides[k - 1] * dims[k - 1];
+        }
+        let n_cells = n_cells as usize;
+
+        let mut grid = Self {
+            order: Vec::new(),
+            cell_start: Vec::new(),
+            cells: Vec::new(),
+            origin: lo,
+            cell_size: h,
+            inv_cell_size: inv_h,
+            dims,
+            strides,
+        };
+
+        // The cell of each particle.
+        let cell_of = |p: &[T; D]| grid.cell_id_of(p) as u32;
+        grid.cells = if n >= 1 << 14 {
+            points.par_iter().with_min_len(4096).map(cell_of).collect()
+        } else {
+            points.iter().map(cell_of).collect()
+        };
+
+        // Stable counting sort: the rank of each particle in its cell, the cell offsets, and
+        // the scatter (free of the read-modify-write chains of the counting).
+        let mut cell_start = vec![0usize; n_cells + 1];
+        let rank: Vec<u32> = grid
+            .cells
+            .iter()
+            .map(|&c| {
+                let count = &mut cell_start[c as usize + 1];
+                *count += 1;
+                (*count - 1) as u32
+            })
+            .collect();
+        for c in 0..n_cells {
+            cell_start[c + 1] += cell_start[c];
+        }
+        let mut order = vec![0u32; n];
+        for (i, (&c, &k)) in grid.cells.iter().zip(&rank).enumerate() {
+            order[cell_start[c as usize] + k as usize] = i as u32;
+        }
+        grid.order = order;
+        grid.cell_start = cell_start;
+        Ok(grid)
+    }
+
+    /// The number of particles the grid was built from.
+    #[inline]
+    pub fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    /// Whether the grid was built from no particles.
+    #[inline]
+    pub fn is_empty(&self) -> bool {
+        self.order.is_empty()
+    }
+
+    /// The number of cells.
+    #[inline]
+    pub fn n_cells(&self) -> usize {
+        self.cell_start.len() - 1
+    }
+
+    /// The number of cells along each axis.
+    #[inline]
+    pub fn dims(&self) -> [usize; D] {
+        self.dims
+    }
+
+    /// The lower corner of the grid (the minimum of the particle coordinates; 0 when empty).
+    #[inline]
+    pub fn origin(&self) -> [f64; D] {
+        self.origin
+    }
+
+    /// The effective cell edge (the requested one times `1 + 10⁻⁵`).
+    #[inline]
+    pub fn cell_size(&self) -> f64 {
+        self.cell_size
+    }
+
+    /// The particles in cell `c`, in ascending index order.
+    ///
+    /// # Panics
+    /// If `c >= self.n_cells()`.
+    #[inline]
+    pub fn particles_in_cell(&self, c: usize) -> &[u32] {
+        &self.order[self.cell_start[c]..self.cell_start[c + 1]]
+    }
+
+    /// The integer coordinates of cell `c`.
+    #[inline]
+    pub fn cell_coords(&self, c: usize) -> [usize; D] {
+        let mut rest = c;
+        std::array::from_fn(|k| {
+            let q = rest % self.dims[k];
+            rest /= self.dims[k];
+            q
+        })
+    }
+
+    /// The id of the cell containing the point `p` (points outside the box are clamped into
+    /// the boundary cells).
+    #[inline]
+    pub fn cell_id_of<T: Real>(&self, p: &[T; D]) -> usize {
+        let mut id = 0usize;
+        for (k, x) in p.iter().enumerate() {
+            // Truncation is the floor for the non-negative values of points in the box; the
+            // saturating cast sends negative values (and NaN) to 0. (No `floor` call: without
+            // SSE4.1 it is a libm call; no division: the multiplication is as consistent.)
+            let u = (x.f64() - self.origin[k]) * self.inv_cell_size;
+            let c = (u as u32 as usize).min(self.dims[k] - 1);
+            id += c * self.strides[k];
+        }
+        id
+    }
+
+    /// Reorders per-particle data into cell order: element `k` of the result is
+    /// `data[order[k]]`.
+    ///
+    /// # Panics
+    /// If `data.len() != self.len()`.
+    pub fn permute<X: Clone>(&self, data: &[X]) -> Vec<X> {
+        assert_eq!(
+            data.len(),
+            self.len(),
+            "data length differs from the grid's"
+        );
+        self.order
+            .iter()
+            .map(|&i| data[i as usize].clone())
+            .collect()
+    }
+
+    /// The particle ranges (in sorted positions) of the cells within `reach` of cell `cell`,
+    /// one range per row of cells along axis 0, in increasing order, merged when contiguous.
+    fn neighbor_ranges(&self, cell: usize, reach: &[usize; D], out: &mut Vec<Range<usize>>) {
+        out.clear();
+        if D == 0 {
+            out.push(0..self.len());
+            return;
+        }
+        let c = self.cell_coords(cell);
+        let lo: [usize; D] = std::array::from_fn(|k| c[k].saturating_sub(reach[k]));
+        let hi: [usize; D] = std::array::from_fn(|k| (c[k] + reach[k]).min(self.dims[k] - 1));
+        let mut cur = lo;
+        loop {
+            let base: usize = (1..D).map(|k| cur[k] * self.strides[k]).sum();
+            let a = self.cell_start[base + lo[0]];
+            let b = self.cell_start[base + hi[0] + 1];
+            if a < b {
+                match out.last_mut() {
+                    Some(last) if last.end == a => last.end = b,
+                    _ => out.push(a..b),
+                }
+            }
+            let mut k = 1;
+            loop {
+                if k >= D {
+                    return;
+                }
+                if cur[k] < hi[k] {
+                    cur[k] += 1;
+                    break;
+                }
+                cur[k] = lo[k];
+                k += 1;
+            }
+        }
+    }
+
+    /// Splits the cells into consecutive groups of about `target` particles.
+    fn cell_chunks(&self, target: usize) -> Vec<Range<usize>> {
+        let mut chunks = Vec::new();
+        let mut first = 0;
+        let n_cells = self.n_cells();
+        for c in 0..n_cells {
+            if self.cell_start[c + 1] - self.cell_start[first] >= target {
+                chunks.push(first..c + 1);
+                first = c + 1;
+            }
+        }
+        if first < n_cells && self.cell_start[n_cells] > self.cell_start[first] {
+            chunks.push(first..n_cells);
+        }
+        chunks
+    }
+
+    /// The neighbour list of `points`, which must be the points the grid was built from.
+    ///
+    /// Searches the cells within `ceil(radius / cell_size)` cells of each particle's cell
+    /// (the 3^D adjacent ones when `cell_size ≥ radius`), in parallel over groups of cells; the
+    /// result equals [`NeighborList::brute_force`] exactly.
+    ///
+    /// The search runs in cell order, so its rows come out sorted by *cell position*; unless the
+    /// particles are already in cell order (`order` is the identity, e.g. after reordering them
+    /// with [`permute`](Self::permute)), the rows sorted by particle index are then obtained
+    /// without sorting, by a transposition (the relation is symmetric: `dist2(a, b)` and
+    /// `dist2(b, a)` are the same number).
+    ///
+    /// # Panics
+    /// If `points.len() != self.len()`, or if `radius` is not finite and positive.
+    pub fn neighbor_list<T: Real>(&self, points: &[[T; D]], radius: T) -> NeighborList {
+        let n = self.len();
+        assert_eq!(
+            points.len(),
+            n,
+            "points differ from those the grid was built from"
+        );
+        if let Err(e) = check_radius(radius) {
+            panic!("{e}");
+        }
+        if n == 0 {
+            return NeighborList {
+                offsets: vec![0],
+                indices: Vec::new(),
+            };
+        }
+        let rows = self.search_sorted(points, radius);
+        if self.order.iter().enumerate().all(|(k, &i)| k == i as usize) {
+            // Particles already in cell order: the rows are in place and sorted.
+            concat_chunks(n, rows)
+        } else {
+            transpose_rows(n, &self.order, &rows)
+        }
+    }
+
+    /// The cells to search on each side along each axis for `radius`, with margins for the
+    /// rounding of the distance test in `T` and of the cell coordinates in `f64`.
+    fn reach<T: Real>(&self, radius: T) -> [usize; D] {
+        let eps = T::MACHINE_EPSILON.f64().max(f64::EPSILON);
+        let need = radius.f64() * (1.0 + 16.0 * eps) / self.cell_size + 1e-7;
+        let reach_all = need.ceil().max(1.0);
+        std::array::from_fn(|k| {
+            if reach_all >= self.dims[k] as f64 {
+                self.dims[k]
+            } else {
+                reach_all as usize
+            }
+        })
+    }
+
+    /// The neighbour rows of the particles in cell order, chunk by chunk: for each chunk, the
+    /// row lengths and the concatenated rows (particle indices, in increasing cell position).
+    fn search_sorted<T: Real>(&self, points: &[[T; D]], radius: T) -> Vec<(Vec<u32>, Vec<u32>)> {
+        let n = self.len();
+        let r2 = radius * radius;
+        let reach = self.reach(radius);
+        // Coordinates in cell order, axis after axis (structure of arrays, for vector code).
+        let mut soa = vec![T::zero(); D * n];
+        for (k, axis) in soa.chunks_mut(n.max(1)).enumerate() {
+            for (x, &i) in axis.iter_mut().zip(&self.order) {
+                *x = points[i as usize][k];
+            }
+        }
+        let order = &self.order[..];
+        let chunks = self.cell_chunks(chunk_target(n));
+        chunks
+            .par_iter()
+            .map(|cells| {
+                let (r2, soa, order) = (r2, &soa[..], order);
+                let first = self.cell_start[cells.start];
+                let last = self.cell_start[cells.end];
+                let mut counts = Vec::with_capacity(last - first);
+                let mut idx: Vec<u32> = Vec::with_capacity((last - first) * 40);
+                let mut ranges = Vec::new();
+                // The candidates of the current cell, gathered: coordinates axis after axis,
+                // and particle indices; and their squared distances to the current centre.
+                let mut cand: Vec<T> = Vec::new();
+                let mut cand_idx: Vec<u32> = Vec::new();
+                let mut d2: Vec<T> = Vec::new();
+                for c in cells.clone() {
+                    let members = self.cell_start[c]..self.cell_start[c + 1];
+                    if members.is_empty() {
+                        continue;
+                    }
+                    self.neighbor_ranges(c, &reach, &mut ranges);
+                    cand.clear();
+                    cand_idx.clear();
+                    for k in 0..D {
+                        let axis = &soa[k * n..(k + 1) * n];
+                        for r in &ranges {
+                            cand.extend_from_slice(&axis[r.clone()]);
+                        }
+                    }
+                    for r in &ranges {
+                        cand_idx.extend_from_slice(&order[r.clone()]);
+                    }
+                    let m_cand = cand_idx.len();
+                    d2.resize(m_cand, T::zero());
+                    for s in members {
+                        let p: [T; D] = std::array::from_fn(|k| soa[k * n + s]);
+                        let start = idx.len();
+                        idx.resize(start + m_cand, 0);
+                        let out = &mut idx[start..];
+                        distances(p, &cand, &mut d2);
+                        let m = compact(&d2, &cand_idx, r2, out);
+                        idx.truncate(start + m);
+                        counts.push(m as u32);
+                    }
+                }
+                (counts, idx)
+            })
+            .collect()
+    }
+}
+
+/// The squared distances from `p` to the candidates `cand` (their coordinates axis after axis,
+/// `d2.len()` per axis): the same operations in the same order as [`dist2`] (whose first step
+/// `0 + e0²` is `e0²`), so the same values.
+#[inline(never)]
+fn distances<T: Real, const D: usize>(p: [T; D], cand: &[T], d2: &mut [T]) {
+    let m = d2.len();
+    for (k, &pk) in p.iter().enumerate() {
+        let xk = &cand[k * m..(k + 1) * m];
+        if k == 0 {
+            for (d, &x) in d2.iter_mut().zip(xk) {
+                let e = pk - x;
+                *d = e * e;
+            }
+        } else {
+            for (d, &x) in d2.iter_mut().zip(xk) {
+                let e = pk - x;
+                *d += e * e;
+            }
+        }
+    }
+}
+
+/// Writes the indices `idx[t]` of the candidates with `d2[t] < r2` to the front of `out`, in
+/// order, without branches; returns their number.
+#[inline(never)]
+fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
+    let mut m = 0usize;
+    for (&d, &j) in d2.iter().zip(idx) {
+        out[m] = j;
+        m += (d < r2) as usize;
+    }
+    m
+}
+
+/// Particle counts from which the transposition in [`transpose_rows`] runs in parallel.
+const PARALLEL_TRANSPOSE_MIN: usize = 1 << 16;
+
+/// The CSR list, rows in particle order and sorted, from the rows found in cell order.
+///
+/// `rows` holds, chunk after chunk, the (unsorted) neighbour rows of the particles
+/// `order[0], order[1], …`. The relation being symmetric, row `j` of the result is the set of
+/// particles `i` whose row holds `j`: scanning the rows by increasing `i` and appending `i` to
+/// the rows of its neighbours fills every row in increasing order, without sorting.
+fn transpose_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
+    // The found row of each particle.
+    let mut by_particle: Vec<&[u32]> = vec![&[]; n];
+    let mut sorted_pos = order.iter();
+    for (counts, idx) in rows {
+        let mut at = 0;
+        for (&c, &i) in counts.iter().zip(sorted_pos.by_ref()) {
+            let c = c as usize;
+            by_particle[i as usize] = &idx[at..at + c];
+            at += c;
+        }
+    }
+    let mut offsets = Vec::with_capacity(n + 1);
+    let mut total = 0;
+    offsets.push(0);
+    for row in &by_particle {
+        total += row.len();
+        offsets.push(total);
+    }
+    let mut indices = vec![0u32; total];
+
+    let parts = if n >= PARALLEL_TRANSPOSE_MIN {
+        rayon::current_num_threads().clamp(1, 8)
+    } else {
+        1
+    };
+    if parts == 1 {
+        let mut cursor = offsets[..n].to_vec();
+        for (i, row) in by_particle.iter().enumerate() {
+            for &j in *row {
+                let at = &mut cursor[j as usize];
+                indices[*at] = i as u32;
+                *at += 1;
+            }
+        }
+        return NeighborList { offsets, indices };
+    }
+
+    // In parallel over `parts` ranges of `i`: each range fills its own piece of every row,
+    // whose length (by symmetry) is the number of entries of the row in that range.
+    let part_len = n.div_ceil(parts);
+    let mut counts = vec![0u32; n * parts];
+    counts
+        .par_chunks_mut(parts)
+        .zip(by_particle.par_iter())
+        .with_min_len(1024)
+        .for_each(|(c, row)| {
+            for &i in *row {
+                c[i as usize / part_len] += 1;
+            }
+        });
+    let mut pieces: Vec<Vec<&mut [u32]>> = (0..parts).map(|_| Vec::with_capacity(n)).collect();
+    let mut rest = &mut indices[..];
+    for c in counts.chunks(parts) {
+        for (piece, &len) in pieces.iter_mut().zip(c) {
+            let (head, tail) = std::mem::take(&mut rest).split_at_mut(len as usize);
+            piece.push(head);
+            rest = tail;
+        }
+    }
+    let by_particle = &by_particle;
+    pieces
+        .into_par_iter()
+        .enumerate()
+        .for_each(|(p, mut mine)| {
+            let lo = p * part_len;
+            let hi = (lo + part_len).min(n);
+            for (i, row) in by_particle.iter().enumerate().take(hi).skip(lo) {
+                for &j in *row {
+                    let slot = std::mem::take(&mut mine[j as usize]);
+                    let (first, tail) = slot
+                        .split_first_mut()
+                        .expect("the neighbour relation is symmetric");
+                    *first = i as u32;
+                    mine[j as usize] = tail;
+                }
+            }
+        });
+    NeighborList { offsets, indices }
+}
+
+/// The cell edge, as a fraction of the radius, that [`cell_list`] uses in `D` dimensions
+/// (cells smaller than the radius cut the candidates examined; too small ones cost more in
+/// per-cell work than they save).
+const fn cell_fraction(d: usize) -> f64 {
+    if d <= 3 { 0.5 } else { 1.0 }
+}
+
+/// Builds a [`CellGrid`] and returns its neighbour list.
+///
+/// The cells are half the radius (in 1 to 3 dimensions: fewer candidates to examine than with
+/// cells of the radius), or the radius itself when the finer grid would have more than four
+/// cells per particle (sparse clouds).
+///
+/// # Errors
+/// [`NeighborError::InvalidRadius`] unless `radius` is finite and positive, and the errors of
+/// [`CellGrid::new`] (a non-finite coordinate names the particle).
+pub fn cell_list<T: Real, const D: usize>(
+    points: &[[T; D]],
+    radius: T,
+) -> Result<NeighborList, NeighborError> {
+    check_count(points.len())?;
+    check_radius(radius)?;
+    let (lo, hi) = bounding_box(points)?;
+    let r = radius.f64();
+    let fine = r * cell_fraction(D);
+    let cells_at = |h: f64| -> f64 {
+        let h = h * (1.0 + CELL_INFLATION);
+        (0..D)
+            .map(|k| ((hi[k] - lo[k]) / h).floor() + 1.0)
+            .product()
+    };
+    let h = if cells_at(fine) <= 4.0 * points.len() as f64 + 64.0 {
+        fine
+    } else {
+        r
+    };
+    let grid = CellGrid::from_box(points, lo, hi, h)?;
+    Ok(grid.neighbor_list(points, radius))
+}
+
+// ---------------------------------------------------------------------------------------------
+// kd-tree
+// ---------------------------------------------------------------------------------------------
+
+/// The neighbour list of an arbitrary cloud, from a kiddo kd-tree, in parallel over particles.
+///
+/// The tree is queried in `f64` with a slightly enlarged radius, and the candidates are filtered
+/// with the exact test `dist2 < radius²` in `T`, so the result equals
+/// [`NeighborList::brute_force`] exactly.
+///
+/// # Errors
+/// [`NeighborError::InvalidRadius`], [`NeighborError::NonFiniteCoordinate`] naming the first
+/// particle with a NaN or infinite coordinate, [`NeighborError::TooManyParticles`], or
+/// [`NeighborError::KdTree`].
+pub fn kd_tree_list<T: Real, const D: usize>(
+    points: &[[T; D]],
+    radius: T,
+) -> Result<NeighborList, NeighborError> {
+    let n = points.len();
+    check_count(n)?;
+    check_radius(radius)?;
+    check_finite(points)?;
+    if n == 0 {
+        return Ok(NeighborList {
+            offsets: vec![0],
+            indices: Vec::new(),
+        });
+    }
+    let r2 = radius * radius;
+    let eps = T::MACHINE_EPSILON.f64().max(f64::EPSILON);
+    let r = radius.f64();
+    let query_r2 = r * r * (1.0 + 64.0 * eps);
+
+    let pts: Vec<[f64; D]> = points.iter().map(|p| p.map(|x| x.f64())).collect();
+    let tree: ImmutableKdTree<f64, D> =
+        ImmutableKdTree::new_from_slice(&pts).map_err(|e| NeighborError::KdTree(e.to_string()))?;
+
+    let target = chunk_target(n);
+    let chunks: Vec<(Vec<u32>, Vec<u32>)> = points
+        .par_chunks(target)
+        .zip(pts.par_chunks(target))
+        .map(|(ps, qs)| {
+            let mut counts = Vec::with_capacity(ps.len());
+            let mut idx = Vec::with_capacity(ps.len() * 48);
+            for (p, q) in ps.iter().zip(qs) {
+                let start = idx.len();
+                tree.query(q)
+                    .within::<SquaredEuclidean<f64>>(query_r2)
+                    .unsorted()
+                    .visit(|hit| {
+                        let j = hit.item;
+                        if dist2(p, &points[j as usize]) < r2 {
+                            idx.push(j);
+                        }
+                    });
+                idx[start..].sort_unstable();
+                counts.push((idx.len() - start) as u32);
+            }
+            (counts, idx)
+        })
+        .collect();
+    Ok(concat_chunks(n, chunks))
+}
