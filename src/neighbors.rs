@@ -30,7 +30,8 @@ pub enum NeighborError {
         /// The axis of its first non-finite coordinate.
         axis: usize,
     },
-    /// The search radius is not finite and positive (or its square underflows to zero).
+    /// The search radius is not finite and positive, or its square is not a positive finite
+    /// number (underflow or overflow).
     #[error("invalid search radius {0}: it must be finite and positive")]
     InvalidRadius(f64),
     /// The cell size is not finite and positive.
@@ -192,19 +193,16 @@ fn bounding_box<T: Real, const D: usize>(
     points: &[[T; D]],
 ) -> Result<([f64; D], [f64; D]), NeighborError> {
     check_finite(points)?;
-    let mut lo = [0.0f64; D];
-    let mut hi = [0.0f64; D];
-    if let Some(p0) = points.first() {
-        for k in 0..D {
-            lo[k] = p0[k].f64();
-            hi[k] = lo[k];
-        }
-    }
+    let first: [f64; D] = match points.first() {
+        Some(p0) => p0.map(|x| x.f64()),
+        None => [0.0; D],
+    };
+    let (mut lo, mut hi) = (first, first);
     for p in points {
-        for k in 0..D {
-            let x = p[k].f64();
-            lo[k] = lo[k].min(x);
-            hi[k] = hi[k].max(x);
+        for ((x, l), h) in p.iter().zip(&mut lo).zip(&mut hi) {
+            let x = x.f64();
+            *l = l.min(x);
+            *h = h.max(x);
         }
     }
     Ok((lo, hi))
@@ -259,6 +257,7 @@ pub struct CellGrid<const D: usize> {
     pub cells: Vec<u32>,
     origin: [f64; D],
     cell_size: f64,
+    inv_cell_size: f64,
     dims: [usize; D],
     strides: [usize; D],
 }
@@ -267,8 +266,9 @@ impl<const D: usize> CellGrid<D> {
     /// Builds the grid over the bounding box of `points` with cells of edge `cell_size`
     /// (enlarged by a relative 10⁻⁵ so that rounding can never hide a neighbour).
     ///
-    /// Use `cell_size ≥ radius` for the fastest [`neighbor_list`](Self::neighbor_list) (it then
-    /// searches the 3^D adjacent cells); a smaller cell also works, searching more cells.
+    /// With `cell_size ≥ radius`, [`neighbor_list`](Self::neighbor_list) searches the 3^D
+    /// adjacent cells; smaller cells work too, searching more cells but fewer candidates
+    /// (`radius / 2`, 5^D cells, is the fastest for a 2D fluid; [`cell_list`] uses it).
     ///
     /// # Errors
     /// [`NeighborError::NonFiniteCoordinate`] naming the first particle with a NaN or infinite
@@ -294,13 +294,14 @@ impl<const D: usize> CellGrid<D> {
     ) -> Result<Self, NeighborError> {
         let n = points.len();
         let h = h0 * (1.0 + CELL_INFLATION);
+        let inv_h = 1.0 / h;
 
         // Grid dimensions.
         let mut dims = [1usize; D];
         let mut strides = [1usize; D];
         let mut n_cells = 1.0f64;
-        for k in 0..D {
-            let m = ((hi[k] - lo[k]) / h).floor() + 1.0;
+        for (dim, (l, u)) in dims.iter_mut().zip(lo.iter().zip(&hi)) {
+            let m = ((u - l) * inv_h).floor() + 1.0;
             n_cells *= m;
             if !(n_cells.is_finite() && n_cells <= MAX_CELLS as f64) {
                 return Err(NeighborError::TooManyCells(if n_cells.is_finite() {
@@ -309,7 +310,7 @@ impl<const D: usize> CellGrid<D> {
                     f64::INFINITY
                 }));
             }
-            dims[k] = m as usize;
+            *dim = m as usize;
         }
         for k in 1..D {
             strides[k] = strides[k - 1] * dims[k - 1];
@@ -322,6 +323,7 @@ impl<const D: usize> CellGrid<D> {
             cells: Vec::new(),
             origin: lo,
             cell_size: h,
+            inv_cell_size: inv_h,
             dims,
             strides,
         };
@@ -334,20 +336,24 @@ impl<const D: usize> CellGrid<D> {
             points.iter().map(cell_of).collect()
         };
 
-        // Stable counting sort.
+        // Stable counting sort: the rank of each particle in its cell, the cell offsets, and
+        // the scatter (free of the read-modify-write chains of the counting).
         let mut cell_start = vec![0usize; n_cells + 1];
-        for &c in &grid.cells {
-            cell_start[c as usize + 1] += 1;
-        }
+        let rank: Vec<u32> = grid
+            .cells
+            .iter()
+            .map(|&c| {
+                let count = &mut cell_start[c as usize + 1];
+                *count += 1;
+                (*count - 1) as u32
+            })
+            .collect();
         for c in 0..n_cells {
             cell_start[c + 1] += cell_start[c];
         }
-        let mut next = cell_start.clone();
         let mut order = vec![0u32; n];
-        for (i, &c) in grid.cells.iter().enumerate() {
-            let slot = &mut next[c as usize];
-            order[*slot] = i as u32;
-            *slot += 1;
+        for (i, (&c, &k)) in grid.cells.iter().zip(&rank).enumerate() {
+            order[cell_start[c as usize] + k as usize] = i as u32;
         }
         grid.order = order;
         grid.cell_start = cell_start;
@@ -402,13 +408,12 @@ impl<const D: usize> CellGrid<D> {
     /// The integer coordinates of cell `c`.
     #[inline]
     pub fn cell_coords(&self, c: usize) -> [usize; D] {
-        let mut out = [0usize; D];
         let mut rest = c;
-        for k in 0..D {
-            out[k] = rest % self.dims[k];
+        std::array::from_fn(|k| {
+            let q = rest % self.dims[k];
             rest /= self.dims[k];
-        }
-        out
+            q
+        })
     }
 
     /// The id of the cell containing the point `p` (points outside the box are clamped into
@@ -416,12 +421,12 @@ impl<const D: usize> CellGrid<D> {
     #[inline]
     pub fn cell_id_of<T: Real>(&self, p: &[T; D]) -> usize {
         let mut id = 0usize;
-        for k in 0..D {
+        for (k, x) in p.iter().enumerate() {
             // Truncation is the floor for the non-negative values of points in the box; the
             // saturating cast sends negative values (and NaN) to 0. (No `floor` call: without
-            // SSE4.1 it is a libm call, the main cost of building the grid.)
-            let u = (p[k].f64() - self.origin[k]) / self.cell_size;
-            let c = (u as usize).min(self.dims[k] - 1);
+            // SSE4.1 it is a libm call; no division: the multiplication is as consistent.)
+            let u = (x.f64() - self.origin[k]) * self.inv_cell_size;
+            let c = (u as u32 as usize).min(self.dims[k] - 1);
             id += c * self.strides[k];
         }
         id
@@ -453,12 +458,8 @@ impl<const D: usize> CellGrid<D> {
             return;
         }
         let c = self.cell_coords(cell);
-        let mut lo = [0usize; D];
-        let mut hi = [0usize; D];
-        for k in 0..D {
-            lo[k] = c[k].saturating_sub(reach[k]);
-            hi[k] = (c[k] + reach[k]).min(self.dims[k] - 1);
-        }
+        let lo: [usize; D] = std::array::from_fn(|k| c[k].saturating_sub(reach[k]));
+        let hi: [usize; D] = std::array::from_fn(|k| (c[k] + reach[k]).min(self.dims[k] - 1));
         let mut cur = lo;
         loop {
             let base: usize = (1..D).map(|k| cur[k] * self.strides[k]).sum();
@@ -508,9 +509,11 @@ impl<const D: usize> CellGrid<D> {
     /// (the 3^D adjacent ones when `cell_size ≥ radius`), in parallel over groups of cells; the
     /// result equals [`NeighborList::brute_force`] exactly.
     ///
-    /// The search runs in cell order, so its rows come out sorted by *cell position*; the rows
-    /// sorted by particle index are then obtained without sorting, by transposing (the relation
-    /// is symmetric: `dist2(a, b) == dist2(b, a)` exactly).
+    /// The search runs in cell order, so its rows come out sorted by *cell position*; unless the
+    /// particles are already in cell order (`order` is the identity, e.g. after reordering them
+    /// with [`permute`](Self::permute)), the rows sorted by particle index are then obtained
+    /// without sorting, by a transposition (the relation is symmetric: `dist2(a, b)` and
+    /// `dist2(b, a)` are the same number).
     ///
     /// # Panics
     /// If `points.len() != self.len()`, or if `radius` is not finite and positive.
@@ -531,7 +534,12 @@ impl<const D: usize> CellGrid<D> {
             };
         }
         let rows = self.search_sorted(points, radius);
-        transpose_rows(n, &self.order, &rows)
+        if self.order.iter().enumerate().all(|(k, &i)| k == i as usize) {
+            // Particles already in cell order: the rows are in place and sorted.
+            concat_chunks(n, rows)
+        } else {
+            transpose_rows(n, &self.order, &rows)
+        }
     }
 
     /// The cells to search on each side along each axis for `radius`, with margins for the
@@ -563,10 +571,6 @@ impl<const D: usize> CellGrid<D> {
             }
         }
         let order = &self.order[..];
-        let variant: usize = std::env::var("NB_VARIANT")
-            .ok()
-            .and_then(|v| v.parse().ok())
-            .unwrap_or(0);
         let chunks = self.cell_chunks(chunk_target(n));
         chunks
             .par_iter()
@@ -606,13 +610,8 @@ impl<const D: usize> CellGrid<D> {
                         let start = idx.len();
                         idx.resize(start + m_cand, 0);
                         let out = &mut idx[start..];
-                        let m = match variant {
-                            0 => {
-                                distances(p, &cand, &mut d2);
-                                compact(&d2, &cand_idx, r2, out)
-                            }
-                            _ => fused(p, &cand, &cand_idx, r2, out),
-                        };
+                        distances(p, &cand, &mut d2);
+                        let m = compact(&d2, &cand_idx, r2, out);
                         idx.truncate(start + m);
                         counts.push(m as u32);
                     }
@@ -653,30 +652,6 @@ fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
     for (&d, &j) in d2.iter().zip(idx) {
         out[m] = j;
         m += (d < r2) as usize;
-    }
-    m
-}
-
-/// [`distances`] and [`compact`] in one loop.
-#[inline(never)]
-fn fused<T: Real, const D: usize>(
-    p: [T; D],
-    cand: &[T],
-    idx: &[u32],
-    r2: T,
-    out: &mut [u32],
-) -> usize {
-    let mc = idx.len();
-    let axes: [&[T]; D] = std::array::from_fn(|k| &cand[k * mc..(k + 1) * mc]);
-    let mut m = 0usize;
-    for (t, &j) in idx.iter().enumerate() {
-        let mut s = T::zero();
-        for k in 0..D {
-            let e = p[k] - axes[k][t];
-            s += e * e;
-        }
-        out[m] = j;
-        m += (s < r2) as usize;
     }
     m
 }
@@ -772,21 +747,17 @@ fn transpose_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Nei
 }
 
 /// The cell edge, as a fraction of the radius, that [`cell_list`] uses in `D` dimensions
-/// (smaller cells than the radius cut the candidates examined; too small ones cost cell
-/// overhead).
+/// (cells smaller than the radius cut the candidates examined; too small ones cost more in
+/// per-cell work than they save).
 const fn cell_fraction(d: usize) -> f64 {
-    match d {
-        0 | 1 => 0.25,
-        2 => 1.0 / 3.0,
-        3 => 0.5,
-        _ => 1.0,
-    }
+    if d <= 3 { 0.5 } else { 1.0 }
 }
 
 /// Builds a [`CellGrid`] and returns its neighbour list.
 ///
-/// The cells are a fraction of the radius (a third in 2D, half in 3D), or the radius itself
-/// when the finer grid would have more than four cells per particle (sparse clouds).
+/// The cells are half the radius (in 1 to 3 dimensions: fewer candidates to examine than with
+/// cells of the radius), or the radius itself when the finer grid would have more than four
+/// cells per particle (sparse clouds).
 ///
 /// # Errors
 /// [`NeighborError::InvalidRadius`] unless `radius` is finite and positive, and the errors of
