@@ -133,6 +133,8 @@ pub struct Summary {
     pub solver: String,
     /// Rows solved by the pseudo-inverse after an LDLᵀ failure.
     pub mls_fallbacks: usize,
+    /// Neighbour-list builds.
+    pub neighbor_builds: usize,
     /// `completed` or `failed`.
     pub status: String,
     /// The error that stopped a failed run.
@@ -391,6 +393,7 @@ pub fn summarize<T: Real>(
             .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
         solver: params.solver.name().into(),
         mls_fallbacks: sim.fallbacks,
+        neighbor_builds: sim.builds,
         status: if error.is_some() {
             "failed".into()
         } else {

@@ -3,8 +3,8 @@
 //! With `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij = x_ij F_ij` and `η² = 0.01 h²`:
 //!
 //! - **`sph`**: `dρ_i/dt = Σ_j m_j v_ij · ∇_i W_ij`;
-//!   `dv_i/dt = −Σ_j m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇_i W_ij
-//!   + Σ_j m_j 4ν/(ρ_i + ρ_j) F_ij r_ij²/(r_ij² + η²) v_ij + g + f_LJ` (Eq. 14 viscosity), with the
+//!   `dv_i/dt = −Σ_j m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇_i W_ij +
+//!   Σ_j m_j 4ν/(ρ_i + ρ_j) F_ij r_ij²/(r_ij² + η²) v_ij + g + f_LJ` (Eq. 14 viscosity), with the
 //!   artificial viscosity `Π_ij = −α c̄_ij μ_ij / ρ̄_ij`, `μ_ij = h v_ij·x_ij/(r_ij² + η²)` for
 //!   approaching pairs (`v_ij·x_ij < 0`), else 0; `c̄`, `ρ̄` pair means of the local sound speed
 //!   and density.
@@ -232,7 +232,9 @@ fn evaluate_with<T: Real, S: SymSolver>(
     Ok(())
 }
 
-/// The artificial viscosity `Π_ij` and `|μ_ij|` of a pair (zero unless approaching).
+/// The artificial viscosity `Π_ij = −α c̄ μ_ij / ρ̄` and `|μ_ij|` of a pair, branch-free:
+/// `μ_ij = h min(v_ij·x_ij, 0)/(r² + η²)` vanishes for receding pairs. `inv_e = 1/(r² + η²)`,
+/// `inv_rs = 1/(ρ_i + ρ_j)` (so `c̄/ρ̄ = (c_i + c_j) inv_rs`).
 #[inline(always)]
 fn artificial<T: Real>(
     fp: &ForceParams<T>,
@@ -240,17 +242,14 @@ fn artificial<T: Real>(
     i: usize,
     j: usize,
     vdx: T,
-    r2: T,
-    eta2: T,
+    inv_e: T,
+    inv_rs: T,
 ) -> (T, T) {
-    if vdx < T::zero() {
-        let mu = fp.h * vdx / (r2 + eta2);
-        let c = (parts.sound[i] + parts.sound[j]) * T::c(0.5);
-        let rho = (parts.rho[i] + parts.rho[j]) * T::c(0.5);
-        (-fp.alpha * c * mu / rho, -mu)
-    } else {
-        (T::zero(), T::zero())
-    }
+    let mu = fp.h * vdx.min(T::zero()) * inv_e;
+    (
+        -fp.alpha * (parts.sound[i] + parts.sound[j]) * inv_rs * mu,
+        -mu,
+    )
 }
 
 #[inline]
@@ -276,21 +275,25 @@ fn sph_particle<T: Real>(
         let xj = parts.pos[j];
         let x = [xi[0] - xj[0], xi[1] - xj[1]];
         let r2 = x[0] * x[0] + x[1] * x[1];
-        if !(r2 < r2max) || j == i {
+        // The centre itself has r2 = 0 and x = 0: it contributes nothing, no test needed.
+        if !(r2 < r2max) {
             continue;
         }
-        let f = fnorm * FluidKernel::f((r2.sqrt()) * inv_h);
+        let f = fnorm * FluidKernel::f(r2.sqrt() * inv_h);
         let vj = parts.vel[j];
         let v = [vi[0] - vj[0], vi[1] - vj[1]];
         let vdx = v[0] * x[0] + v[1] * x[1];
-        let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, r2, eta2);
+        let inv_e = T::one() / (r2 + eta2);
+        let inv_rs = T::one() / (rhoi + parts.rho[j]);
+        let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
         one.mu = one.mu.max(mu);
         let mj = parts.mass[j];
-        let pc = -mj * (pri + parts.p_rho2[j] + pi_ij) * f;
-        let vc = mj * four_nu / (rhoi + parts.rho[j]) * f * r2 / (r2 + eta2);
+        let mf = mj * f;
+        let pc = -mf * (pri + parts.p_rho2[j] + pi_ij);
+        let vc = mf * four_nu * inv_rs * r2 * inv_e;
         one.acc[0] += pc * x[0] + vc * v[0];
         one.acc[1] += pc * x[1] + vc * v[1];
-        one.drho += mj * f * vdx;
+        one.drho += mf * vdx;
     }
     one
 }
@@ -356,7 +359,16 @@ fn mls_particle<T: Real, S: SymSolver>(
         let vj = parts.vel[j];
         let v = [vi[0] - vj[0], vi[1] - vj[1]];
         let (pi_ij, mu) = if r2 < r2max {
-            artificial(fp, parts, i, j, v[0] * x[0] + v[1] * x[1], r2, eta2)
+            let inv_rs = T::one() / (rhoi + parts.rho[j]);
+            artificial(
+                fp,
+                parts,
+                i,
+                j,
+                v[0] * x[0] + v[1] * x[1],
+                T::one() / (r2 + eta2),
+                inv_rs,
+            )
         } else {
             (T::zero(), T::zero())
         };

@@ -102,10 +102,10 @@ pub struct Params {
     pub solver: SolverKind,
     /// Zero threshold of the solvers; when absent, the paper's `d_M ε_M`.
     pub epsilon: Option<f64>,
-    /// Neighbour-list skin as a multiple of `h` (the list is built with radius `2h + skin` and
-    /// serves the predictor and the corrector).
+    /// Neighbour-list skin as a multiple of `h`: the list is built with radius `2h (1 + skin)`
+    /// and kept, over steps, while no particle has moved more than `skin · h` since.
     pub skin: f64,
-    /// Particles are re-sorted by cell every this many steps (0: never).
+    /// Particles are re-sorted by cell at the first list rebuild after this many steps (0: never).
     pub sort_every: usize,
     /// Diagnostics (front, column, energy) every this many steps.
     pub diag_every: usize,
@@ -140,7 +140,7 @@ impl Default for Params {
             lj_r0: 0.5,
             solver: SolverKind::Ldlt,
             epsilon: None,
-            skin: 0.1,
+            skin: 0.2,
             sort_every: 20,
             diag_every: 5,
             snapshot_times: vec![0.01, 0.4, 0.8, 1.6],

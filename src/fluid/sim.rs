@@ -9,9 +9,11 @@
 //! **Time step** (CFL, `k = cfl`): `Δt = k min(√(h/f_M), h/(c_max + max|μ_ij|))`, and
 //! `Δt ≤ 0.125 h²/ν_max`; the last step is shortened to land on `t_end`.
 //!
-//! **Neighbour list**: built once per step over fluid and ghosts with radius `2h + skin`, and
-//! reused by the corrector (rebuilt if the predictor moved any particle more than `skin/2`).
-//! Every `sort_every` steps the particles are re-sorted by cell for memory locality.
+//! **Neighbour list** (a Verlet list): built over fluid and ghosts with radius `2h (1 + skin)`,
+//! and kept over steps, predictor and corrector alike, while no particle has moved more than
+//! `skin · h` since the build; the ghosts are re-placed from the current state at every
+//! evaluation. Particles are re-sorted by cell for memory locality at the first rebuild after
+//! `sort_every` steps.
 
 use super::eos::Tait;
 use super::forces::{Derivs, ForceError, ForceParams, Particles, evaluate};
@@ -97,6 +99,11 @@ pub struct Simulation<T: Real> {
     /// MLS fallbacks to the pseudo-inverse, summed over all evaluations.
     pub fallbacks: usize,
     ghosts: Vec<Ghost>,
+    x_build: Vec<[T; 2]>,
+    stale: bool,
+    last_sort: Option<usize>,
+    /// Neighbour-list builds so far.
+    pub builds: usize,
     d1: Derivs<T>,
     d2: Derivs<T>,
     pred: State<T>,
@@ -146,6 +153,10 @@ impl<T: Real> Simulation<T> {
             parts: Particles::default(),
             fallbacks: 0,
             ghosts: vec![],
+            x_build: vec![],
+            stale: true,
+            last_sort: None,
+            builds: 0,
             d1: Derivs::default(),
             d2: Derivs::default(),
             pred: State::default(),
@@ -205,9 +216,11 @@ impl<T: Real> Simulation<T> {
         let t0 = Instant::now();
         let (step, time) = (self.step, self.time);
         let nerr = |source| FluidError::Neighbors { step, time, source };
-        if self.params.sort_every > 0 && self.step % self.params.sort_every == 0 {
+        let every = self.params.sort_every;
+        if every > 0 && self.last_sort.is_none_or(|s| self.step >= s + every) {
             let grid = CellGrid::new(&self.state.pos, T::c(2.0 * self.params.h)).map_err(nerr)?;
             self.state.permute(&grid.order);
+            self.last_sort = Some(self.step);
         }
         if let Some(w) = &self.fp.walls {
             w.ghosts(&self.state.pos, self.search_radius(), &mut self.ghosts);
@@ -222,6 +235,40 @@ impl<T: Real> Simulation<T> {
             &mut self.parts,
         );
         self.nl = cell_list(&self.parts.pos, self.search_radius()).map_err(nerr)?;
+        self.x_build.clone_from(&self.state.pos);
+        self.stale = false;
+        self.builds += 1;
+        self.timings.neighbors += t0.elapsed().as_secs_f64();
+        Ok(())
+    }
+
+    /// The largest displacement of `pos` from the positions at the last list build.
+    fn max_displacement(&self, pos: &[[T; 2]]) -> f64 {
+        pos.iter()
+            .zip(&self.x_build)
+            .map(|(a, b)| (a[0] - b[0]).f64().hypot((a[1] - b[1]).f64()))
+            .fold(0.0, f64::max)
+    }
+
+    /// Keeps the neighbour list while no particle has moved more than `skin · h` since it was
+    /// built (then every pair closer than `2h` is still in the list of radius `2h(1 + skin)`);
+    /// otherwise rebuilds it. The ghosts are re-placed from the current state either way.
+    fn refresh(&mut self) -> Result<(), FluidError> {
+        let allowed = self.params.skin * self.params.h;
+        if self.stale
+            || self.x_build.len() != self.state.len()
+            || self.max_displacement(&self.state.pos) > allowed
+        {
+            return self.prepare();
+        }
+        let t0 = Instant::now();
+        Self::assemble(
+            &self.fp,
+            &self.state,
+            &self.ghosts,
+            self.params.wall_slip,
+            &mut self.parts,
+        );
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         Ok(())
     }
@@ -237,7 +284,7 @@ impl<T: Real> Simulation<T> {
     /// Advances one step; returns Δt.
     pub fn step(&mut self) -> Result<f64, FluidError> {
         let (step, time) = (self.step, self.time);
-        self.prepare()?;
+        self.refresh()?;
         let ids = self.state.id.clone();
         let ferr = |source: ForceError| {
             let source = match source {
@@ -273,13 +320,11 @@ impl<T: Real> Simulation<T> {
         self.pred.pos.clear();
         self.pred.vel.clear();
         self.pred.rho.clear();
-        let mut max_move = T::zero();
         for i in 0..s.len() {
             let (x, v, a) = (s.pos[i], s.vel[i], self.d1.acc[i]);
             self.pred.pos.push([x[0] + dt1t * v[0], x[1] + dt1t * v[1]]);
             self.pred.vel.push([v[0] + dt1t * a[0], v[1] + dt1t * a[1]]);
             self.pred.rho.push(s.rho[i] + dt1t * self.d1.drho[i]);
-            max_move = max_move.max(dt1t * (v[0] * v[0] + v[1] * v[1]).sqrt());
         }
         self.pred.mass.clone_from(&s.mass);
         self.timings.integrate += t1.elapsed().as_secs_f64();
@@ -292,8 +337,9 @@ impl<T: Real> Simulation<T> {
             self.params.wall_slip,
             &mut self.tmp,
         );
-        if max_move.f64() > 0.5 * self.params.skin * 2.0 * self.params.h {
-            // The predictor moved a particle beyond half the skin: the list no longer covers 2h.
+        if self.max_displacement(&self.pred.pos) > self.params.skin * self.params.h {
+            // The predictor moved a particle beyond the skin: the list no longer covers 2h.
+            self.stale = true;
             let nerr = |source| FluidError::Neighbors { step, time, source };
             self.nl = cell_list(&self.tmp.pos, self.search_radius()).map_err(nerr)?;
         }

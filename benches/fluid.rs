@@ -1,0 +1,45 @@
+//! One force evaluation and one neighbour-list build of the paper's dam break (12 800 fluid
+//! particles plus ghosts), per method: `cargo bench --bench fluid`.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use mlsph::fluid::state::water_column;
+use mlsph::fluid::{Method, Params, Simulation};
+use mlsph::solve::SolverKind;
+use std::hint::black_box;
+
+fn fluid(c: &mut Criterion) {
+    let mut g = c.benchmark_group("dam_break_12800");
+    g.throughput(Throughput::Elements(12_800));
+    for (method, solver) in [
+        (Method::Sph, SolverKind::Ldlt),
+        (Method::MlsCorr, SolverKind::Jacobi),
+        (Method::MlsCorr, SolverKind::Auto),
+        (Method::Mls, SolverKind::Auto),
+    ] {
+        let p = Params {
+            method,
+            solver,
+            epsilon: Some(1e-2),
+            ..Params::default()
+        };
+        let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+        sim.prepare().unwrap();
+        g.bench_function(format!("forces_{}_{}", method.name(), solver.name()), |b| {
+            b.iter(|| black_box(sim.derivatives().unwrap()))
+        });
+    }
+    let p = Params::default();
+    let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+    g.bench_function("neighbors_and_ghosts", |b| {
+        b.iter(|| sim.prepare().unwrap())
+    });
+    g.finish();
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500))
+        .measurement_time(std::time::Duration::from_secs(3)).sample_size(20);
+    targets = fluid
+}
+criterion_main!(benches);
