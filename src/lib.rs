@@ -11,7 +11,10 @@
 //! - [`mls`]: MLS stencils (gradient, Hessian, Laplacian, divergence), the corrected kernel
 //!   gradients of Eqs. 11 and 18, the first-order kernel correction and density filter (Eq. 7);
 //! - [`sph`]: the classic SPH operators they replace (Eqs. 3–6, 13–15);
-//! - [`neighbors`]: CSR neighbour lists from a cell grid or a kd-tree.
+//! - [`neighbors`]: CSR neighbour lists from a cell grid or a kd-tree;
+//! - [`cloud`]: seeded scattered clouds and analytic fields with exact derivatives;
+//! - [`fluid`]: a weakly compressible SPH model and the paper's dam break with the three force
+//!   evaluations (`sph`, `mls-corr`, `mls`).
 //!
 //! All numerics are generic over the dimension `D ∈ {1, 2, 3}` and the scalar (`f32`, `f64`).
 //!
