@@ -38,6 +38,7 @@ pub mod kernel;
 pub mod mls;
 pub mod neighbors;
 pub mod real;
+pub mod report;
 pub mod solve;
 pub mod sph;
 
