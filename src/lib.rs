@@ -34,6 +34,7 @@
 
 pub mod basis;
 pub mod cloud;
+pub mod convergence;
 pub mod kernel;
 pub mod mls;
 pub mod neighbors;

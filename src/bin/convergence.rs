@@ -1,0 +1,189 @@
+//! `cargo run --release --bin convergence`: the convergence study of the SPH and MLS operators
+//! (see the `mlsph::convergence` module). Writes CSV files, plots and `summary.md` under
+//! `results/convergence/` (or `--out DIR`) and prints the rate table.
+
+use clap::Parser;
+use indicatif::{ProgressBar, ProgressStyle};
+use mlsph::convergence::{self, Config, UserCloud};
+use mlsph::report::csv;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// Convergence study of the SPH and MLS gradient and Laplacian operators (Bilotta et al. 2011).
+#[derive(Parser, Debug)]
+#[command(version, about)]
+struct Args {
+    /// Run the reduced study (four levels, coarse sweeps; under a minute).
+    #[arg(long)]
+    quick: bool,
+    /// Space dimension: 1, 2 or 3 (default 2; with --points, taken from the file's columns).
+    #[arg(long)]
+    dim: Option<String>,
+    /// Output folder (created if missing).
+    #[arg(long, default_value = "results/convergence")]
+    out: PathBuf,
+    /// Run the study, one level, on this cloud instead: a CSV file with a header `x`, `x,y` or
+    /// `x,y,z`.
+    #[arg(long, value_name = "FILE.csv")]
+    points: Option<PathBuf>,
+    /// Smoothing length over particle spacing, h/Δp.
+    #[arg(long, default_value_t = 1.6)]
+    h_over_dp: f64,
+    /// MLS support over SPH smoothing length, h_mls/h, for the error table.
+    #[arg(long, default_value_t = 1.0)]
+    h_mls_over_h: f64,
+    /// Points per side of each level, comma separated (overrides the default levels).
+    #[arg(long, value_delimiter = ',')]
+    levels: Option<Vec<usize>>,
+    /// Base seed of the clouds.
+    #[arg(long, default_value_t = 2011)]
+    seed: u64,
+    /// Skip the plots (CSV files and summary only).
+    #[arg(long)]
+    no_plots: bool,
+}
+
+/// A bad input: a one-sentence message naming what to change; exit code 2.
+struct Usage(String);
+
+fn parse_dim(s: &str) -> Result<usize, Usage> {
+    match s.trim() {
+        "1" => Ok(1),
+        "2" => Ok(2),
+        "3" => Ok(3),
+        _ => Err(Usage(format!("--dim must be 1, 2 or 3, not '{s}'"))),
+    }
+}
+
+fn read_points(path: &Path, dim: Option<usize>) -> Result<(usize, UserCloud), Usage> {
+    let shown = path.display();
+    let t = csv::read(path).map_err(|e| Usage(format!("cannot read --points {shown}: {e}")))?;
+    let want: [&[&str]; 3] = [&["x"], &["x", "y"], &["x", "y", "z"]];
+    let header: Vec<String> = t.header.iter().map(|h| h.to_ascii_lowercase()).collect();
+    let found = want
+        .iter()
+        .position(|w| header.iter().map(String::as_str).eq(w.iter().copied()));
+    let file_dim = match found {
+        Some(k) => k + 1,
+        None => {
+            return Err(Usage(format!(
+                "--points {shown} has the columns '{}'; give a header row 'x', 'x,y' or 'x,y,z'",
+                t.header.join(",")
+            )));
+        }
+    };
+    if let Some(d) = dim
+        && d != file_dim
+    {
+        return Err(Usage(format!(
+            "--points {shown} has {file_dim} coordinate column(s) but --dim is {d}; make them agree"
+        )));
+    }
+    let mut points = Vec::with_capacity(t.rows.len());
+    for (row, line) in t.rows.iter().zip(&t.lines) {
+        let mut p = Vec::with_capacity(file_dim);
+        for (k, v) in row.iter().enumerate() {
+            match v.parse::<f64>() {
+                Ok(x) if x.is_finite() => p.push(x),
+                _ => {
+                    return Err(Usage(format!(
+                        "--points {shown} line {line}: column '{}' holds '{v}', which is not a \
+                         finite number; fix that value",
+                        t.header[k]
+                    )));
+                }
+            }
+        }
+        points.push(p);
+    }
+    if points.len() < 10 {
+        return Err(Usage(format!(
+            "--points {shown} has {} point(s); give at least 10",
+            points.len()
+        )));
+    }
+    let name = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "user".into());
+    Ok((file_dim, UserCloud { name, points }))
+}
+
+fn config(args: &Args) -> Result<Config, Usage> {
+    let dim_arg = args.dim.as_deref().map(parse_dim).transpose()?;
+    let (dim, user) = match &args.points {
+        Some(p) => {
+            let (d, u) = read_points(p, dim_arg)?;
+            (d, Some(u))
+        }
+        None => (dim_arg.unwrap_or(2), None),
+    };
+    let mut cfg = if args.quick {
+        Config::quick(dim)
+    } else {
+        Config::standard(dim)
+    };
+    cfg.h_over_dp = args.h_over_dp;
+    cfg.h_mls_over_h = args.h_mls_over_h;
+    cfg.seed = args.seed;
+    if let Some(l) = &args.levels {
+        cfg.levels = l.clone();
+    }
+    cfg.user_cloud = user;
+    cfg.validate().map_err(|e| Usage(format!("{e}.")))?;
+    Ok(cfg)
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let cfg = match config(&args) {
+        Ok(c) => c,
+        Err(Usage(m)) => {
+            eprintln!("error: {m}");
+            return ExitCode::from(2);
+        }
+    };
+    let bar = ProgressBar::new(cfg.steps() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    let progress = |m: &str| {
+        bar.set_message(m.to_string());
+        bar.inc(1);
+    };
+    let study = match convergence::run(&cfg, &progress) {
+        Ok(s) => s,
+        Err(m) => {
+            bar.abandon();
+            eprintln!("error: {m}");
+            return ExitCode::from(2);
+        }
+    };
+    bar.finish_and_clear();
+    let written = match convergence::write_outputs(&study, &args.out, !args.no_plots) {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!(
+                "error: cannot write to {}: {e}; choose another --out folder",
+                args.out.display()
+            );
+            return ExitCode::from(1);
+        }
+    };
+    for w in &written.warnings {
+        eprintln!("warning: {w}");
+    }
+    println!(
+        "Convergence study, {}D, {:.1} s. Rates (RMS error):\n",
+        cfg.dim, study.seconds
+    );
+    println!("{}", convergence::rate_table(&study));
+    println!(
+        "Wrote {} files to {} (summary.md, errors.csv, rates.csv, plots).",
+        written.files.len(),
+        args.out.display()
+    );
+    ExitCode::SUCCESS
+}
