@@ -183,7 +183,8 @@ impl Operator {
             Operator::Mls2Grad => (Some(2.0), "exact for quadratic fields"),
             Operator::SphLap | Operator::Mls1Lap => (
                 None,
-                "the Morris form is consistent only for ordered particles",
+                "the Morris form's first-moment term Σ_j V_j F_ij x_ij (x_ij · ∇u) does not \
+                 vanish on disordered points: an O(|∇u|/h) error, rate −1",
             ),
             Operator::Mls2Lap => (Some(1.0), "exact for quadratics: O(h³)/h²"),
         }
@@ -314,8 +315,8 @@ impl Config {
     pub fn standard(dim: usize) -> Config {
         let (levels, sweep_n) = match dim {
             1 => (vec![16, 32, 64, 128, 256, 512, 1024], 128),
-            3 => (vec![4, 8, 16, 32, 48], 16),
-            _ => (vec![10, 20, 40, 80, 160, 320], 40),
+            3 => (vec![3, 6, 12, 24, 48], 12),
+            _ => (vec![20, 40, 80, 160, 320, 640], 40),
         };
         Config {
             dim,
@@ -331,7 +332,7 @@ impl Config {
             timing_repeats: 3,
             eps_sweep: Some(EpsSweep {
                 n: sweep_n,
-                log10_range: (-9.0, -3.0),
+                log10_range: (-10.0, 0.0),
                 per_decade: 4,
                 supports: vec![1.0, 0.5],
                 solvers: vec![SolverKind::Jacobi, SolverKind::Ldlt],
@@ -351,17 +352,15 @@ impl Config {
         let mut c = Config::standard(dim);
         c.levels = match dim {
             1 => vec![16, 32, 64, 128],
-            3 => vec![4, 8, 16],
-            _ => vec![10, 20, 40, 80],
+            3 => vec![3, 6, 12, 24],
+            _ => vec![20, 40, 80, 160],
         };
         c.timing_repeats = 1;
         if let Some(e) = &mut c.eps_sweep {
             e.per_decade = 2;
-            e.n = if dim == 2 { 20 } else { e.n / 2 };
         }
         if let Some(s) = &mut c.support_sweep {
             s.ratios = vec![0.5, 0.75, 1.0];
-            s.n = if dim == 2 { 20 } else { s.n / 2 };
         }
         c
     }

@@ -250,10 +250,12 @@ pub fn eps_windows(study: &Study) -> Vec<EpsWindow> {
                 let finite = |x: f64| if x.is_finite() { x } else { f64::INFINITY };
                 let bg = vals
                     .iter()
+                    .filter(|v| v.2 == 0)
                     .map(|v| finite(v.0))
                     .fold(f64::INFINITY, f64::min);
                 let bl = vals
                     .iter()
+                    .filter(|v| v.2 == 0)
                     .map(|v| finite(v.1))
                     .fold(f64::INFINITY, f64::min);
                 let good: Vec<bool> = vals
@@ -808,9 +810,12 @@ fn all_plots(study: &Study) -> Vec<(String, LinePlot)> {
                                     && r.h_mls_over_h == sup
                                     && r.region == Region::All
                             })
-                            .map(|r| (r.epsilon, if r.failures > 0 { f64::NAN } else { r.err_l2 }))
+                            .map(|r| (r.epsilon, r.err_l2))
                             .collect();
-                        let label = format!("{} {} {}", o.name(), pr.name(), sv.name());
+                        let mut label = format!("{} {} {}", o.name(), pr.name(), sv.name());
+                        if sv.name() == "ldlt" {
+                            label.push_str(" (failed rows left out)");
+                        }
                         let ser = if pr == Precision::F32 {
                             Series::markers(label, pts)
                         } else {
@@ -821,10 +826,41 @@ fn all_plots(study: &Study) -> Vec<(String, LinePlot)> {
                     }
                 }
             }
-            out.push((
-                format!("eps_sweep_hmls{}", format!("{sup}").replace('.', "p")),
-                plot,
-            ));
+            let tag = format!("{sup}").replace('.', "p");
+            out.push((format!("eps_sweep_hmls{tag}"), plot));
+            // LDLᵀ failures against ε.
+            let mut fp = LinePlot::new(
+                format!("order 2, LDLᵀ rows failed (pivot < ε), h_mls/h = {sup}"),
+                "ε",
+                "failed rows (of all points)",
+            );
+            fp.log_x = true;
+            fp.bands.push(Band {
+                x0: lo as f64,
+                x1: hi as f64,
+                label: "paper's f32 window".into(),
+            });
+            for (k, &pr) in es.precisions.iter().enumerate() {
+                let pts: Vec<(f64, f64)> = study
+                    .eps_sweep
+                    .iter()
+                    .filter(|r| {
+                        r.operator == Operator::Mls2Grad
+                            && r.precision == pr
+                            && r.solver == "ldlt"
+                            && r.h_mls_over_h == sup
+                            && r.region == Region::All
+                    })
+                    .map(|r| (r.epsilon, r.failures as f64))
+                    .collect();
+                if !pts.is_empty() {
+                    fp.series
+                        .push(Series::markers(format!("ldlt {}", pr.name()), pts).with_color(k));
+                }
+            }
+            if !fp.series.is_empty() {
+                out.push((format!("eps_failures_hmls{tag}"), fp));
+            }
         }
     }
 

@@ -265,6 +265,8 @@ impl LinePlot {
             .configure_mesh()
             .x_desc(self.x_label.as_str())
             .y_desc(self.y_label.as_str())
+            .x_labels(8)
+            .y_labels(8)
             .x_label_formatter(&fmt)
             .y_label_formatter(&fmt)
             .light_line_style(RGBColor(235, 235, 235))
