@@ -1,0 +1,182 @@
+//! The convergence study on a reduced 2D configuration: the measured rates agree with theory,
+//! order 2 is exact for quadratics, and the output files keep their contract.
+
+use mlsph::cloud::{CloudKind, Field};
+use mlsph::convergence::{
+    self, Config, ERRORS_HEADER, Operator, Precision, RATES_HEADER, Region, Study, UserCloud,
+};
+use mlsph::solve::SolverKind;
+use std::sync::OnceLock;
+
+/// Four levels, jittered cloud, f64, LDLᵀ, trig and poly2, no sweeps: a few seconds.
+fn reduced() -> Config {
+    let mut c = Config::quick(2);
+    c.levels = vec![20, 40, 80, 160];
+    c.clouds = vec![CloudKind::Jittered];
+    c.fields = vec![Field::Trig, Field::Poly2];
+    c.solvers = vec![SolverKind::Ldlt];
+    c.precisions = vec![Precision::F64];
+    c.eps_sweep = None;
+    c.support_sweep = None;
+    c
+}
+
+fn study() -> &'static Study {
+    static S: OnceLock<Study> = OnceLock::new();
+    S.get_or_init(|| convergence::run(&reduced(), &|_| {}).expect("the reduced study runs"))
+}
+
+fn rate(op: Operator, region: Region) -> f64 {
+    let solver = if op.order() == 0 { Study::SPH_SOLVER } else { "ldlt" };
+    let r = study()
+        .rate(op, solver, Precision::F64, "jittered", Field::Trig, region)
+        .unwrap_or_else(|| panic!("no rate for {} {}", op.name(), region.name()));
+    assert_eq!(r.levels_fitted, 4, "{} {}", op.name(), region.name());
+    r.rate_l2
+}
+
+#[test]
+fn interior_rates_match_theory() {
+    let (r1, r2, l2) = (
+        rate(Operator::Mls1Grad, Region::Interior),
+        rate(Operator::Mls2Grad, Region::Interior),
+        rate(Operator::Mls2Lap, Region::Interior),
+    );
+    assert!(r1 >= 0.9, "mls1_grad interior rate {r1}");
+    assert!(r2 >= 1.8, "mls2_grad interior rate {r2}");
+    assert!(l2 >= 0.8, "mls2_lap interior rate {l2}");
+}
+
+#[test]
+fn boundary_rates_mls_converges_sph_does_not() {
+    let r2 = rate(Operator::Mls2Grad, Region::Boundary);
+    let rs = rate(Operator::SphGrad, Region::Boundary);
+    assert!(r2 >= 1.5, "mls2_grad boundary rate {r2}");
+    assert!(rs <= 0.5, "sph_grad boundary rate {rs}: it should not converge");
+}
+
+#[test]
+fn order_two_is_exact_for_quadratics() {
+    let rows: Vec<_> = study()
+        .errors
+        .iter()
+        .filter(|e| {
+            e.field == Field::Poly2
+                && matches!(e.operator, Operator::Mls2Grad | Operator::Mls2Lap)
+        })
+        .collect();
+    assert_eq!(rows.len(), 2 * 2 * 4);
+    for e in rows {
+        assert!(e.n_points > 0 && e.failures == 0);
+        assert!(
+            e.err_l2 <= 1e-9 && e.err_linf <= 1e-9,
+            "{} {} n={}: {} {}",
+            e.operator.name(),
+            e.region.name(),
+            e.level,
+            e.err_l2,
+            e.err_linf
+        );
+    }
+}
+
+#[test]
+fn regions_partition_the_cloud_and_neighbours_are_sph_like() {
+    for e in study().errors.iter().filter(|e| e.region == Region::Interior) {
+        let b = study()
+            .errors
+            .iter()
+            .find(|b| {
+                b.region == Region::Boundary
+                    && b.operator == e.operator
+                    && b.field == e.field
+                    && b.level == e.level
+            })
+            .unwrap();
+        assert_eq!(
+            e.n_points + e.failures + b.n_points + b.failures,
+            e.level * e.level
+        );
+        // h = 1.6 Δp, support 2h: about π (3.2)² ≈ 32 neighbours in the interior.
+        if e.operator == Operator::Mls2Grad && e.level >= 40 {
+            assert!(
+                (28.0..36.0).contains(&e.neighbors_mean),
+                "{}",
+                e.neighbors_mean
+            );
+        }
+    }
+}
+
+#[test]
+fn csv_headers_are_the_contract() {
+    assert_eq!(
+        ERRORS_HEADER.join(","),
+        "operator,order,kernel,solver,precision,cloud,field,region,n_points,h,neighbors_mean,\
+         err_l2,err_linf,stencil_ns_per_point"
+    );
+    assert_eq!(
+        RATES_HEADER.join(","),
+        "operator,order,kernel,solver,precision,cloud,field,region,rate_l2,rate_linf,\
+         err_l2_finest"
+    );
+    let dir = std::env::temp_dir().join(format!("mlsph-conv-test-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let w = convergence::write_outputs(study(), &dir.join("nested"), false).unwrap();
+    assert!(w.warnings.is_empty());
+    let errors = std::fs::read_to_string(dir.join("nested/errors.csv")).unwrap();
+    let rates = std::fs::read_to_string(dir.join("nested/rates.csv")).unwrap();
+    assert_eq!(errors.lines().next().unwrap(), ERRORS_HEADER.join(","));
+    assert_eq!(rates.lines().next().unwrap(), RATES_HEADER.join(","));
+    assert_eq!(errors.lines().count(), 1 + study().errors.len());
+    assert_eq!(rates.lines().count(), 1 + study().rates.len());
+    for line in errors.lines().skip(1) {
+        assert_eq!(line.split(',').count(), ERRORS_HEADER.len(), "{line}");
+    }
+    let summary = std::fs::read_to_string(dir.join("nested/summary.md")).unwrap();
+    assert!(summary.contains("| mls2_grad"));
+    // No temporary file is left behind.
+    for f in std::fs::read_dir(dir.join("nested")).unwrap() {
+        let name = f.unwrap().file_name().into_string().unwrap();
+        assert!(!name.contains(".tmp"), "{name}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn user_cloud_runs_one_level_with_sweeps() {
+    // A 30 × 30 jittered cloud on [2, 4] × [−1, 1] as a user would supply it.
+    let c = CloudKind::Jittered.build::<2>(30, 5);
+    let points = c
+        .points
+        .iter()
+        .map(|p| vec![2.0 + 2.0 * p[0], -1.0 + 2.0 * p[1]])
+        .collect();
+    let mut cfg = Config::quick(2);
+    cfg.precisions = vec![Precision::F64];
+    cfg.fields = vec![Field::Poly2];
+    cfg.user_cloud = Some(UserCloud {
+        name: "mine".into(),
+        points,
+    });
+    if let Some(e) = &mut cfg.eps_sweep {
+        e.supports = vec![1.0];
+        e.per_decade = 1;
+    }
+    let s = convergence::run(&cfg, &|_| {}).unwrap();
+    assert!(s.errors.iter().all(|e| e.cloud == "mine" && e.level == 0));
+    assert!(s.rates.iter().all(|r| r.rate_l2.is_nan()));
+    let e = s
+        .errors
+        .iter()
+        .find(|e| {
+            e.operator == Operator::Mls2Lap && e.region == Region::Boundary && e.solver == "ldlt"
+        })
+        .unwrap();
+    assert!(e.err_linf < 1e-8, "{}", e.err_linf);
+    assert!(!s.eps_sweep.is_empty() && !s.support_sweep.is_empty());
+    // Mismatched dimension is a configuration error, not a panic.
+    let mut bad = cfg.clone();
+    bad.dim = 3;
+    assert!(convergence::run(&bad, &|_| {}).is_err());
+}
