@@ -180,3 +180,73 @@ fn user_cloud_runs_one_level_with_sweeps() {
     bad.dim = 3;
     assert!(convergence::run(&bad, &|_| {}).is_err());
 }
+
+/// Runs the CLI; returns (exit code, stderr).
+fn cli(args: &[&str]) -> (i32, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_convergence"))
+        .args(args)
+        .output()
+        .expect("the convergence binary runs");
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cli_rejects_bad_input_with_exit_code_2() {
+    let dir = std::env::temp_dir().join(format!("mlsph-conv-cli-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("out");
+    let out = out.to_str().unwrap();
+    let (code, err) = cli(&["--dim", "4", "--out", out]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--dim must be 1, 2 or 3"), "{err}");
+    let (code, err) = cli(&["--points", "/nonexistent/cloud.csv", "--out", out]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("cannot read --points"), "{err}");
+    let wrong = dir.join("wrong.csv");
+    std::fs::write(&wrong, "a,b\n0.1,0.2\n").unwrap();
+    let (code, err) = cli(&["--points", wrong.to_str().unwrap(), "--out", out]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("'x,y'"), "{err}");
+    let bad_value = dir.join("bad_value.csv");
+    std::fs::write(&bad_value, "x,y\n0.1,0.2\n0.3,abc\n").unwrap();
+    let (code, err) = cli(&["--points", bad_value.to_str().unwrap(), "--out", out]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("line 3"), "{err}");
+    let mismatch = dir.join("three.csv");
+    std::fs::write(&mismatch, "x,y,z\n0.1,0.2,0.3\n").unwrap();
+    let (code, err) = cli(&["--points", mismatch.to_str().unwrap(), "--dim", "2"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--dim is 2") && !err.contains("panicked"), "{err}");
+    assert!(!std::path::Path::new(out).exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn cli_runs_on_a_user_cloud() {
+    let dir = std::env::temp_dir().join(format!("mlsph-conv-user-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let c = CloudKind::Jittered.build::<2>(24, 9);
+    let mut text = String::from("x,y\n");
+    for p in &c.points {
+        text.push_str(&format!("{},{}\n", p[0], p[1]));
+    }
+    let file = dir.join("cloud.csv");
+    std::fs::write(&file, text).unwrap();
+    let out = dir.join("out");
+    let (code, err) = cli(&[
+        "--quick",
+        "--no-plots",
+        "--points",
+        file.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let errors = std::fs::read_to_string(out.join("errors.csv")).unwrap();
+    assert!(errors.lines().skip(1).all(|l| l.contains(",cloud,")));
+    assert!(out.join("summary.md").exists() && out.join("eps_sweep.csv").exists());
+    std::fs::remove_dir_all(&dir).unwrap();
+}
