@@ -27,7 +27,11 @@ fn study() -> &'static Study {
 }
 
 fn rate(op: Operator, region: Region) -> f64 {
-    let solver = if op.order() == 0 { Study::SPH_SOLVER } else { "ldlt" };
+    let solver = if op.order() == 0 {
+        Study::SPH_SOLVER
+    } else {
+        "ldlt"
+    };
     let r = study()
         .rate(op, solver, Precision::F64, "jittered", Field::Trig, region)
         .unwrap_or_else(|| panic!("no rate for {} {}", op.name(), region.name()));
@@ -52,7 +56,10 @@ fn boundary_rates_mls_converges_sph_does_not() {
     let r2 = rate(Operator::Mls2Grad, Region::Boundary);
     let rs = rate(Operator::SphGrad, Region::Boundary);
     assert!(r2 >= 1.5, "mls2_grad boundary rate {r2}");
-    assert!(rs <= 0.5, "sph_grad boundary rate {rs}: it should not converge");
+    assert!(
+        rs <= 0.5,
+        "sph_grad boundary rate {rs}: it should not converge"
+    );
 }
 
 #[test]
@@ -61,8 +68,7 @@ fn order_two_is_exact_for_quadratics() {
         .errors
         .iter()
         .filter(|e| {
-            e.field == Field::Poly2
-                && matches!(e.operator, Operator::Mls2Grad | Operator::Mls2Lap)
+            e.field == Field::Poly2 && matches!(e.operator, Operator::Mls2Grad | Operator::Mls2Lap)
         })
         .collect();
     assert_eq!(rows.len(), 2 * 2 * 4);
@@ -82,7 +88,11 @@ fn order_two_is_exact_for_quadratics() {
 
 #[test]
 fn regions_partition_the_cloud_and_neighbours_are_sph_like() {
-    for e in study().errors.iter().filter(|e| e.region == Region::Interior) {
+    for e in study()
+        .errors
+        .iter()
+        .filter(|e| e.region == Region::Interior)
+    {
         let b = study()
             .errors
             .iter()
@@ -219,7 +229,10 @@ fn cli_rejects_bad_input_with_exit_code_2() {
     std::fs::write(&mismatch, "x,y,z\n0.1,0.2,0.3\n").unwrap();
     let (code, err) = cli(&["--points", mismatch.to_str().unwrap(), "--dim", "2"]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("--dim is 2") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.contains("--dim is 2") && !err.contains("panicked"),
+        "{err}"
+    );
     assert!(!std::path::Path::new(out).exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -316,8 +316,8 @@ pub fn summary_markdown(study: &Study) -> String {
          `|∇²u_h − ∇²u|`; rates: least-squares slope of log error against log h.\n\
          - Run: {:.1} s on {} thread(s).\n\n",
         c.dim,
-        if c.user_cloud.is_some() {
-            c.user_cloud.as_ref().unwrap().name.clone()
+        if let Some(u) = &c.user_cloud {
+            u.name.clone()
         } else {
             c.clouds
                 .iter()
