@@ -41,7 +41,7 @@ use crate::basis::{Basis, Linear, Quadratic};
 use crate::cloud::{CloudKind, Field};
 use crate::kernel::{Kernel, WendlandC2};
 use crate::mls::{split_rows_mut, stencil_row};
-use crate::neighbors::NeighborList;
+use crate::neighbors::{NeighborList, cell_list};
 use crate::real::dist2;
 use crate::solve::{Auto, Epsilon, Jacobi, Ldlt, SolverKind, SymSolver, paper_epsilon};
 use crate::sph::{self, GradientForm};
@@ -826,94 +826,6 @@ fn user<const D: usize>(u: &UserCloud) -> Result<Prepared<D>, String> {
     })
 }
 
-/// A CSR neighbour list by a uniform cell grid (cells of size `radius`), rows sorted.
-///
-/// A stand-in until `neighbors::cell_list` lands on `main`; same contract as
-/// [`NeighborList::brute_force`] (centre included, `|x_i − x_j| < radius`).
-pub fn grid_neighbors<const D: usize>(points: &[[f64; D]], radius: f64) -> NeighborList {
-    let n = points.len();
-    let mut lo = [f64::INFINITY; D];
-    let mut hi = [f64::NEG_INFINITY; D];
-    for p in points {
-        for a in 0..D {
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let mut dims = [1usize; D];
-    for a in 0..D {
-        dims[a] = (((hi[a] - lo[a]) / radius).floor() as usize + 1).clamp(1, 1 << 20);
-    }
-    let cell_of = |p: &[f64; D]| -> [usize; D] {
-        std::array::from_fn(|a| (((p[a] - lo[a]) / radius) as usize).min(dims[a] - 1))
-    };
-    let flat = |c: &[usize; D]| -> usize {
-        let mut f = 0;
-        for a in (0..D).rev() {
-            f = f * dims[a] + c[a];
-        }
-        f
-    };
-    let ncells: usize = dims.iter().product();
-    let mut start = vec![0usize; ncells + 1];
-    let cells: Vec<usize> = points.iter().map(|p| flat(&cell_of(p))).collect();
-    for &c in &cells {
-        start[c + 1] += 1;
-    }
-    for c in 0..ncells {
-        start[c + 1] += start[c];
-    }
-    let mut fill = start.clone();
-    let mut sorted = vec![0u32; n];
-    for (i, &c) in cells.iter().enumerate() {
-        sorted[fill[c]] = i as u32;
-        fill[c] += 1;
-    }
-    let r2 = radius * radius;
-    let rows: Vec<Vec<u32>> = (0..n)
-        .into_par_iter()
-        .map(|i| {
-            let c = cell_of(&points[i]);
-            let mut row = Vec::new();
-            let total = 3usize.pow(D as u32);
-            for k in 0..total {
-                let mut idx = k;
-                let mut nc = [0usize; D];
-                let mut inside = true;
-                for a in 0..D {
-                    let off = (idx % 3) as isize - 1;
-                    idx /= 3;
-                    let v = c[a] as isize + off;
-                    if v < 0 || v >= dims[a] as isize {
-                        inside = false;
-                        break;
-                    }
-                    nc[a] = v as usize;
-                }
-                if !inside {
-                    continue;
-                }
-                let f = flat(&nc);
-                for &j in &sorted[start[f]..start[f + 1]] {
-                    if dist2(&points[i], &points[j as usize]) < r2 {
-                        row.push(j);
-                    }
-                }
-            }
-            row.sort_unstable();
-            row
-        })
-        .collect();
-    let mut offsets = Vec::with_capacity(n + 1);
-    offsets.push(0);
-    let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
-    for r in rows {
-        indices.extend_from_slice(&r);
-        offsets.push(indices.len());
-    }
-    NeighborList { offsets, indices }
-}
-
 /// Exact values of one field on a cloud.
 struct Exact<const D: usize> {
     field: Field,
@@ -932,10 +844,20 @@ struct Level<'a, const D: usize> {
 }
 
 impl<'a, const D: usize> Level<'a, D> {
-    fn new(cloud: &'a Prepared<D>, cfg: &Config, fields: &[Field], max_ratio: f64) -> Self {
+    fn new(
+        cloud: &'a Prepared<D>,
+        cfg: &Config,
+        fields: &[Field],
+        max_ratio: f64,
+    ) -> Result<Self, String> {
         let h = cfg.h_over_dp * cloud.dp;
         let radius = Kern::radius(h) * max_ratio.max(1.0);
-        let nl = grid_neighbors(&cloud.points, radius);
+        let nl = cell_list(&cloud.points, radius).map_err(|e| {
+            format!(
+                "cannot build the neighbour list of the {} cloud ({e}); change --h-over-dp or                  the cloud",
+                cloud.name
+            )
+        })?;
         let support = Kern::radius(h);
         let region = cloud
             .points
@@ -963,13 +885,13 @@ impl<'a, const D: usize> Level<'a, D> {
                 }
             })
             .collect();
-        Level {
+        Ok(Level {
             cloud,
             h,
             nl,
             region,
             exact,
-        }
+        })
     }
 
     fn n(&self) -> usize {
@@ -1465,7 +1387,7 @@ where
         }
     }
     for c in &clouds {
-        let lvl = Level::new(c, cfg, &cfg.fields, cfg.h_mls_over_h);
+        let lvl = Level::new(c, cfg, &cfg.fields, cfg.h_mls_over_h)?;
         for &p in &cfg.precisions {
             let evals = eval_any::<D, N2>(
                 p,
@@ -1500,7 +1422,7 @@ where
     if let Some(es) = &cfg.eps_sweep {
         let c = sweep_cloud(es.n)?;
         let max_ratio = es.supports.iter().copied().fold(1.0, f64::max);
-        let lvl = Level::new(&c, cfg, &sweep_fields, max_ratio);
+        let lvl = Level::new(&c, cfg, &sweep_fields, max_ratio)?;
         let ops = [Operator::Mls2Grad, Operator::Mls2Lap];
         let sweep_cfg = Config {
             timing_repeats: 1,
@@ -1556,7 +1478,7 @@ where
     if let Some(ss) = &cfg.support_sweep {
         let c = sweep_cloud(ss.n)?;
         let max_ratio = ss.ratios.iter().copied().fold(1.0, f64::max);
-        let lvl = Level::new(&c, cfg, &sweep_fields, max_ratio);
+        let lvl = Level::new(&c, cfg, &sweep_fields, max_ratio)?;
         let sweep_cfg = Config {
             timing_repeats: 1,
             ..cfg.clone()
@@ -1629,19 +1551,6 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn grid_matches_brute_force() {
-        let c = CloudKind::Random.build::<2>(30, 7);
-        let a = grid_neighbors(&c.points, 0.07);
-        let b = NeighborList::brute_force(&c.points, 0.07);
-        assert_eq!(a, b);
-        let c3 = CloudKind::Jittered.build::<3>(7, 3);
-        assert_eq!(
-            grid_neighbors(&c3.points, 0.3),
-            NeighborList::brute_force(&c3.points, 0.3)
-        );
-    }
 
     #[test]
     fn rate_fit() {
