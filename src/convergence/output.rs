@@ -582,6 +582,40 @@ pub fn summary_markdown(study: &Study) -> String {
         md.push('\n');
     }
 
+    if !study.spectra.is_empty() {
+        md.push_str(
+            "Eigenvalues of the order-2 matrices `M_i` of that cloud (offsets scaled by `h_mls`, \
+             f64), which `ε` is compared with: Jacobi drops eigenvalues below `ε`, LDLᵀ fails on \
+             a pivot below `ε` (pivots are bounded below by `λ_min`).\n\n",
+        );
+        let rows: Vec<Vec<String>> = study
+            .spectra
+            .iter()
+            .map(|r| {
+                vec![
+                    format!("{}", r.h_mls_over_h),
+                    r.region.name().to_string(),
+                    sig(r.lambda_min_min, 2),
+                    sig(r.lambda_min_p5, 2),
+                    sig(r.lambda_min_median, 2),
+                    sig(r.lambda_max_median, 2),
+                ]
+            })
+            .collect();
+        md.push_str(&markdown::table(
+            &[
+                "h_mls/h",
+                "region",
+                "min λ_min",
+                "5 % λ_min",
+                "median λ_min",
+                "median λ_max",
+            ],
+            &rows,
+        ));
+        md.push('\n');
+    }
+
     // Support sweep.
     if let Some(ss) = &c.support_sweep {
         md.push_str(&format!(
