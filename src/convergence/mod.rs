@@ -1660,6 +1660,6 @@ mod tests {
             e.iter()
                 .any(|&x| (x - 5.0 * f32::EPSILON as f64).abs() < 1e-15)
         );
-        assert!((e[0] - 1e-9).abs() < 1e-20 && (e.last().unwrap() - 1e-3).abs() < 1e-12);
+        assert!((e[0] - 1e-10).abs() < 1e-21 && (e.last().unwrap() - 1.0).abs() < 1e-12);
     }
 }
