@@ -181,7 +181,7 @@ fn main() -> ExitCode {
     );
     println!("{}", convergence::rate_table(&study));
     println!(
-        "Wrote {} files to {} (summary.md, errors.csv, rates.csv, plots).",
+        "Wrote {} files to {} (start with summary.md).",
         written.files.len(),
         args.out.display()
     );

@@ -10,9 +10,9 @@
 //! | `sph_grad` | Eq. 4, minus form, `Σ_j V_j (u_j − u_i) ∇_i W_ij` | 0 | none (≈ 0) on disordered points; 0 at the edge |
 //! | `mls1_grad` | order-1 MLS (Eqs. 9–10) | 1 | 1 |
 //! | `mls2_grad` | order-2 MLS (Eq. 16) | 2 | 2 |
-//! | `sph_lap` | Morris (Eq. 14) | 0 | none |
-//! | `mls1_lap` | Morris with the order-1 corrected kernel gradients (Eq. 15) | 1 | none |
-//! | `mls2_lap` | order-2 MLS (Eq. 17) | 2 | 1 |
+//! | `sph_lap` | Morris (Eq. 14) | 0 | none: the error grows like `1/h` (rate −1) |
+//! | `mls1_lap` | Morris with the order-1 corrected kernel gradients (Eq. 15) | 1 | none: likewise |
+//! | `mls2_lap` | order-2 MLS (Eq. 17) | 2 | 1 (in `f32` down to the round-off floor `ε_M |u|/h²`) |
 //!
 //! each MLS operator with both solvers (LDLᵀ, Jacobi pseudo-inverse) and in `f64` and `f32`
 //! (positions, volumes and values converted to `f32`, errors computed in `f64`). Every point is

@@ -415,6 +415,22 @@ pub fn summary_markdown(study: &Study) -> String {
             .collect();
         let h: Vec<&str> = header.iter().map(String::as_str).collect();
         md.push_str(&markdown::table(&h, &rows));
+        let h_min = study
+            .errors
+            .iter()
+            .map(|e| e.h)
+            .fold(f64::INFINITY, f64::min);
+        if c.precisions.contains(&Precision::F32) && h_min.is_finite() {
+            md.push_str(&format!(
+                "\nIn f32, round-off in `u_j − u_i` puts a floor of about `ε_M |u| / h²` = {} \
+                 (at the finest h = {}, |u| ~ 1) under the order-2 Laplacian and `ε_M |u| / h` = \
+                 {} under the gradients, which flattens their f32 rates once the truncation \
+                 error reaches it.\n",
+                sig(f32::EPSILON as f64 / (h_min * h_min), 2),
+                sig(h_min, 2),
+                sig(f32::EPSILON as f64 / h_min, 2),
+            ));
+        }
         md.push('\n');
 
         // Solver cost at the finest level.
