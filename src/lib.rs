@@ -37,11 +37,13 @@
 
 pub mod basis;
 pub mod cloud;
+pub mod convergence;
 pub mod fluid;
 pub mod kernel;
 pub mod mls;
 pub mod neighbors;
 pub mod real;
+pub mod report;
 pub mod solve;
 pub mod sph;
 
