@@ -71,7 +71,7 @@ pub struct RunOptions {
 }
 
 /// A crossing time of Tables 1–2.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Crossing {
     /// The value of `Z/a` or `H/H_0`.
     pub value: f64,
@@ -80,7 +80,7 @@ pub struct Crossing {
 }
 
 /// Phase timings in `summary.json`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct TimingsJson {
     /// Ghosts, sorting, neighbour lists (s).
     pub neighbors: f64,
@@ -91,7 +91,7 @@ pub struct TimingsJson {
 }
 
 /// `summary.json`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Summary {
     /// `sph`, `mls-corr` or `mls`.
     pub method: String,
@@ -144,22 +144,14 @@ pub struct Summary {
 }
 
 /// Writes `contents` to `path` atomically (temporary name, then rename).
-pub fn write_atomic(path: &Path, contents: &[u8]) -> io::Result<()> {
-    let tmp = tmp_name(path);
-    std::fs::write(&tmp, contents)?;
-    std::fs::rename(&tmp, path)
-}
+pub use crate::report::write_atomic;
 
 fn tmp_name(path: &Path) -> PathBuf {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().to_string())
-        .unwrap_or_default();
     let ext = path
         .extension()
-        .map(|e| e.to_string_lossy().to_string())
+        .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    path.with_file_name(format!(".{name}.tmp.{ext}"))
+    crate::report::tmp_path(path, &ext)
 }
 
 /// What a run produced.

@@ -6,7 +6,9 @@
 
 pub mod csv;
 pub mod markdown;
+pub mod paper;
 pub mod plot;
+pub mod timing;
 
 use std::io;
 use std::path::{Path, PathBuf};

@@ -1,0 +1,100 @@
+//! The report generator on a tiny study: every table and figure it names exists, and no number
+//! in it is missing or NaN.
+
+use mlsph::cloud::{CloudKind, Field};
+use mlsph::convergence::{self, Config, Precision};
+use mlsph::fluid::dam_break::{RunOptions, run};
+use mlsph::fluid::{Method, Params};
+use mlsph::report::paper::{PaperInputs, generate};
+use mlsph::solve::SolverKind;
+
+#[test]
+fn report_on_a_tiny_study_is_complete() {
+    let root = std::env::temp_dir().join(format!("mlsph-paper-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let conv = root.join("convergence");
+    let db = root.join("dam_break");
+    let out = root.join("paper");
+
+    // A tiny convergence study (3 levels, one cloud, two fields, with plots).
+    let mut c = Config::quick(2);
+    c.levels = vec![10, 20, 40];
+    c.clouds = vec![CloudKind::Jittered];
+    c.fields = vec![Field::Trig, Field::Poly2];
+    c.solvers = vec![SolverKind::Ldlt];
+    c.precisions = vec![Precision::F64];
+    let study = convergence::run(&c, &|_| {}).unwrap();
+    std::fs::create_dir_all(&conv).unwrap();
+    convergence::write_outputs(&study, &conv, true).unwrap();
+
+    // A coarse, short dam break for two methods, with one snapshot each.
+    for method in [Method::Sph, Method::MlsCorr] {
+        let p = Params {
+            method,
+            dp: 0.05,
+            h: 0.08,
+            t_end: 0.02,
+            epsilon: Some(1e-2),
+            solver: SolverKind::Auto,
+            snapshot_times: vec![0.01],
+            ..Params::default()
+        };
+        let opts = RunOptions {
+            out_dir: db.clone(),
+            vtk: false,
+            snapshots: true,
+            progress: false,
+        };
+        let r = run::<f64>(&p, &opts).unwrap();
+        assert!(r.error.is_none());
+    }
+
+    let inputs = PaperInputs {
+        convergence: conv,
+        dam_break: db,
+        convergence_command: "tiny convergence".into(),
+        dam_break_command: "tiny dam break".into(),
+    };
+    let rep = generate(&inputs, &out).unwrap();
+    let md = std::fs::read_to_string(&rep.readme).unwrap();
+    assert_eq!(rep.methods, vec!["sph", "mls-corr"]);
+    assert!(!rep.figures.is_empty());
+    for f in &rep.figures {
+        assert!(out.join(f).is_file(), "figure {f} is missing");
+    }
+    // Every image link in the Markdown points to a file that exists.
+    let mut links = 0;
+    for part in md.split("](").skip(1) {
+        let target = part.split(')').next().unwrap();
+        if target.starts_with("figures/") {
+            links += 1;
+            assert!(
+                out.join(target).is_file(),
+                "linked figure {target} is missing"
+            );
+        }
+    }
+    assert!(links >= rep.figures.len());
+    // Tables and sections it promises.
+    for needle in [
+        "Table 1",
+        "Table 2",
+        "Claim 1",
+        "Claim 2",
+        "Claim 3",
+        "Claim 4",
+        "per step (ms)",
+        "Machine:",
+        "commit",
+    ] {
+        assert!(md.contains(needle), "the report lacks '{needle}'");
+    }
+    // No missing or non-finite numbers.
+    for token in md.split(|c: char| !c.is_alphanumeric()) {
+        assert!(
+            !matches!(token, "NaN" | "nan" | "inf" | "Inf" | "null"),
+            "the report contains '{token}'"
+        );
+    }
+    let _ = std::fs::remove_dir_all(root);
+}
