@@ -135,6 +135,8 @@ pub struct Summary {
     pub mls_fallbacks: usize,
     /// Neighbour-list builds.
     pub neighbor_builds: usize,
+    /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours).
+    pub sph_fallbacks: usize,
     /// `completed` or `failed`.
     pub status: String,
     /// The error that stopped a failed run.
@@ -386,6 +388,7 @@ pub fn summarize<T: Real>(
         solver: params.solver.name().into(),
         mls_fallbacks: sim.fallbacks,
         neighbor_builds: sim.builds,
+        sph_fallbacks: sim.sph_fallbacks,
         status: if error.is_some() {
             "failed".into()
         } else {

@@ -60,6 +60,8 @@ pub struct ForceParams<T> {
     pub solver: SolverKind,
     /// MLS zero threshold.
     pub eps: T,
+    /// Fewer MLS neighbours than this: plain SPH for that particle.
+    pub min_mls_neighbors: usize,
 }
 
 /// Fluid particles followed by ghosts, with the per-particle quantities the pair loop reads.
@@ -135,6 +137,8 @@ pub struct Derivs<T> {
     pub max_sound: T,
     /// Rows solved by the pseudo-inverse after an LDLᵀ failure (`auto` solver).
     pub fallbacks: usize,
+    /// Particles that had too few MLS neighbours and used the plain SPH formulas.
+    pub sph_fallbacks: usize,
 }
 
 /// A force evaluation that could not be completed.
@@ -167,6 +171,7 @@ struct One<T> {
     mu: T,
     nu: T,
     fallback: bool,
+    sph_fallback: bool,
 }
 
 /// Evaluates the time derivatives of the fluid particles of `parts` (neighbour list over all
@@ -218,6 +223,7 @@ fn evaluate_with<T: Real, S: SymSolver>(
     out.max_mu = T::zero();
     out.max_nu = fp.nu;
     out.fallbacks = 0;
+    out.sph_fallbacks = 0;
     for (i, r) in results.into_iter().enumerate() {
         let one = r?;
         out.acc[i] = one.acc;
@@ -227,6 +233,7 @@ fn evaluate_with<T: Real, S: SymSolver>(
         out.max_mu = out.max_mu.max(one.mu);
         out.max_nu = out.max_nu.max(one.nu);
         out.fallbacks += one.fallback as usize;
+        out.sph_fallbacks += one.sph_fallback as usize;
     }
     out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
     Ok(())
@@ -331,6 +338,12 @@ fn mls_particle<T: Real, S: SymSolver>(
         neighbors: nb.len() - 1,
         source,
     })?;
+    if info.in_support < fp.min_mls_neighbors {
+        // A splash or a thin sheet: too few neighbours for a trustworthy quadratic fit.
+        let mut one = sph_particle(fp, parts, nl, i);
+        one.sph_fallback = true;
+        return Ok(one);
+    }
     let h = fp.h;
     let eta2 = T::c(MORRIS_EPS) * h * h;
     let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);

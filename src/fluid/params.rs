@@ -100,6 +100,10 @@ pub struct Params {
     pub lj_r0: f64,
     /// Solver of the MLS systems.
     pub solver: SolverKind,
+    /// A particle with fewer neighbours than this inside the MLS support (a splash, a thin
+    /// sheet) uses the plain SPH formulas instead of MLS (Müller et al. 2004 ask for at least 10
+    /// neighbours; the paper cites them). 0 disables the fallback.
+    pub min_mls_neighbors: usize,
     /// Zero threshold of the solvers; when absent, the paper's `d_M ε_M`.
     pub epsilon: Option<f64>,
     /// Neighbour-list skin as a multiple of `h`: the list is built with radius `2h (1 + skin)`
@@ -139,6 +143,7 @@ impl Default for Params {
             lj_strength: 5.0,
             lj_r0: 0.5,
             solver: SolverKind::Ldlt,
+            min_mls_neighbors: 10,
             epsilon: None,
             skin: 0.2,
             sort_every: 20,

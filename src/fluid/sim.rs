@@ -98,6 +98,8 @@ pub struct Simulation<T: Real> {
     pub parts: Particles<T>,
     /// MLS fallbacks to the pseudo-inverse, summed over all evaluations.
     pub fallbacks: usize,
+    /// Particle evaluations that used plain SPH for too few MLS neighbours, summed.
+    pub sph_fallbacks: usize,
     ghosts: Vec<Ghost>,
     x_build: Vec<[T; 2]>,
     stale: bool,
@@ -140,6 +142,7 @@ impl<T: Real> Simulation<T> {
             lj_r0: T::c(params.lj_r0 * params.dp),
             solver: params.solver,
             eps,
+            min_mls_neighbors: params.min_mls_neighbors,
         };
         Ok(Simulation {
             params,
@@ -152,6 +155,7 @@ impl<T: Real> Simulation<T> {
             nl: NeighborList::default(),
             parts: Particles::default(),
             fallbacks: 0,
+            sph_fallbacks: 0,
             ghosts: vec![],
             x_build: vec![],
             stale: true,
@@ -371,6 +375,7 @@ impl<T: Real> Simulation<T> {
             s.rho[i] += dtt * half * (self.d1.drho[i] + self.d2.drho[i]);
         }
         self.fallbacks += self.d1.fallbacks + self.d2.fallbacks;
+        self.sph_fallbacks += self.d1.sph_fallbacks + self.d2.sph_fallbacks;
         self.check(step, time, dt)?;
         self.time += dt;
         self.step += 1;
