@@ -380,6 +380,17 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         }
         let _ = writeln!(md);
     }
+    // The runs' own Figure 4 (time per iteration against simulated time), when they wrote one.
+    let own = inp.dam_break.join("timings.png");
+    if own.is_file() {
+        let dst = format!("figure4_{backend}.png");
+        copy(&own, &figs.join(&dst))?;
+        let _ = writeln!(
+            md,
+            "![Figure 4: time per iteration against simulated time](figures/{dst})\n"
+        );
+        rep.figures.push(format!("figures/{dst}"));
+    }
     let fig = format!("timings_{backend}.png");
     crate::report::timing::timing_bars(
         &figs.join(&fig),
