@@ -136,6 +136,7 @@ pub struct Summary {
     /// Neighbour-list builds.
     pub neighbor_builds: usize,
     /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours).
+    #[serde(default)]
     pub sph_fallbacks: usize,
     /// `completed` or `failed`.
     pub status: String,
