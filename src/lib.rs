@@ -35,6 +35,7 @@
 pub mod basis;
 pub mod cloud;
 pub mod fluid;
+pub mod gpu;
 pub mod kernel;
 pub mod mls;
 pub mod neighbors;

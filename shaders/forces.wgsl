@@ -1,0 +1,202 @@
+// Density and momentum rates of every fluid particle for the method METHOD (0 sph, 1 mls-corr,
+// 2 mls), as src/fluid/forces.rs, plus gravity and Lennard-Jones walls, and the maxima the CFL
+// step needs (workgroup reduction, then one atomicMax on the f32 bits per workgroup).
+// Threads run over the particles in cell order; results go to the original index.
+
+@group(0) @binding(1) var<storage, read> control: Control;
+@group(0) @binding(2) var<storage, read> cell_start: array<u32>;
+@group(0) @binding(3) var<storage, read> sorted: array<Sorted>;
+@group(0) @binding(4) var<storage, read> sorted_id: array<u32>;
+@group(0) @binding(5) var<storage, read_write> derivs: array<vec4<f32>>;
+@group(0) @binding(6) var<storage, read_write> red: array<atomic<u32>, 4>;
+@group(0) @binding(7) var<storage, read_write> flags: array<atomic<u32>, 16>;
+
+struct One {
+    acc: vec2<f32>,
+    drho: f32,
+    mu: f32,
+    nu: f32,
+}
+
+var<workgroup> r_acc: array<u32, WG>;
+var<workgroup> r_mu: array<u32, WG>;
+var<workgroup> r_nu: array<u32, WG>;
+var<workgroup> r_c: array<u32, WG>;
+
+fn sph_particle(ks: u32) -> One {
+    var one = One(vec2<f32>(0.0, 0.0), 0.0, 0.0, params.nu);
+    let ci = sorted[ks];
+    let h = params.h;
+    let eta2 = MORRIS_EPS * h * h;
+    let r2max = (2.0 * h) * (2.0 * h);
+    let fnorm = SIGMA2 / (h * h * h * h);
+    let inv_h = 1.0 / h;
+    let xi = ci.pos;
+    let vi = ci.vel;
+    let rhoi = ci.rho;
+    let pri = ci.press / (rhoi * rhoi);
+    let four_nu = 4.0 * params.nu;
+    let side = wall_side(xi);
+    for (var img = 0u; img < 4u; img++) {
+        let im = image_of(img, side);
+        if (im.z == 0) { continue; }
+        let cc = cell_coords(mirror(im.xy, xi));
+        for (var dy = -1; dy <= 1; dy++) {
+            for (var dx = -1; dx <= 1; dx++) {
+                let rg = cell_range(cc + vec2<i32>(dx, dy));
+                for (var k = rg.x; k < rg.y; k++) {
+                    let nb = nb_load(k, im.xy);
+                    let x = xi - nb.pos;
+                    let r2 = x.x * x.x + x.y * x.y;
+                    if (!(r2 < r2max)) { continue; }
+                    let f = fnorm * wendland_f(sqrt(r2) * inv_h);
+                    let v = vi - nb.vel;
+                    let vdx = v.x * x.x + v.y * x.y;
+                    let inv_e = 1.0 / (r2 + eta2);
+                    let inv_rs = 1.0 / (rhoi + nb.rho);
+                    let mu = h * min(vdx, 0.0) * inv_e;
+                    let pi_ij = -params.alpha * (ci.sound + nb.sound) * inv_rs * mu;
+                    one.mu = max(one.mu, -mu);
+                    let mf = nb.mass * f;
+                    let pc = -mf * (pri + nb.press / (nb.rho * nb.rho) + pi_ij);
+                    let vc = mf * four_nu * inv_rs * r2 * inv_e;
+                    one.acc.x += pc * x.x + vc * v.x;
+                    one.acc.y += pc * x.y + vc * v.y;
+                    one.drho += mf * vdx;
+                }
+            }
+        }
+    }
+    return one;
+}
+
+fn raise_singular(ks: u32, r: MlsRows) {
+    if (atomicAdd(&flags[F_ERRORS], 1u) == 0u) {
+        let ci = sorted[ks];
+        atomicStore(&flags[F_CODE], select(E_SINGULAR, E_NONFINITE_MATRIX, r.status == 4u));
+        atomicStore(&flags[F_PARTICLE], sorted_id[ks]);
+        atomicStore(&flags[F_STEP], control.step);
+        atomicStore(&flags[F_A], bitcast<u32>(ci.pos.x));
+        atomicStore(&flags[F_B], bitcast<u32>(ci.pos.y));
+        atomicStore(&flags[F_C], bitcast<u32>(r.pivot_value));
+        atomicStore(&flags[F_D], r.pivot);
+        atomicStore(&flags[F_E], r.in_support);
+    }
+}
+
+fn mls_particle(ks: u32) -> One {
+    var one = One(vec2<f32>(0.0, 0.0), 0.0, 0.0, params.nu);
+    let rows = mls_rows(ks);
+    if (rows.status >= 3u) {
+        raise_singular(ks, rows);
+        return one;
+    }
+    if (rows.status == 1u) { atomicAdd(&flags[F_FALLBACKS], 1u); }
+    let ci = sorted[ks];
+    let h = params.h;
+    let eta2 = MORRIS_EPS * h * h;
+    let r2max = (2.0 * h) * (2.0 * h);
+    let inv_hm = 1.0 / params.h_mls;
+    let norm = SIGMA2 * (inv_hm * inv_hm);
+    let xi = ci.pos;
+    let vi = ci.vel;
+    let rhoi = ci.rho;
+    let pi = ci.press;
+    let pri = pi / (rhoi * rhoi);
+    var lap = vec2<f32>(0.0, 0.0);
+    var grad_p = vec2<f32>(0.0, 0.0);
+    var div = 0.0;
+    let side = wall_side(xi);
+    for (var img = 0u; img < 4u; img++) {
+        let im = image_of(img, side);
+        if (im.z == 0) { continue; }
+        let cc = cell_coords(mirror(im.xy, xi));
+        for (var dy = -1; dy <= 1; dy++) {
+            for (var dx = -1; dx <= 1; dx++) {
+                let rg = cell_range(cc + vec2<i32>(dx, dy));
+                for (var k = rg.x; k < rg.y; k++) {
+                    if (img == 0u && k == ks) { continue; }
+                    let nb = nb_load(k, im.xy);
+                    let x = xi - nb.pos;
+                    let r2 = x.x * x.x + x.y * x.y;
+                    if (!(r2 < r2max)) { continue; }
+                    let a = rows_apply(rows, mls_pw((nb.pos - xi) * inv_hm, nb.mass / nb.rho, norm));
+                    let v = vi - nb.vel;
+                    let inv_rs = 1.0 / (rhoi + nb.rho);
+                    let mu = h * min(v.x * x.x + v.y * x.y, 0.0) * (1.0 / (r2 + eta2));
+                    let pi_ij = -params.alpha * (ci.sound + nb.sound) * inv_rs * mu;
+                    one.mu = max(one.mu, -mu);
+                    lap -= a.z * v;
+                    if (METHOD == 1u) {
+                        let rj = nb.rho;
+                        let pc = -rj * (pri + nb.press / (rj * rj) + pi_ij);
+                        one.acc.x += pc * a.x;
+                        one.acc.y += pc * a.y;
+                        one.drho += rj * (v.x * a.x + v.y * a.y);
+                    } else {
+                        let dp = nb.press - pi;
+                        grad_p.x += a.x * dp;
+                        grad_p.y += a.y * dp;
+                        div -= a.x * v.x + a.y * v.y;
+                    }
+                }
+            }
+        }
+    }
+    if (METHOD == 1u) {
+        one.nu = params.nu;
+        one.acc += params.nu * lap;
+    } else {
+        var nu = params.nu;
+        if (div < 0.0) { nu = params.nu + params.alpha * params.c0 * h; }
+        one.nu = nu;
+        one.acc += -grad_p / rhoi + nu * lap;
+        one.drho = -rhoi * div;
+    }
+    return one;
+}
+
+@compute @workgroup_size(WG)
+fn forces(
+    @builtin(global_invocation_id) gid: vec3<u32>,
+    @builtin(num_workgroups) nwg: vec3<u32>,
+    @builtin(local_invocation_id) lid: vec3<u32>,
+) {
+    let ks = thread_index(gid, nwg);
+    var a_abs = 0.0;
+    var mu = 0.0;
+    var nu = 0.0;
+    var c = 0.0;
+    if (control.idle == 0u && ks < params.n_fluid) {
+        var one: One;
+        if (METHOD == 0u) { one = sph_particle(ks); } else { one = mls_particle(ks); }
+        let ci = sorted[ks];
+        one.acc.y -= params.gravity;
+        one.acc += lennard_jones(ci.pos);
+        derivs[sorted_id[ks]] = vec4<f32>(one.acc, one.drho, 0.0);
+        a_abs = sqrt(one.acc.x * one.acc.x + one.acc.y * one.acc.y);
+        mu = one.mu;
+        nu = one.nu;
+        c = ci.sound;
+    }
+    r_acc[lid.x] = max_bits(a_abs);
+    r_mu[lid.x] = max_bits(mu);
+    r_nu[lid.x] = max_bits(nu);
+    r_c[lid.x] = max_bits(c);
+    workgroupBarrier();
+    for (var s = WG / 2u; s > 0u; s = s / 2u) {
+        if (lid.x < s) {
+            r_acc[lid.x] = max(r_acc[lid.x], r_acc[lid.x + s]);
+            r_mu[lid.x] = max(r_mu[lid.x], r_mu[lid.x + s]);
+            r_nu[lid.x] = max(r_nu[lid.x], r_nu[lid.x + s]);
+            r_c[lid.x] = max(r_c[lid.x], r_c[lid.x + s]);
+        }
+        workgroupBarrier();
+    }
+    if (lid.x == 0u) {
+        atomicMax(&red[0], r_acc[0]);
+        atomicMax(&red[1], r_mu[0]);
+        atomicMax(&red[2], r_nu[0]);
+        atomicMax(&red[3], r_c[0]);
+    }
+}

@@ -1,0 +1,421 @@
+//! The `--gpu` dam-break driver: the same outputs as [`crate::fluid::dam_break::run`]
+//! (`summary.json` with `backend: "gpu"` and the adapter's name, `series.csv`, snapshots,
+//! `tables.md`), plus `timings.csv` and the paper's Figure 4 (`timings.png`).
+//!
+//! The device takes batches of up to `batch` steps per submission; diagnostics are sampled at
+//! the end of each batch (so `series.csv` has a row every `batch` steps, not `diag_every`), and
+//! a batch stops at each snapshot time so the snapshot shows the state just past it, as on the
+//! CPU.
+
+use super::device::{GpuContext, GpuError};
+use super::sim::{GpuSimulation, GpuTimings};
+use crate::fluid::dam_break::{
+    Crossing, RunOptions, RunResult, Summary, TimingsJson, snapshot_png, table_rows, write_atomic,
+    write_outputs,
+};
+use crate::fluid::diagnostics::{Sample, crossing_time, sample};
+use crate::fluid::params::Params;
+use crate::fluid::sim::{FluidError, Timings};
+use crate::fluid::state::{State, water_column};
+use crate::neighbors::cell_list;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::time::Instant;
+
+/// Default steps per submission (and per diagnostic sample).
+pub const DEFAULT_BATCH: u32 = 50;
+
+/// A GPU run: the CPU driver's result and the per-batch timings.
+#[derive(Debug)]
+pub struct GpuRun {
+    /// Summary, series, final state and error, as on the CPU.
+    pub result: RunResult,
+    /// Timings of every batch (Figure 4).
+    pub batches: Vec<GpuTimings>,
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> GpuError {
+    GpuError::Fluid(FluidError::Config(crate::fluid::params::ConfigError {
+        key: "--out".into(),
+        message: format!(
+            "cannot write {}: {e}; choose a writable output folder",
+            path.display()
+        ),
+    }))
+}
+
+fn measure(state: &State<f32>, p: &Params, t: f64, step: usize, dt: f64) -> Sample {
+    let nl = cell_list(&state.pos, 1.5 * p.dp as f32).unwrap_or_default();
+    let (front, column, ke, rmax) =
+        sample(state, &nl, p.dp, p.column_width, p.column_height, p.rho0);
+    Sample {
+        t,
+        step,
+        dt,
+        front,
+        column,
+        kinetic_energy: ke,
+        max_density_ratio: rmax,
+    }
+}
+
+/// Runs the dam break of `params` on the device of `ctx` and writes its outputs under
+/// `opts.out_dir/<method>/`. A run that fails on the way (blow-up, singular matrix) writes its
+/// outputs and returns them with the error, as the CPU driver does.
+pub fn run(
+    ctx: &GpuContext,
+    params: &Params,
+    opts: &RunOptions,
+    batch: u32,
+) -> Result<GpuRun, GpuError> {
+    params
+        .validate()
+        .map_err(|e| GpuError::Fluid(FluidError::Config(e)))?;
+    let state0 = water_column::<f32>(params);
+    let mass0 = state0.total_mass();
+    let mut gpu = GpuSimulation::new(ctx, params, &state0)?;
+    let dir = opts.out_dir.join(params.method.name());
+    std::fs::create_dir_all(&dir).map_err(|e| io_err(&dir, e))?;
+    let bar = opts.progress.then(|| {
+        let b = indicatif::ProgressBar::new((params.t_end * 1e4).round() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template(
+                "{prefix} [{bar:30}] t = {msg} ({elapsed} elapsed, ETA {eta})",
+            )
+            .unwrap()
+            .progress_chars("=> "),
+        );
+        b.set_prefix(format!("{:>8} gpu", params.method.name()));
+        b
+    });
+    let mut snaps: Vec<f64> = params
+        .snapshot_times
+        .iter()
+        .cloned()
+        .filter(|&t| t <= params.t_end + 1e-12)
+        .collect();
+    snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let reached = |t: f64, target: f64| t >= target - 1e-6 * target.max(1.0);
+    let mut next_snap = 0;
+    let mut series = vec![measure(&state0, params, 0.0, 0, 0.0)];
+    let mut state = state0;
+    let mut error = None;
+    let t_start = Instant::now();
+    while !reached(gpu.time, params.t_end) {
+        let stop = snaps.get(next_snap).copied().unwrap_or(params.t_end);
+        let taken = match gpu.run_batch(batch, stop) {
+            Ok(k) => k,
+            Err(GpuError::Fluid(e)) => {
+                error = Some(e);
+                0
+            }
+            Err(e) => return Err(e),
+        };
+        state = gpu.read_state()?;
+        if taken > 0 || error.is_some() {
+            series.push(measure(&state, params, gpu.time, gpu.step, gpu.last_dt));
+        }
+        if error.is_some() {
+            break;
+        }
+        let mut took_snap = false;
+        while next_snap < snaps.len() && (reached(gpu.time, snaps[next_snap]) || taken == 0) {
+            if opts.snapshots {
+                let path = dir.join(format!("density_t{:.2}.png", snaps[next_snap]));
+                snapshot_png(
+                    &path,
+                    &state,
+                    params,
+                    &format!("{} (gpu) — t = {:.3} s", params.method.name(), gpu.time),
+                )
+                .map_err(|e| io_err(&path, e))?;
+            }
+            next_snap += 1;
+            took_snap = true;
+        }
+        if taken == 0 && !took_snap {
+            // The device's clock says t_end is reached.
+            break;
+        }
+        if let Some(b) = &bar {
+            b.set_position((gpu.time * 1e4).round() as u64);
+            b.set_message(format!(
+                "{:.4} s, step {}, Δt = {:.2e} s",
+                gpu.time, gpu.step, gpu.last_dt
+            ));
+        }
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let wall = t_start.elapsed().as_secs_f64();
+    let summary = summarize(params, &gpu, &state, &series, wall, mass0, error.as_ref());
+    write_outputs(&dir, &summary, &series).map_err(GpuError::Fluid)?;
+    let p = dir.join("timings.csv");
+    write_atomic(
+        &p,
+        timings_csv(&[(params.method.name(), &gpu.batches)]).as_bytes(),
+    )
+    .map_err(|e| io_err(&p, e))?;
+    let p = dir.join("timings.png");
+    timings_png(
+        &p,
+        &[(params.method.name(), &gpu.batches)],
+        gpu.adapter_name(),
+    )
+    .map_err(|e| io_err(&p, e))?;
+    Ok(GpuRun {
+        result: RunResult {
+            summary,
+            series,
+            state: state.cast::<f64>(),
+            error,
+        },
+        batches: gpu.batches.clone(),
+    })
+}
+
+fn summarize(
+    params: &Params,
+    gpu: &GpuSimulation,
+    state: &State<f32>,
+    series: &[Sample],
+    wall: f64,
+    mass0: f64,
+    error: Option<&FluidError>,
+) -> Summary {
+    let g = params.gravity;
+    let a = params.column_width;
+    let fs: Vec<(f64, f64)> = series
+        .iter()
+        .map(|s| (s.t * (2.0 * g / a).sqrt(), s.front))
+        .collect();
+    let cs: Vec<(f64, f64)> = series
+        .iter()
+        .map(|s| (s.t * (g / a).sqrt(), s.column))
+        .collect();
+    let rows = table_rows();
+    let crossings = |front: bool| -> Vec<Crossing> {
+        rows.iter()
+            .filter(|r| r.front == front)
+            .map(|r| Crossing {
+                value: r.value,
+                t_nd: if front {
+                    crossing_time(&fs, r.value, true)
+                } else {
+                    crossing_time(&cs, r.value, false)
+                },
+            })
+            .collect()
+    };
+    let Timings {
+        neighbors,
+        forces,
+        integrate,
+    } = gpu.timings;
+    let n = gpu.len();
+    Summary {
+        method: params.method.name().into(),
+        backend: "gpu".into(),
+        adapter: Some(gpu.adapter_name().to_string()),
+        precision: "f32".into(),
+        n_fluid: n,
+        dp: params.dp,
+        h: params.h,
+        t_end: params.t_end,
+        t_reached: gpu.time,
+        steps: gpu.step,
+        wall_s: wall,
+        particle_steps_per_s: if wall > 0.0 {
+            n as f64 * gpu.step as f64 / wall
+        } else {
+            0.0
+        },
+        step_s: if gpu.step > 0 {
+            wall / gpu.step as f64
+        } else {
+            0.0
+        },
+        timings_s: TimingsJson {
+            neighbors,
+            forces,
+            integrate,
+        },
+        front: crossings(true),
+        column: crossings(false),
+        mass_drift: (state.total_mass() - mass0) / mass0,
+        max_density_ratio: series
+            .iter()
+            .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
+        solver: params.solver.name().into(),
+        mls_fallbacks: gpu.fallbacks,
+        neighbor_builds: gpu.builds,
+        status: if error.is_some() {
+            "failed".into()
+        } else {
+            "completed".into()
+        },
+        error: error.map(|e| e.to_string()),
+        params: params.clone(),
+    }
+}
+
+/// Bins of simulated time for Figure 4: `(t_mid, steps, neighbours, forces, integration)` with
+/// the times per iteration (s) averaged over the bin, and the cumulative step count at its end.
+pub fn binned(batches: &[GpuTimings], bins: usize) -> Vec<(f64, usize, f64, f64, f64)> {
+    let t_max = batches.last().map(|b| b.t).unwrap_or(0.0);
+    if t_max <= 0.0 || bins == 0 {
+        return vec![];
+    }
+    let mut acc = vec![(0usize, 0.0, 0.0, 0.0); bins];
+    let mut cumulative = vec![0usize; bins];
+    let mut total = 0;
+    for b in batches {
+        let k = (((b.t / t_max) * bins as f64).ceil() as usize).clamp(1, bins) - 1;
+        acc[k].0 += b.steps;
+        acc[k].1 += b.neighbors;
+        acc[k].2 += b.forces;
+        acc[k].3 += b.integrate;
+        total += b.steps;
+        cumulative[k] = total;
+    }
+    let mut out = vec![];
+    let mut last = 0;
+    for k in 0..bins {
+        let (s, n, f, i) = acc[k];
+        if cumulative[k] > 0 {
+            last = cumulative[k];
+        }
+        if s > 0 {
+            let d = s as f64;
+            out.push((
+                (k as f64 + 0.5) * t_max / bins as f64,
+                last,
+                n / d,
+                f / d,
+                i / d,
+            ));
+        }
+    }
+    out
+}
+
+/// `timings.csv`: per batch, the simulated time, steps, cumulative steps and the time per
+/// iteration of each phase (s), for one or more runs.
+pub fn timings_csv(runs: &[(&str, &[GpuTimings])]) -> String {
+    let mut s = String::from(
+        "method,t,steps,cumulative_steps,neighbors_per_step_s,forces_per_step_s,integrate_per_step_s,wall_per_step_s\n",
+    );
+    for (m, batches) in runs {
+        let mut total = 0;
+        for b in batches.iter() {
+            if b.steps == 0 {
+                continue;
+            }
+            total += b.steps;
+            let d = b.steps as f64;
+            let _ = writeln!(
+                s,
+                "{m},{:.6},{},{},{:.6e},{:.6e},{:.6e},{:.6e}",
+                b.t,
+                b.steps,
+                total,
+                b.neighbors / d,
+                b.forces / d,
+                b.integrate / d,
+                b.wall / d
+            );
+        }
+    }
+    s
+}
+
+/// The paper's Figure 4: for each run (side by side), the average time per iteration of the
+/// neighbour list, forces and integration against simulated time (top), and the iteration
+/// count (bottom).
+pub fn timings_png(
+    path: &Path,
+    runs: &[(&str, &[GpuTimings])],
+    device: &str,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let cols = runs.len().max(1);
+    let root = BitMapBackend::new(path, (520 * cols as u32, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| e.to_string())?;
+    let (title, body) = root.split_vertically(40);
+    title
+        .draw(&Text::new(
+            format!("Time per iteration and iterations against simulated time — {device}"),
+            (10, 10),
+            ("sans-serif", 20),
+        ))
+        .map_err(|e| e.to_string())?;
+    let panels = body.split_evenly((2, cols));
+    for (c, (name, batches)) in runs.iter().enumerate() {
+        let bins = binned(batches, 40);
+        let t_max = batches.last().map(|b| b.t).unwrap_or(1.0).max(1e-9);
+        let y_max = bins
+            .iter()
+            .map(|b| b.2.max(b.3).max(b.4))
+            .fold(0.0f64, f64::max)
+            .max(1e-9)
+            * 1e3
+            * 1.15;
+        let mut ch = ChartBuilder::on(&panels[c])
+            .caption(format!("{name}: time per iteration"), ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..t_max, 0.0..y_max)
+            .map_err(|e| e.to_string())?;
+        ch.configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("ms / iteration")
+            .draw()
+            .map_err(|e| e.to_string())?;
+        for (k, (label, color)) in [
+            ("neighbour list", BLUE),
+            ("forces", RED),
+            ("integration", GREEN),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            let pts: Vec<(f64, f64)> = bins
+                .iter()
+                .map(|b| (b.0, 1e3 * [b.2, b.3, b.4][k]))
+                .collect();
+            ch.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                .map_err(|e| e.to_string())?
+                .label(label)
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+        }
+        ch.configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let total = bins.last().map(|b| b.1).unwrap_or(0).max(1) as f64;
+        let mut ch = ChartBuilder::on(&panels[cols + c])
+            .caption(format!("{name}: iterations"), ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(35)
+            .y_label_area_size(55)
+            .build_cartesian_2d(0.0..t_max, 0.0..total * 1.1)
+            .map_err(|e| e.to_string())?;
+        ch.configure_mesh()
+            .x_desc("t (s)")
+            .y_desc("iterations")
+            .draw()
+            .map_err(|e| e.to_string())?;
+        let mut pts = vec![(0.0, 0.0)];
+        let mut cum = 0usize;
+        for b in batches.iter() {
+            cum += b.steps;
+            pts.push((b.t, cum as f64));
+        }
+        ch.draw_series(LineSeries::new(pts, BLACK.stroke_width(2)))
+            .map_err(|e| e.to_string())?;
+    }
+    root.present().map_err(|e| e.to_string())
+}

@@ -1,0 +1,36 @@
+//! The dam break on the GPU: wgpu compute shaders (WGSL, f32) for the whole time step.
+//!
+//! Every step runs on the device, many steps per submission; the host reads back only every
+//! `K` steps (for diagnostics, snapshots and timings):
+//!
+//! 1. **Neighbour search by cell sort** ([`shaders`]: `cells_count`, `cells_scan`,
+//!    `cells_scatter`): the cell of each fluid particle and its rank in the cell (atomic
+//!    counts), a multi-level exclusive scan of the counts (cell starts), and a scatter of the
+//!    particles (with pressure and sound speed) into cell order. Cells are at least `2h` wide, so
+//!    the pair loops visit the 3 × 3 cells around a particle.
+//! 2. **Walls**: mirror ghosts are not stored: a particle within `2h` of a wall also visits the
+//!    cells around its own mirror image and takes the particles found there as ghosts (mirrored
+//!    position, `−v` or the free-slip velocity, same mass, density and pressure) — the same
+//!    pairs as `fluid::walls` (a ghost of `j` is within `2h` of `i` exactly when `j` is within
+//!    `2h` of the mirror image of `i`), without a ghost buffer. Lennard-Jones as `fluid::walls`.
+//! 3. **Forces** (`forces`): `sph`, `mls-corr` and `mls` as `fluid::forces`, order-2 MLS with
+//!    LDLᵀ and the Jacobi pseudo-inverse in the shader (`mls`), `ε` a uniform; the CFL maxima by
+//!    workgroup reduction and `atomicMax` on the f32 bits.
+//! 4. **Integration** (`integrate`): the CFL step computed on the device, predictor, second
+//!    evaluation, corrector and the blow-up checks, a compensated f32 clock.
+//!
+//! - [`device`]: adapter and device (functions take `&Device, &Queue` through [`GpuContext`]),
+//!   the no-adapter error, the `MLSPH_REQUIRE_GPU` rule of the tests;
+//! - [`layout`]: `#[repr(C)]` host mirrors of the WGSL structs;
+//! - [`shaders`]: the WGSL sources, with the workgroup size injected;
+//! - [`sim`]: [`GpuSimulation`], buffers, pipelines, batches of steps, readback, timestamps;
+//! - [`dam_break`]: the `--gpu` driver (same outputs as the CPU one) and the timing figure.
+
+pub mod dam_break;
+pub mod device;
+pub mod layout;
+pub mod shaders;
+pub mod sim;
+
+pub use device::{GpuContext, GpuError};
+pub use sim::{GpuSimulation, GpuTimings};

@@ -1,0 +1,506 @@
+//! The GPU pipelines against the CPU reference in f32 (run on Mesa's software Vulkan device in
+//! CI). Without an adapter these tests print why and pass, unless `MLSPH_REQUIRE_GPU=1`.
+//!
+//! Tolerances (stated once here): neighbour lists are compared as exact sets; densities rates and
+//! accelerations within `1e-3` of the largest magnitude over the particles (f32 sums of ~30 pair
+//! terms with cancellation, in another order); MLS stencil results within `1e-3` relative to the
+//! field's derivative scale; the coarse dam break within `0.1 Δp` per particle after one step and
+//! the front within `1 Δp` after 200 steps.
+
+use mlsph::basis::Quadratic;
+use mlsph::fluid::state::water_column;
+use mlsph::fluid::walls::BoxWalls;
+use mlsph::fluid::{Method, Params, Simulation, State, WallSlip};
+use mlsph::gpu::device::test_context;
+use mlsph::gpu::layout::{host_layouts, wgsl_layouts};
+use mlsph::gpu::shaders::{Shader, source};
+use mlsph::gpu::{GpuError, GpuSimulation};
+use mlsph::kernel::WendlandC2;
+use mlsph::mls::{grad_lap_projection, stencil_row_projected};
+use mlsph::neighbors::NeighborList;
+use mlsph::solve::{Auto, SolverKind};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::collections::BTreeSet;
+
+#[test]
+fn host_and_wgsl_struct_layouts_match() {
+    let mut wgsl = wgsl_layouts(&source(Shader::Forces, Method::Sph)).unwrap();
+    wgsl.extend(wgsl_layouts(&source(Shader::CellsScan, Method::Sph)).unwrap());
+    for (name, size, fields) in host_layouts() {
+        let (_, wsize, wfields) = wgsl
+            .iter()
+            .find(|(n, _, _)| n == name)
+            .unwrap_or_else(|| panic!("struct {name} not in the WGSL sources"));
+        assert_eq!(*wsize as usize, size, "size of {name}");
+        if name == "ScanLevel" {
+            // The host packs the three pads into one array.
+            assert_eq!(wfields[0].1, 0);
+            assert_eq!(wfields[1].1 as usize, fields[1].1);
+            continue;
+        }
+        assert_eq!(wfields.len(), fields.len(), "fields of {name}");
+        for ((wn, wo), (hn, ho)) in wfields.iter().zip(&fields) {
+            assert_eq!(wn, hn, "field order of {name}");
+            assert_eq!(*wo as usize, *ho, "offset of {name}.{hn}");
+        }
+    }
+}
+
+#[test]
+fn every_shader_validates() {
+    for m in Method::ALL {
+        for s in [
+            Shader::CellsCount,
+            Shader::CellsScan,
+            Shader::CellsScatter,
+            Shader::Forces,
+            Shader::Integrate,
+            Shader::Probe,
+        ] {
+            let src = source(s, m);
+            let module = naga::front::wgsl::parse_str(&src)
+                .unwrap_or_else(|e| panic!("{s:?}: {}", e.emit_to_string(&src)));
+            naga::valid::Validator::new(
+                naga::valid::ValidationFlags::all(),
+                naga::valid::Capabilities::empty(),
+            )
+            .validate(&module)
+            .unwrap_or_else(|e| panic!("{s:?} ({}): {e:?}", m.name()));
+        }
+    }
+}
+
+/// A small box case: `n` random particles in a 0.6 m × 0.5 m box, some pinned at a wall and a
+/// corner, masses and densities near rest, random velocities.
+fn random_case(n: usize, seed: u64, walls: bool) -> (Params, State<f32>) {
+    let p = Params {
+        dp: 0.02,
+        h: 0.032,
+        box_width: 0.6,
+        box_height: 0.5,
+        column_width: 0.6,
+        column_height: 0.5,
+        walls,
+        t_end: 1.0,
+        snapshot_times: vec![],
+        sort_every: 0,
+        ..Params::default()
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut s = State::default();
+    for k in 0..n {
+        let mut x = [
+            rng.random_range(0.001..0.599f32),
+            rng.random_range(0.001..0.499f32),
+        ];
+        match k {
+            0 => x = [0.01, 0.25],  // at the left wall
+            1 => x = [0.01, 0.012], // at the bottom-left corner
+            2 => x = [0.59, 0.49],  // at the top-right corner
+            _ => {}
+        }
+        s.pos.push(x);
+        s.vel
+            .push([rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)]);
+        let rho = 1000.0 + rng.random_range(-5.0..15.0f32);
+        s.rho.push(rho);
+        s.mass
+            .push(rho * 0.02 * 0.02 * rng.random_range(0.9..1.1f32));
+        s.id.push(k as u32);
+    }
+    (p, s)
+}
+
+/// Fluid followed by CPU ghosts (reach 2h), with each ghost's `(source, mx, my)`.
+fn with_ghosts(p: &Params, s: &State<f32>) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, Vec<(u32, i8, i8)>) {
+    let mut pos = s.pos.clone();
+    let mut vel = s.vel.clone();
+    let mut tag: Vec<(u32, i8, i8)> = (0..s.len() as u32).map(|i| (i, 0, 0)).collect();
+    if p.walls {
+        let w = BoxWalls {
+            width: p.box_width as f32,
+            height: p.box_height as f32,
+        };
+        let mut g = vec![];
+        w.ghosts(&s.pos, 2.0 * p.h as f32, &mut g);
+        for gh in g {
+            let k = gh.source as usize;
+            pos.push(w.ghost_position(&gh, &s.pos[k]));
+            vel.push(BoxWalls::ghost_velocity(&gh, &s.vel[k], p.wall_slip));
+            tag.push((gh.source, gh.mx, gh.my));
+        }
+    }
+    (pos, vel, tag)
+}
+
+#[test]
+fn neighbour_lists_are_the_brute_force_sets() {
+    let Some(ctx) = test_context() else { return };
+    for (n, seed, walls) in [(400, 1, true), (300, 2, false), (1, 3, true)] {
+        let (p, s) = random_case(n, seed, walls);
+        let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+        let got = gpu.probe_neighbors().unwrap();
+        let (pos, _, tag) = with_ghosts(&p, &s);
+        let nl = NeighborList::brute_force(&pos, 2.0 * p.h as f32);
+        let mut pairs = 0;
+        for i in 0..n {
+            let want: BTreeSet<(u32, i8, i8)> =
+                nl.neighbors(i).iter().map(|&j| tag[j as usize]).collect();
+            let have: BTreeSet<(u32, i8, i8)> = got[i].iter().cloned().collect();
+            assert_eq!(have.len(), got[i].len(), "duplicates in row {i}");
+            assert_eq!(have, want, "row {i} (n = {n}, walls = {walls})");
+            pairs += want.len();
+        }
+        assert!(pairs >= n, "every particle is its own neighbour");
+    }
+}
+
+/// CPU f32 derivatives of `s` (by id) and the maxima `[|a|, |μ|, ν, c]`.
+fn cpu_derivatives(p: &Params, s: &State<f32>) -> (Vec<[f32; 3]>, [f32; 4]) {
+    let mut sim = Simulation::<f32>::new(p.clone(), s.clone()).unwrap();
+    sim.prepare().unwrap();
+    let d = sim.derivatives().unwrap();
+    let mut out = vec![[0.0; 3]; s.len()];
+    for (k, &id) in sim.state.id.iter().enumerate() {
+        out[id as usize] = [d.acc[k][0], d.acc[k][1], d.drho[k]];
+    }
+    (out, [d.max_acc, d.max_mu, d.max_nu, d.max_sound])
+}
+
+fn assert_close_rows(gpu: &[[f32; 3]], cpu: &[[f32; 3]], tol: f32, what: &str) {
+    let scale = |c: usize| {
+        cpu.iter()
+            .map(|r| r[c].abs())
+            .fold(0.0f32, f32::max)
+            .max(1e-6)
+    };
+    for c in 0..3 {
+        let s = scale(c);
+        let worst = gpu
+            .iter()
+            .zip(cpu)
+            .map(|(g, r)| (g[c] - r[c]).abs())
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst <= tol * s,
+            "{what}: component {c} differs by {worst:e}, over {tol} × {s:e}"
+        );
+    }
+}
+
+#[test]
+fn forces_match_the_cpu_for_each_method() {
+    let Some(ctx) = test_context() else { return };
+    for m in Method::ALL {
+        for (n, seed, walls) in [(500, 11, true), (200, 12, false)] {
+            let (mut p, s) = random_case(n, seed, walls);
+            p.method = m;
+            p.solver = SolverKind::Auto;
+            p.epsilon = Some(1e-2);
+            let (cpu, cmax) = cpu_derivatives(&p, &s);
+            let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+            let (g, gmax) = gpu.derivatives().unwrap();
+            assert_close_rows(&g, &cpu, 1e-3, &format!("{} walls={walls}", m.name()));
+            for k in 0..4 {
+                let rel = (gmax[k] - cmax[k]).abs() / cmax[k].abs().max(1e-6);
+                assert!(
+                    rel < 1e-3,
+                    "{}: maximum {k}: {} vs {}",
+                    m.name(),
+                    gmax[k],
+                    cmax[k]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn a_lone_particle_falls_freely() {
+    let Some(ctx) = test_context() else { return };
+    let (mut p, s) = random_case(1, 5, true);
+    for m in Method::ALL {
+        p.method = m;
+        p.solver = SolverKind::Auto;
+        let mut s = s.clone();
+        s.pos[0] = [0.3, 0.25];
+        let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+        let (g, _) = gpu.derivatives().unwrap();
+        let (cpu, _) = cpu_derivatives(&p, &s);
+        assert!(
+            (g[0][1] + 9.81).abs() < 1e-5 && g[0][0].abs() < 1e-6,
+            "{g:?}"
+        );
+        assert_close_rows(&g, &cpu, 1e-6, m.name());
+    }
+    // With plain LDLᵀ the lone particle's MLS matrix is singular: the same error as the CPU.
+    p.method = Method::Mls;
+    p.solver = SolverKind::Ldlt;
+    let mut s = s.clone();
+    s.pos[0] = [0.3, 0.25];
+    let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+    match gpu.derivatives() {
+        Err(GpuError::Fluid(e)) => assert!(e.to_string().contains("singular"), "{e}"),
+        other => panic!("expected a singular-matrix error, got {other:?}"),
+    }
+}
+
+/// The CPU's MLS stencil (auto solver) applied to the velocity components, as the probe.
+fn cpu_stencils(p: &Params, s: &State<f32>) -> Vec<[f32; 8]> {
+    let (pos, vel, tag) = with_ghosts(p, s);
+    let h = p.h as f32;
+    let nl = NeighborList::brute_force(&pos, 2.0 * h);
+    let vol: Vec<f32> = tag
+        .iter()
+        .map(|t| s.mass[t.0 as usize] / s.rho[t.0 as usize])
+        .collect();
+    let proj = grad_lap_projection::<f32, 2, 5, 3, Quadratic>();
+    let eps = p.epsilon.unwrap_or(5.0 * f32::EPSILON as f64) as f32;
+    (0..s.len())
+        .map(|i| {
+            let nb = nl.neighbors(i);
+            let mut scratch = vec![[0.0f32; 5]; nb.len()];
+            let mut rows = vec![[0.0f32; 3]; nb.len()];
+            let info = stencil_row_projected::<f32, 2, 5, 3, Quadratic, WendlandC2, Auto>(
+                i,
+                nb,
+                &pos,
+                &vol,
+                p.h_mls() as f32,
+                eps,
+                &proj,
+                &mut scratch,
+                &mut rows,
+            )
+            .unwrap();
+            let mut o = [0.0f32; 8];
+            for (&j, a) in nb.iter().zip(&rows) {
+                let j = j as usize;
+                for r in 0..3 {
+                    o[r] += a[r] * (vel[j][0] - vel[i][0]);
+                    o[4 + r] += a[r] * (vel[j][1] - vel[i][1]);
+                }
+            }
+            o[3] = if info.fell_back { 1.0 } else { 0.0 };
+            o[7] = info.in_support as f32;
+            o
+        })
+        .collect()
+}
+
+#[test]
+fn mls_stencils_match_the_cpu_and_are_exact_for_quadratics() {
+    let Some(ctx) = test_context() else { return };
+    // A quadratic velocity field: the stencils reproduce its derivatives exactly (up to f32).
+    let field = |x: [f32; 2]| {
+        [
+            0.3 + 2.0 * x[0] - x[1] + 1.5 * x[0] * x[0] + 0.5 * x[0] * x[1],
+            -1.0 + x[0] + 3.0 * x[1] * x[1],
+        ]
+    };
+    for (n, seed, walls) in [(300, 21, false), (400, 22, true)] {
+        let (mut p, mut s) = random_case(n, seed, walls);
+        p.solver = SolverKind::Auto;
+        p.epsilon = Some(1e-2);
+        for k in 0..n {
+            s.vel[k] = field(s.pos[k]);
+        }
+        // A near-singular neighbourhood: an isolated row of five particles on a line, and one a
+        // hair off it.
+        for (q, k) in (n - 6..n).enumerate() {
+            s.pos[k] = [0.05 + 0.015 * q as f32, 0.40];
+            if q == 5 {
+                s.pos[k] = [0.08, 0.4 + 1e-4];
+            }
+        }
+        let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+        let g = gpu.probe_stencils().unwrap();
+        let c = cpu_stencils(&p, &s);
+        let mut exact_checked = 0;
+        for i in 0..n {
+            assert_eq!(g[i][7], c[i][7], "in-support count of {i}");
+            assert_eq!(
+                g[i][3] == 1.0,
+                c[i][3] == 1.0,
+                "fallback of {i}: {:?} vs {:?}",
+                g[i],
+                c[i]
+            );
+            let scale = c[i].iter().map(|v| v.abs()).fold(1.0f32, f32::max);
+            for r in [0, 1, 2, 4, 5, 6] {
+                assert!(
+                    (g[i][r] - c[i][r]).abs() <= 1e-3 * scale,
+                    "particle {i} component {r}: gpu {:?} cpu {:?}",
+                    g[i],
+                    c[i]
+                );
+            }
+            // Interior particles with full LDLᵀ neighbourhoods, away from walls: exact.
+            let x = s.pos[i];
+            let interior = x[0] > 0.07 && x[0] < 0.53 && x[1] > 0.07 && x[1] < 0.43;
+            if !walls && interior && g[i][3] == 0.0 && i < n - 6 && g[i][7] >= 12.0 {
+                let want = [2.0 + 3.0 * x[0] + 0.5 * x[1], -1.0 + 0.5 * x[0], 3.0];
+                for r in 0..3 {
+                    assert!(
+                        (g[i][r] - want[r]).abs() < 2e-2 * want[r].abs().max(1.0),
+                        "exactness at {x:?}: {:?} vs {want:?}",
+                        &g[i][..3]
+                    );
+                }
+                exact_checked += 1;
+            }
+        }
+        if !walls {
+            assert!(
+                exact_checked > 50,
+                "only {exact_checked} interior particles checked"
+            );
+        }
+        // The collinear row needs the pseudo-inverse.
+        assert_eq!(
+            g[n - 4][3],
+            1.0,
+            "the near-singular row falls back: {:?}",
+            g[n - 4]
+        );
+    }
+}
+
+/// The coarse dam break (Δp = 0.025 m, 3200 particles).
+fn coarse(method: Method) -> Params {
+    Params {
+        method,
+        dp: 0.025,
+        h: 0.04,
+        t_end: 0.7,
+        snapshot_times: vec![],
+        epsilon: (method != Method::Sph).then_some(1e-2),
+        ..Params::default()
+    }
+}
+
+fn by_id(s: &State<f32>) -> Vec<[f32; 2]> {
+    let mut out = vec![[0.0; 2]; s.len()];
+    for (k, &id) in s.id.iter().enumerate() {
+        out[id as usize] = s.pos[k];
+    }
+    out
+}
+
+fn front(s: &State<f32>, p: &Params) -> f64 {
+    let nl = mlsph::neighbors::cell_list(&s.pos, 1.5 * p.dp as f32).unwrap();
+    mlsph::fluid::diagnostics::sample(
+        &s.clone(),
+        &nl,
+        p.dp,
+        p.column_width,
+        p.column_height,
+        p.rho0,
+    )
+    .0 * p.column_width
+}
+
+#[test]
+fn one_step_and_200_steps_of_the_coarse_dam_break_match_the_cpu() {
+    let Some(ctx) = test_context() else { return };
+    let p = coarse(Method::Sph);
+    let s0 = water_column::<f32>(&p);
+    let mut cpu = Simulation::<f32>::new(p.clone(), s0.clone()).unwrap();
+    let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
+    let dp = p.dp as f32;
+
+    cpu.step().unwrap();
+    assert_eq!(gpu.run_batch(1, p.t_end).unwrap(), 1);
+    assert!(
+        (gpu.time - cpu.time).abs() < 1e-4 * cpu.time,
+        "Δt {} vs {}",
+        gpu.time,
+        cpu.time
+    );
+    let (a, b) = (by_id(&gpu.read_state().unwrap()), by_id(&cpu.state));
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+        .fold(0.0f32, f32::max);
+    assert!(worst < 0.1 * dp, "one step: a particle is {worst:e} m off");
+
+    for _ in 1..200 {
+        cpu.step().unwrap();
+    }
+    let mut left = 199;
+    while left > 0 {
+        left -= gpu.run_batch(left.min(50) as u32, p.t_end).unwrap();
+    }
+    assert_eq!(gpu.step, 200);
+    assert!(
+        (gpu.time - cpu.time).abs() < 1e-3 * cpu.time,
+        "t {} vs {}",
+        gpu.time,
+        cpu.time
+    );
+    let gs = gpu.read_state().unwrap();
+    let (zf, zc) = (front(&gs, &p), front(&cpu.state, &p));
+    assert!((zf - zc).abs() < p.dp, "front {zf} vs {zc}");
+    let (a, b) = (by_id(&gs), by_id(&cpu.state));
+    let worst = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+        .fold(0.0f32, f32::max);
+    eprintln!(
+        "200 steps, t = {:.4} s: front {zf:.4} vs {zc:.4} m, worst particle {worst:e} m",
+        gpu.time
+    );
+}
+
+#[test]
+fn mls_methods_take_steps_like_the_cpu() {
+    let Some(ctx) = test_context() else { return };
+    for m in [Method::MlsCorr, Method::Mls] {
+        let p = coarse(m);
+        let s0 = water_column::<f32>(&p);
+        let mut cpu = Simulation::<f32>::new(p.clone(), s0.clone()).unwrap();
+        let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
+        for _ in 0..10 {
+            cpu.step().unwrap();
+        }
+        assert_eq!(gpu.run_batch(10, p.t_end).unwrap(), 10);
+        let (a, b) = (by_id(&gpu.read_state().unwrap()), by_id(&cpu.state));
+        let worst = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
+            .fold(0.0f32, f32::max);
+        assert!(
+            worst < 0.1 * p.dp as f32,
+            "{}: 10 steps, {worst:e} m off",
+            m.name()
+        );
+    }
+}
+
+#[test]
+fn free_slip_and_blow_up_are_reported() {
+    let Some(ctx) = test_context() else { return };
+    let (mut p, mut s) = random_case(200, 31, true);
+    p.wall_slip = WallSlip::FreeSlip;
+    let (cpu, _) = cpu_derivatives(&p, &s);
+    let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+    let (g, _) = gpu.derivatives().unwrap();
+    assert_close_rows(&g, &cpu, 1e-3, "free slip");
+    // A particle with a negative density: the run stops with the CPU's sentence.
+    s.rho[7] = -1000.0;
+    let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+    match gpu.run_batch(5, p.t_end) {
+        Err(GpuError::Fluid(e)) => {
+            let msg = e.to_string();
+            assert!(
+                msg.contains("blew up at step 0") && msg.contains("particle 7 has density"),
+                "{msg}"
+            );
+        }
+        other => panic!("expected a blow-up, got {other:?}"),
+    }
+}
