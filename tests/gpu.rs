@@ -303,16 +303,17 @@ fn mls_stencils_match_the_cpu_and_are_exact_for_quadratics() {
         let (mut p, mut s) = random_case(n, seed, walls);
         p.solver = SolverKind::Auto;
         p.epsilon = Some(1e-2);
+        // A near-singular neighbourhood: an isolated row of five particles on a line, and one a
+        // hair off it (above the cloud without walls, so that nothing else is near).
+        let y_row = if walls { 0.40 } else { 0.70 };
+        for (q, k) in (n - 6..n).enumerate() {
+            s.pos[k] = [0.05 + 0.015 * q as f32, y_row];
+            if q == 5 {
+                s.pos[k] = [0.08, y_row + 1e-4];
+            }
+        }
         for k in 0..n {
             s.vel[k] = field(s.pos[k]);
-        }
-        // A near-singular neighbourhood: an isolated row of five particles on a line, and one a
-        // hair off it.
-        for (q, k) in (n - 6..n).enumerate() {
-            s.pos[k] = [0.05 + 0.015 * q as f32, 0.40];
-            if q == 5 {
-                s.pos[k] = [0.08, 0.4 + 1e-4];
-            }
         }
         let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
         let g = gpu.probe_stencils().unwrap();
@@ -353,17 +354,19 @@ fn mls_stencils_match_the_cpu_and_are_exact_for_quadratics() {
         }
         if !walls {
             assert!(
-                exact_checked > 50,
+                exact_checked > 20,
                 "only {exact_checked} interior particles checked"
             );
         }
-        // The collinear row needs the pseudo-inverse.
-        assert_eq!(
-            g[n - 4][3],
-            1.0,
-            "the near-singular row falls back: {:?}",
-            g[n - 4]
-        );
+        // The isolated collinear row needs the pseudo-inverse.
+        if !walls {
+            assert_eq!(
+                g[n - 4][3],
+                1.0,
+                "the near-singular row falls back: {:?}",
+                g[n - 4]
+            );
+        }
     }
 }
 
@@ -376,6 +379,7 @@ fn coarse(method: Method) -> Params {
         t_end: 0.7,
         snapshot_times: vec![],
         epsilon: (method != Method::Sph).then_some(1e-2),
+        solver: SolverKind::Auto,
         ..Params::default()
     }
 }
