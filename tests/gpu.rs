@@ -14,6 +14,7 @@ use mlsph::fluid::{Method, Params, Simulation, State, WallSlip};
 use mlsph::gpu::device::test_context;
 use mlsph::gpu::layout::{host_layouts, wgsl_layouts};
 use mlsph::gpu::shaders::{Shader, source};
+use mlsph::gpu::sim::GhostTag;
 use mlsph::gpu::{GpuError, GpuSimulation};
 use mlsph::kernel::WendlandC2;
 use mlsph::mls::{grad_lap_projection, stencil_row_projected};
@@ -27,24 +28,21 @@ use std::collections::BTreeSet;
 fn host_and_wgsl_struct_layouts_match() {
     let mut wgsl = wgsl_layouts(&source(Shader::Forces, Method::Sph)).unwrap();
     wgsl.extend(wgsl_layouts(&source(Shader::CellsScan, Method::Sph)).unwrap());
-    for (name, size, fields) in host_layouts() {
-        let (_, wsize, wfields) = wgsl
+    for host in host_layouts() {
+        let w = wgsl
             .iter()
-            .find(|(n, _, _)| n == name)
-            .unwrap_or_else(|| panic!("struct {name} not in the WGSL sources"));
-        assert_eq!(*wsize as usize, size, "size of {name}");
-        if name == "ScanLevel" {
+            .find(|w| w.name == host.name)
+            .unwrap_or_else(|| panic!("struct {} not in the WGSL sources", host.name));
+        assert_eq!(w.size, host.size, "size of {}", host.name);
+        if host.name == "ScanLevel" {
             // The host packs the three pads into one array.
-            assert_eq!(wfields[0].1, 0);
-            assert_eq!(wfields[1].1 as usize, fields[1].1);
+            assert_eq!(w.fields[0].1, 0);
+            assert_eq!(w.fields[1].1, host.fields[1].1);
             continue;
         }
-        assert_eq!(wfields.len(), fields.len(), "fields of {name}");
-        for ((wn, wo), (hn, ho)) in wfields.iter().zip(&fields) {
-            assert_eq!(wn, hn, "field order of {name}");
-            assert_eq!(*wo as usize, *ho, "offset of {name}.{hn}");
-        }
+        assert_eq!(w.fields, host.fields, "fields and offsets of {}", host.name);
     }
+    assert_eq!(host_layouts().len(), 5);
 }
 
 #[test]
@@ -113,10 +111,10 @@ fn random_case(n: usize, seed: u64, walls: bool) -> (Params, State<f32>) {
 }
 
 /// Fluid followed by CPU ghosts (reach 2h), with each ghost's `(source, mx, my)`.
-fn with_ghosts(p: &Params, s: &State<f32>) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, Vec<(u32, i8, i8)>) {
+fn with_ghosts(p: &Params, s: &State<f32>) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, Vec<GhostTag>) {
     let mut pos = s.pos.clone();
     let mut vel = s.vel.clone();
-    let mut tag: Vec<(u32, i8, i8)> = (0..s.len() as u32).map(|i| (i, 0, 0)).collect();
+    let mut tag: Vec<GhostTag> = (0..s.len() as u32).map(|i| (i, 0, 0)).collect();
     if p.walls {
         let w = BoxWalls {
             width: p.box_width as f32,
@@ -145,9 +143,9 @@ fn neighbour_lists_are_the_brute_force_sets() {
         let nl = NeighborList::brute_force(&pos, 2.0 * p.h as f32);
         let mut pairs = 0;
         for i in 0..n {
-            let want: BTreeSet<(u32, i8, i8)> =
+            let want: BTreeSet<GhostTag> =
                 nl.neighbors(i).iter().map(|&j| tag[j as usize]).collect();
-            let have: BTreeSet<(u32, i8, i8)> = got[i].iter().cloned().collect();
+            let have: BTreeSet<GhostTag> = got[i].iter().cloned().collect();
             assert_eq!(have.len(), got[i].len(), "duplicates in row {i}");
             assert_eq!(have, want, "row {i} (n = {n}, walls = {walls})");
             pairs += want.len();

@@ -53,6 +53,12 @@ struct Cli {
     /// No progress bar.
     #[arg(long)]
     no_progress: bool,
+    /// Run on the GPU (wgpu, f32): the whole step on the device.
+    #[arg(long)]
+    gpu: bool,
+    /// GPU: steps per submission (and per diagnostic sample), at most 256.
+    #[arg(long, default_value_t = mlsph::gpu::dam_break::DEFAULT_BATCH)]
+    gpu_batch: u32,
 }
 
 fn params_of(cli: &Cli) -> Result<Params, String> {
@@ -118,21 +124,48 @@ fn main() -> ExitCode {
         snapshots: true,
         progress: !cli.no_progress,
     };
+    let gpu = if cli.gpu {
+        match mlsph::gpu::GpuContext::new() {
+            Ok(c) => Some(c),
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
+    } else {
+        None
+    };
+    let mut gpu_timings = vec![];
     let mut summaries = vec![];
     let mut failed = false;
     for m in methods.iter().copied() {
         let mut p = base.clone();
         p.method = m;
         eprintln!(
-            "{}: {} fluid particles, dp = {} m, h = {} m, to t = {} s ({} on the CPU)",
+            "{}: {} fluid particles, dp = {} m, h = {} m, to t = {} s ({})",
             m.name(),
             (p.column_width / p.dp).round() * (p.column_height / p.dp).round(),
             p.dp,
             p.h,
             p.t_end,
-            cli.precision
+            match &gpu {
+                Some(c) => format!("f32 on the GPU '{}'", c.adapter_name),
+                None => format!("{} on the CPU", cli.precision),
+            }
         );
-        let r = if cli.precision == "f32" {
+        let r = if let Some(ctx) = &gpu {
+            match mlsph::gpu::dam_break::run(ctx, &p, &opts, cli.gpu_batch) {
+                Ok(g) => {
+                    gpu_timings.push((m.name(), g.batches));
+                    Ok(g.result)
+                }
+                Err(mlsph::gpu::GpuError::Fluid(e)) => Err(e),
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    return ExitCode::FAILURE;
+                }
+            }
+        } else if cli.precision == "f32" {
             run::<f32>(&p, &opts)
         } else {
             run::<f64>(&p, &opts)
@@ -177,6 +210,20 @@ fn main() -> ExitCode {
         let p = cli.out.join("tables.md");
         if let Err(e) = write_atomic(&p, tables.as_bytes()) {
             eprintln!("error: cannot write {}: {e}", p.display());
+            return ExitCode::FAILURE;
+        }
+    }
+    if let (Some(ctx), true) = (&gpu, gpu_timings.len() > 1) {
+        let runs: Vec<_> = gpu_timings
+            .iter()
+            .map(|(m, b)| (*m, b.as_slice()))
+            .collect();
+        let (csv, png) = (cli.out.join("timings.csv"), cli.out.join("timings.png"));
+        let r = write_atomic(&csv, mlsph::gpu::dam_break::timings_csv(&runs).as_bytes())
+            .map_err(|e| e.to_string())
+            .and_then(|_| mlsph::gpu::dam_break::timings_png(&png, &runs, &ctx.adapter_name));
+        if let Err(e) = r {
+            eprintln!("error: cannot write {}: {e}", png.display());
             return ExitCode::FAILURE;
         }
     }

@@ -138,11 +138,22 @@ pub struct ScanLevel {
     pub pad: [u32; 3],
 }
 
-/// The WGSL struct name and the host layout `(size, [(field, offset)])` of every mirrored
-/// struct, for the layout test.
-pub fn host_layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> {
+/// A struct's size and field offsets (bytes).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StructLayout {
+    /// The WGSL struct name.
+    pub name: String,
+    /// Size in bytes.
+    pub size: usize,
+    /// `(field, offset)` in declaration order.
+    pub fields: Vec<(String, usize)>,
+}
+
+/// The host layout of every mirrored struct, named as in WGSL, for the layout test.
+pub fn host_layouts() -> Vec<StructLayout> {
     use std::mem::{offset_of, size_of};
-    vec![
+    type Fields = Vec<(&'static str, usize)>;
+    let table: Vec<(&str, usize, Fields)> = vec![
         (
             "SimParams",
             size_of::<SimParams>(),
@@ -225,28 +236,35 @@ pub fn host_layouts() -> Vec<(&'static str, usize, Vec<(&'static str, usize)>)> 
                 ("pad0", offset_of!(ScanLevel, pad)),
             ],
         ),
-    ]
+    ];
+    table
+        .into_iter()
+        .map(|(name, size, fields)| StructLayout {
+            name: name.into(),
+            size,
+            fields: fields.into_iter().map(|(f, o)| (f.into(), o)).collect(),
+        })
+        .collect()
 }
 
-/// The layout naga computes for the structs of a WGSL source: `(name, size, [(field, offset)])`.
-pub fn wgsl_layouts(source: &str) -> Result<Vec<(String, u32, Vec<(String, u32)>)>, String> {
+/// The layout naga computes for the structs of a WGSL source (WGSL's alignment rules).
+pub fn wgsl_layouts(source: &str) -> Result<Vec<StructLayout>, String> {
     let module = naga::front::wgsl::parse_str(source).map_err(|e| e.emit_to_string(source))?;
     let mut layouter = naga::proc::Layouter::default();
     layouter
         .update(module.to_ctx())
         .map_err(|e| format!("{e:?}"))?;
     let mut out = vec![];
-    for (handle, ty) in module.types.iter() {
+    for (_, ty) in module.types.iter() {
         if let naga::TypeInner::Struct { members, span } = &ty.inner {
-            let _ = handle;
-            out.push((
-                ty.name.clone().unwrap_or_default(),
-                *span,
-                members
+            out.push(StructLayout {
+                name: ty.name.clone().unwrap_or_default(),
+                size: *span as usize,
+                fields: members
                     .iter()
-                    .map(|m| (m.name.clone().unwrap_or_default(), m.offset))
+                    .map(|m| (m.name.clone().unwrap_or_default(), m.offset as usize))
                     .collect(),
-            ));
+            });
         }
     }
     Ok(out)

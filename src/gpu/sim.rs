@@ -17,6 +17,10 @@ pub const MAX_BATCH: u32 = 256;
 /// Neighbours kept per particle by the neighbour-list probe.
 pub const PROBE_MAX_NB: usize = 128;
 
+/// A neighbour as `(id, mx, my)`: the particle and the walls its ghost is mirrored through
+/// (`0, 0` for the particle itself), as `fluid::walls::Ghost`.
+pub type GhostTag = (u32, i8, i8);
+
 /// Timings of one batch of steps, from timestamp queries (s).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct GpuTimings {
@@ -210,7 +214,7 @@ pub struct GpuSimulation {
 }
 
 fn small_int(x: f64) -> i32 {
-    if x >= 0.0 && x <= 64.0 && x.fract() == 0.0 {
+    if (0.0..=64.0).contains(&x) && x.fract() == 0.0 {
         x as i32
     } else {
         -1
@@ -953,7 +957,7 @@ impl GpuSimulation {
     /// The neighbours (within `2h`, self included) of every fluid particle as the pair loops
     /// visit them: `(id, mx, my)` with the mirror walls of a ghost (0, 0 for a fluid particle),
     /// in id order, unsorted. Rows longer than [`PROBE_MAX_NB`] are truncated.
-    pub fn probe_neighbors(&mut self) -> Result<Vec<Vec<(u32, i8, i8)>>, GpuError> {
+    pub fn probe_neighbors(&mut self) -> Result<Vec<Vec<GhostTag>>, GpuError> {
         let out = self.run_probe(false)?;
         let count: Vec<u32> = bytemuck::pod_collect_to_vec(&out[0]);
         let list: Vec<u32> = bytemuck::pod_collect_to_vec(&out[1]);
