@@ -45,10 +45,10 @@ fn sph_particle(ks: u32) -> One {
             for (var dx = -1; dx <= 1; dx++) {
                 let rg = cell_range(cc + vec2<i32>(dx, dy));
                 for (var k = rg.x; k < rg.y; k++) {
-                    let nb = nb_load(k, im.xy);
-                    let x = xi - nb.pos;
+                    let x = xi - mirror(im.xy, sorted[k].pos);
                     let r2 = x.x * x.x + x.y * x.y;
                     if (!(r2 < r2max)) { continue; }
+                    let nb = nb_load(k, im.xy);
                     let f = fnorm * wendland_f(sqrt(r2) * inv_h);
                     let v = vi - nb.vel;
                     let vdx = v.x * x.x + v.y * x.y;
@@ -116,10 +116,10 @@ fn mls_particle(ks: u32) -> One {
                 let rg = cell_range(cc + vec2<i32>(dx, dy));
                 for (var k = rg.x; k < rg.y; k++) {
                     if (img == 0u && k == ks) { continue; }
-                    let nb = nb_load(k, im.xy);
-                    let x = xi - nb.pos;
+                    let x = xi - mirror(im.xy, sorted[k].pos);
                     let r2 = x.x * x.x + x.y * x.y;
                     if (!(r2 < r2max)) { continue; }
+                    let nb = nb_load(k, im.xy);
                     let a = rows_apply(rows, mls_pw((nb.pos - xi) * inv_hm, nb.mass / nb.rho, norm));
                     let v = vi - nb.vel;
                     let inv_rs = 1.0 / (rhoi + nb.rho);

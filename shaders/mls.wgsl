@@ -144,9 +144,9 @@ fn mls_rows(ks: u32) -> MlsRows {
             for (var dx = -1; dx <= 1; dx++) {
                 let rg = cell_range(cc + vec2<i32>(dx, dy));
                 for (var k = rg.x; k < rg.y; k++) {
+                    let x = xi - mirror(im.xy, sorted[k].pos);
+                    if (!(x.x * x.x + x.y * x.y < r2max)) { continue; }
                     let nb = nb_load(k, im.xy);
-                    let x = xi - nb.pos;
-                    if (!(dot(x, x) < r2max)) { continue; }
                     let y = (nb.pos - xi) * inv_h;
                     let q2 = dot(y, y);
                     if (!(q2 < 4.0)) { continue; }

@@ -30,9 +30,9 @@ fn neighbors(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
             for (var dx = -1; dx <= 1; dx++) {
                 let rg = cell_range(cc + vec2<i32>(dx, dy));
                 for (var k = rg.x; k < rg.y; k++) {
-                    let nb = nb_load(k, im.xy);
-                    let x = xi - nb.pos;
+                    let x = xi - mirror(im.xy, sorted[k].pos);
                     if (!(x.x * x.x + x.y * x.y < r2max)) { continue; }
+                    let nb = nb_load(k, im.xy);
                     if (n < MAX_NB) { out_list[id * MAX_NB + n] = sorted_id[k] | (img << 30u); }
                     n += 1u;
                 }
@@ -66,9 +66,9 @@ fn stencils(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
                     let rg = cell_range(cc + vec2<i32>(dx, dy));
                     for (var k = rg.x; k < rg.y; k++) {
                         if (img == 0u && k == ks) { continue; }
-                        let nb = nb_load(k, im.xy);
-                        let x = xi - nb.pos;
+                        let x = xi - mirror(im.xy, sorted[k].pos);
                         if (!(x.x * x.x + x.y * x.y < r2max)) { continue; }
+                        let nb = nb_load(k, im.xy);
                         let a = rows_apply(rows, mls_pw((nb.pos - xi) * inv_hm, nb.mass / nb.rho, norm));
                         let u = nb.vel - vi;
                         du += a * u.x;
