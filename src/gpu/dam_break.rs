@@ -1,6 +1,7 @@
 //! The `--gpu` dam-break driver: the same outputs as [`crate::fluid::dam_break::run`]
 //! (`summary.json` with `backend: "gpu"` and the adapter's name, `series.csv`, snapshots,
-//! `tables.md`), plus `timings.csv` and the paper's Figure 4 (`timings.png`).
+//! `tables.md`), plus `timings.csv` and the paper's Figure 4 (`timings.png`), and `gpu.json`
+//! (adapter, compute time without the host's diagnostics, per-batch timings).
 //!
 //! The device takes batches of up to `batch` steps per submission; diagnostics are sampled at
 //! the end of each batch (so `series.csv` has a row every `batch` steps, not `diag_every`), and
@@ -157,6 +158,23 @@ pub fn run(
         timings_csv(&[(params.method.name(), &gpu.batches)]).as_bytes(),
     )
     .map_err(|e| io_err(&p, e))?;
+    let p = dir.join("gpu.json");
+    let compute: f64 = gpu.batches.iter().map(|b| b.wall).sum();
+    let info = serde_json::json!({
+        "adapter": gpu.adapter_name(),
+        "device_type": format!("{:?}", ctx.device_type),
+        "timestamps": ctx.timestamps,
+        "n_fluid": gpu.len(),
+        "steps": gpu.step,
+        "batch": batch,
+        "wall_s": wall,
+        "compute_s": compute,
+        "particle_steps_per_s_compute": if compute > 0.0 { gpu.len() as f64 * gpu.step as f64 / compute } else { 0.0 },
+        "timings_s": gpu.timings,
+        "batches": gpu.batches,
+    });
+    write_atomic(&p, serde_json::to_string_pretty(&info).unwrap().as_bytes())
+        .map_err(|e| io_err(&p, e))?;
     let p = dir.join("timings.png");
     timings_png(
         &p,
