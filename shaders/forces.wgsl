@@ -22,6 +22,8 @@ var<workgroup> r_acc: array<u32, WG>;
 var<workgroup> r_mu: array<u32, WG>;
 var<workgroup> r_nu: array<u32, WG>;
 var<workgroup> r_c: array<u32, WG>;
+// MLS rows of this workgroup solved by the pseudo-inverse after an LDLᵀ failure.
+var<workgroup> wg_fallbacks: atomic<u32>;
 
 fn sph_particle(ks: u32) -> One {
     var one = One(vec2<f32>(0.0, 0.0), 0.0, 0.0, params.nu);
@@ -91,7 +93,7 @@ fn mls_particle(ks: u32) -> One {
         raise_singular(ks, rows);
         return one;
     }
-    if (rows.status == 1u) { atomicAdd(&flags[F_FALLBACKS], 1u); }
+    if (rows.status == 1u) { atomicAdd(&wg_fallbacks, 1u); }
     let ci = sorted[ks];
     let h = params.h;
     let eta2 = MORRIS_EPS * h * h;
@@ -163,6 +165,8 @@ fn forces(
     @builtin(local_invocation_id) lid: vec3<u32>,
 ) {
     let ks = thread_index(gid, nwg);
+    if (lid.x == 0u) { atomicStore(&wg_fallbacks, 0u); }
+    workgroupBarrier();
     var a_abs = 0.0;
     var mu = 0.0;
     var nu = 0.0;
@@ -198,5 +202,7 @@ fn forces(
         atomicMax(&red[1], r_mu[0]);
         atomicMax(&red[2], r_nu[0]);
         atomicMax(&red[3], r_c[0]);
+        let fb = atomicLoad(&wg_fallbacks);
+        if (fb != 0u) { atomicAdd(&flags[F_FALLBACKS], fb); }
     }
 }

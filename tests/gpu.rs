@@ -1,10 +1,11 @@
 //! The GPU pipelines against the CPU reference in f32 (run on Mesa's software Vulkan device in
 //! CI). Without an adapter these tests print why and pass, unless `MLSPH_REQUIRE_GPU=1`.
 //!
-//! Tolerances (stated once here): neighbour lists are compared as exact sets; densities rates and
-//! accelerations within `1e-3` of the largest magnitude over the particles (f32 sums of ~30 pair
-//! terms with cancellation, in another order); MLS stencil results within `1e-3` relative to the
-//! field's derivative scale; the coarse dam break within `0.1 Δp` per particle after one step and
+//! Tolerances (stated once here): neighbour lists are compared as exact sets; density rates and
+//! accelerations within `1e-4 (|cpu_i| + median |cpu|)` per particle and component (f32 sums of
+//! ~30 pair terms with cancellation, in another order; measured ≤ 1e-5 on llvmpipe), the CFL
+//! maxima within `1e-3`; MLS stencil results within `1e-3` relative to the field's derivative
+//! scale; the coarse dam break within `0.1 Δp` per particle after one step and
 //! the front within `1 Δp` after 200 steps.
 
 use mlsph::basis::Quadratic;
@@ -89,13 +90,14 @@ fn random_case(n: usize, seed: u64, walls: bool) -> (Params, State<f32>) {
     let mut s = State::default();
     for k in 0..n {
         let mut x = [
-            rng.random_range(0.001..0.599f32),
-            rng.random_range(0.001..0.499f32),
+            rng.random_range(0.002..0.598f32),
+            rng.random_range(0.002..0.498f32),
         ];
         match k {
             0 => x = [0.01, 0.25],  // at the left wall
             1 => x = [0.01, 0.012], // at the bottom-left corner
             2 => x = [0.59, 0.49],  // at the top-right corner
+            3 => x = [0.3, 0.004],  // inside the Lennard-Jones range of the bottom
             _ => {}
         }
         s.pos.push(x);
@@ -166,23 +168,22 @@ fn cpu_derivatives(p: &Params, s: &State<f32>) -> (Vec<[f32; 3]>, [f32; 4]) {
     (out, [d.max_acc, d.max_mu, d.max_nu, d.max_sound])
 }
 
+/// Every row within `tol · (|cpu_i| + median_j |cpu_j|)` per component: relative where a value
+/// is large (a Lennard-Jones push at a wall), absolute at the typical scale where it is small.
 fn assert_close_rows(gpu: &[[f32; 3]], cpu: &[[f32; 3]], tol: f32, what: &str) {
-    let scale = |c: usize| {
-        cpu.iter()
-            .map(|r| r[c].abs())
-            .fold(0.0f32, f32::max)
-            .max(1e-6)
-    };
     for c in 0..3 {
-        let s = scale(c);
+        let mut mags: Vec<f32> = cpu.iter().map(|r| r[c].abs()).collect();
+        mags.sort_by(f32::total_cmp);
+        let typical = mags[mags.len() / 2].max(1e-6);
         let worst = gpu
             .iter()
             .zip(cpu)
-            .map(|(g, r)| (g[c] - r[c]).abs())
+            .map(|(g, r)| (g[c] - r[c]).abs() / (r[c].abs() + typical))
             .fold(0.0f32, f32::max);
+        eprintln!("{what}: component {c}: worst relative difference {worst:.2e}");
         assert!(
-            worst <= tol * s,
-            "{what}: component {c} differs by {worst:e}, over {tol} × {s:e}"
+            worst <= tol,
+            "{what}: component {c} differs by {worst:e} (relative), over {tol}"
         );
     }
 }
@@ -199,7 +200,7 @@ fn forces_match_the_cpu_for_each_method() {
             let (cpu, cmax) = cpu_derivatives(&p, &s);
             let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
             let (g, gmax) = gpu.derivatives().unwrap();
-            assert_close_rows(&g, &cpu, 1e-3, &format!("{} walls={walls}", m.name()));
+            assert_close_rows(&g, &cpu, 1e-4, &format!("{} walls={walls}", m.name()));
             for k in 0..4 {
                 let rel = (gmax[k] - cmax[k]).abs() / cmax[k].abs().max(1e-6);
                 assert!(
@@ -480,6 +481,17 @@ fn mls_methods_take_steps_like_the_cpu() {
             "{}: 10 steps, {worst:e} m off",
             m.name()
         );
+        // The same rows need the pseudo-inverse (up to pivots within rounding of ε).
+        let (gf, cf) = (gpu.fallbacks as f64, cpu.fallbacks as f64);
+        eprintln!(
+            "{}: fallbacks gpu {gf} cpu {cf}, worst particle {worst:e} m",
+            m.name()
+        );
+        assert!(
+            (gf - cf).abs() <= 0.05 * cf + 2.0,
+            "{}: fallbacks {gf} vs {cf}",
+            m.name()
+        );
     }
 }
 
@@ -491,7 +503,7 @@ fn free_slip_and_blow_up_are_reported() {
     let (cpu, _) = cpu_derivatives(&p, &s);
     let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
     let (g, _) = gpu.derivatives().unwrap();
-    assert_close_rows(&g, &cpu, 1e-3, "free slip");
+    assert_close_rows(&g, &cpu, 1e-4, "free slip");
     // A particle with a negative density: the run stops with the CPU's sentence.
     s.rho[7] = -1000.0;
     let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();

@@ -172,6 +172,19 @@ fn main() -> ExitCode {
         };
         match r {
             Ok(r) => {
+                if gpu.is_none() {
+                    // The CPU's Figure 4 (the GPU driver writes its own).
+                    let b = mlsph::gpu::dam_break::batches_from_samples(&r.timing_samples, 50);
+                    let dir = cli.out.join(m.name());
+                    let dev = format!("CPU ({})", cli.precision);
+                    if let Err(e) =
+                        mlsph::gpu::dam_break::write_timings(&dir, &[(m.name(), &b)], &dev)
+                    {
+                        eprintln!("error: {e}");
+                        return ExitCode::FAILURE;
+                    }
+                    gpu_timings.push((m.name(), b));
+                }
                 let s = &r.summary;
                 if let Some(e) = &r.error {
                     eprintln!(
@@ -213,17 +226,18 @@ fn main() -> ExitCode {
             return ExitCode::FAILURE;
         }
     }
-    if let (Some(ctx), true) = (&gpu, gpu_timings.len() > 1) {
+    // Figure 4 of all the methods run, side by side.
+    let device = match &gpu {
+        Some(c) => format!("{} (GPU, f32)", c.adapter_name),
+        None => format!("CPU ({})", cli.precision),
+    };
+    if gpu_timings.len() > 1 {
         let runs: Vec<_> = gpu_timings
             .iter()
             .map(|(m, b)| (*m, b.as_slice()))
             .collect();
-        let (csv, png) = (cli.out.join("timings.csv"), cli.out.join("timings.png"));
-        let r = write_atomic(&csv, mlsph::gpu::dam_break::timings_csv(&runs).as_bytes())
-            .map_err(|e| e.to_string())
-            .and_then(|_| mlsph::gpu::dam_break::timings_png(&png, &runs, &ctx.adapter_name));
-        if let Err(e) = r {
-            eprintln!("error: cannot write {}: {e}", png.display());
+        if let Err(e) = mlsph::gpu::dam_break::write_timings(&cli.out, &runs, &device) {
+            eprintln!("error: {e}");
             return ExitCode::FAILURE;
         }
     }

@@ -173,6 +173,8 @@ pub struct RunResult {
     pub state: State<f64>,
     /// The error that stopped the run early, if any (outputs are written all the same).
     pub error: Option<FluidError>,
+    /// `(t, step, cumulative timings)` at every diagnostic sample (the CPU's Figure 4).
+    pub timing_samples: Vec<(f64, usize, Timings)>,
 }
 
 /// Runs the dam break of `params` in precision `T` and writes its outputs under
@@ -214,6 +216,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
     let mut next_vtk = 0.0;
     let t_start = Instant::now();
     let mut error = None;
+    let mut timing_samples = vec![];
     let record = |sim: &Simulation<T>, series: &mut Vec<Sample>| {
         let (front, column, ke, rmax) = sample(
             &sim.state,
@@ -238,6 +241,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
         error = Some(e);
     } else {
         record(&sim, &mut series);
+        timing_samples.push((sim.time, sim.step, sim.timings));
     }
     while error.is_none() && sim.time < params.t_end - 1e-12 {
         if opts.vtk && sim.time >= next_vtk - 1e-12 {
@@ -257,6 +261,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
         }
         if sim.step % params.diag_every == 0 {
             record(&sim, &mut series);
+            timing_samples.push((sim.time, sim.step, sim.timings));
         }
         while next_snap < snaps.len() && sim.time >= snaps[next_snap] - 1e-9 {
             if opts.snapshots {
@@ -281,6 +286,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
     }
     if error.is_none() && series.last().map(|s| s.step) != Some(sim.step) {
         record(&sim, &mut series);
+        timing_samples.push((sim.time, sim.step, sim.timings));
     }
     if let Some(b) = &bar {
         b.finish_and_clear();
@@ -302,6 +308,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
         series,
         state: sim.state.cast::<f64>(),
         error,
+        timing_samples,
     })
 }
 

@@ -104,7 +104,8 @@ pub fn run(
     let t_start = Instant::now();
     while !reached(gpu.time, params.t_end) {
         let stop = snaps.get(next_snap).copied().unwrap_or(params.t_end);
-        let taken = match gpu.run_batch(batch, stop) {
+        let k = gpu.steps_to(stop, batch);
+        let taken = match gpu.run_batch_with_state(k, stop) {
             Ok(k) => k,
             Err(GpuError::Fluid(e)) => {
                 error = Some(e);
@@ -112,7 +113,10 @@ pub fn run(
             }
             Err(e) => return Err(e),
         };
-        state = gpu.read_state()?;
+        state = match gpu.last_state.take() {
+            Some(s) => s,
+            None => gpu.read_state()?,
+        };
         if taken > 0 || error.is_some() {
             series.push(measure(&state, params, gpu.time, gpu.step, gpu.last_dt));
         }
@@ -152,12 +156,8 @@ pub fn run(
     let wall = t_start.elapsed().as_secs_f64();
     let summary = summarize(params, &gpu, &state, &series, wall, mass0, error.as_ref());
     write_outputs(&dir, &summary, &series).map_err(GpuError::Fluid)?;
-    let p = dir.join("timings.csv");
-    write_atomic(
-        &p,
-        timings_csv(&[(params.method.name(), &gpu.batches)]).as_bytes(),
-    )
-    .map_err(|e| io_err(&p, e))?;
+    let device = format!("{} (GPU, f32)", gpu.adapter_name());
+    write_timings(&dir, &[(params.method.name(), &gpu.batches)], &device)?;
     let p = dir.join("gpu.json");
     let compute: f64 = gpu.batches.iter().map(|b| b.wall).sum();
     let info = serde_json::json!({
@@ -175,19 +175,13 @@ pub fn run(
     });
     write_atomic(&p, serde_json::to_string_pretty(&info).unwrap().as_bytes())
         .map_err(|e| io_err(&p, e))?;
-    let p = dir.join("timings.png");
-    timings_png(
-        &p,
-        &[(params.method.name(), &gpu.batches)],
-        gpu.adapter_name(),
-    )
-    .map_err(|e| io_err(&p, e))?;
     Ok(GpuRun {
         result: RunResult {
             summary,
             series,
             state: state.cast::<f64>(),
             error,
+            timing_samples: vec![],
         },
         batches: gpu.batches.clone(),
     })
@@ -276,6 +270,49 @@ fn summarize(
         error: error.map(|e| e.to_string()),
         params: params.clone(),
     }
+}
+
+/// Per-interval timings from cumulative CPU samples `(t, step, timings)` (as
+/// `fluid::dam_break::RunResult::timing_samples`), merging samples until an interval has at
+/// least `every` steps, so that the CPU's Figure 4 has the GPU's shape.
+pub fn batches_from_samples(samples: &[(f64, usize, Timings)], every: usize) -> Vec<GpuTimings> {
+    let mut out = vec![];
+    let Some(&(_, mut s0, mut c0)) = samples.first() else {
+        return out;
+    };
+    for (k, &(t, step, c)) in samples.iter().enumerate().skip(1) {
+        if step - s0 >= every.max(1) || k + 1 == samples.len() {
+            if step > s0 {
+                let d = |a: f64, b: f64| (a - b).max(0.0);
+                out.push(GpuTimings {
+                    t,
+                    steps: step - s0,
+                    neighbors: d(c.neighbors, c0.neighbors),
+                    forces: d(c.forces, c0.forces),
+                    integrate: d(c.integrate, c0.integrate),
+                    wall: d(
+                        c.neighbors + c.forces + c.integrate,
+                        c0.neighbors + c0.forces + c0.integrate,
+                    ),
+                });
+            }
+            s0 = step;
+            c0 = c;
+        }
+    }
+    out
+}
+
+/// Writes `timings.csv` and `timings.png` (Figure 4) of one or more runs into `dir`.
+pub fn write_timings(
+    dir: &Path,
+    runs: &[(&str, &[GpuTimings])],
+    device: &str,
+) -> Result<(), GpuError> {
+    let p = dir.join("timings.csv");
+    write_atomic(&p, timings_csv(runs).as_bytes()).map_err(|e| io_err(&p, e))?;
+    let p = dir.join("timings.png");
+    timings_png(&p, runs, device).map_err(|e| io_err(&p, e))
 }
 
 /// Bins of simulated time for Figure 4: `(t_mid, steps, neighbours, forces, integration)` with

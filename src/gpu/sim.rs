@@ -211,6 +211,18 @@ pub struct GpuSimulation {
     pub fallbacks: usize,
     /// Cell sorts so far (two per step).
     pub builds: usize,
+    /// The state read back with the last batch of [`run_batch_with_state`](Self::run_batch_with_state).
+    pub last_state: Option<State<f32>>,
+}
+
+fn state_of(parts: &[GpuParticle]) -> State<f32> {
+    State {
+        pos: parts.iter().map(|p| p.pos).collect(),
+        vel: parts.iter().map(|p| p.vel).collect(),
+        rho: parts.iter().map(|p| p.rho).collect(),
+        mass: parts.iter().map(|p| p.mass).collect(),
+        id: (0..parts.len() as u32).collect(),
+    }
 }
 
 fn small_int(x: f64) -> i32 {
@@ -545,6 +557,7 @@ impl GpuSimulation {
             batches: vec![],
             fallbacks: 0,
             builds: 0,
+            last_state: None,
         })
     }
 
@@ -698,11 +711,37 @@ impl GpuSimulation {
             .write_buffer(&self.b_params, 0, bytemuck::bytes_of(&self.sp));
     }
 
+    /// About how many steps reach `t` from the current time (at least 1, at most `max`): from
+    /// the last Δt, or before the first step from the acoustic bound `Δt ≤ k h / c_s`, so that a
+    /// batch that stops at `t` is not padded with many idle steps.
+    pub fn steps_to(&self, t: f64, max: u32) -> u32 {
+        let left = t.min(self.params.t_end) - self.time;
+        let dt = if self.last_dt > 0.0 {
+            self.last_dt
+        } else {
+            self.params.cfl * self.params.h / self.params.sound_speed()
+        };
+        if !(left > 0.0 && dt > 0.0) {
+            return 1;
+        }
+        ((left / dt * 1.02).ceil() + 1.0).clamp(1.0, max.max(1) as f64) as u32
+    }
+
     /// Takes up to `max_steps` steps (≤ [`MAX_BATCH`]) in one submission, stopping early once
     /// the clock reaches `t_stop` or `t_end`, then reads back the clock, the errors and the
     /// timestamps. Returns the steps taken; an error of the run (blow-up, singular MLS matrix)
     /// comes back as [`GpuError::Fluid`], with the state left at the failing step.
     pub fn run_batch(&mut self, max_steps: u32, t_stop: f64) -> Result<usize, GpuError> {
+        self.batch(max_steps, t_stop, false)
+    }
+
+    /// [`run_batch`](Self::run_batch), and the state at the end of the batch copied back in the
+    /// same submission, into [`last_state`](Self::last_state) (also when the batch fails).
+    pub fn run_batch_with_state(&mut self, max_steps: u32, t_stop: f64) -> Result<usize, GpuError> {
+        self.batch(max_steps, t_stop, true)
+    }
+
+    fn batch(&mut self, max_steps: u32, t_stop: f64, with_state: bool) -> Result<usize, GpuError> {
         let t0 = Instant::now();
         let k = max_steps.clamp(1, MAX_BATCH);
         self.set_stop(t_stop.min(self.params.t_end));
@@ -719,11 +758,18 @@ impl GpuSimulation {
             (&self.b_flags, 64),
             (&self.b_dt_log, k as u64 * 4),
         ];
+        if with_state {
+            bufs.push((&self.b_state, self.n as u64 * 32));
+        }
         if let Some((qs, resolve)) = &self.queries {
             enc.resolve_query_set(qs, 0..12 * k, resolve, 0);
             bufs.push((resolve, 12 * k as u64 * 8));
         }
-        let out = self.submit_and_read(enc, &bufs)?;
+        let mut out = self.submit_and_read(enc, &bufs)?;
+        if with_state {
+            let parts: Vec<GpuParticle> = bytemuck::pod_collect_to_vec(&out.remove(3));
+            self.last_state = Some(state_of(&parts));
+        }
         let control: Control = bytemuck::pod_read_unaligned(&out[0][..32]);
         let flags: Vec<u32> = bytemuck::pod_collect_to_vec(&out[1]);
         let dts: Vec<f32> = bytemuck::pod_collect_to_vec(&out[2]);
@@ -732,7 +778,6 @@ impl GpuSimulation {
             self.time += dt as f64;
             self.last_dt = dt as f64;
         }
-        let step0 = self.step;
         self.step = control.step as usize;
         self.builds += 2 * taken;
         self.fallbacks = flags[9] as usize;
@@ -762,7 +807,6 @@ impl GpuSimulation {
         self.timings.neighbors += bt.neighbors;
         self.timings.forces += bt.forces;
         self.timings.integrate += bt.integrate;
-        let _ = step0;
         self.batches.push(bt);
         if flags[0] != 0 {
             return Err(GpuError::Fluid(self.error_of(&flags)?));
@@ -832,13 +876,7 @@ impl GpuSimulation {
     pub fn read_state(&self) -> Result<State<f32>, GpuError> {
         let out = self.submit_and_read(self.encoder(), &[(&self.b_state, self.n as u64 * 32)])?;
         let parts: Vec<GpuParticle> = bytemuck::pod_collect_to_vec(&out[0]);
-        Ok(State {
-            pos: parts.iter().map(|p| p.pos).collect(),
-            vel: parts.iter().map(|p| p.vel).collect(),
-            rho: parts.iter().map(|p| p.rho).collect(),
-            mass: parts.iter().map(|p| p.mass).collect(),
-            id: (0..self.n).collect(),
-        })
+        Ok(state_of(&parts))
     }
 
     fn read_derivs(&self) -> Result<Vec<[f32; 4]>, GpuError> {
