@@ -79,7 +79,7 @@ print(f"adapter: {rows[0][-1]}")
 print("| case | method | particles | steps | t reached (s) | status | wall (s) | compute (s) | particle-steps/s | neighbours ms/step | forces ms/step | integration ms/step | split n/f/i (%) |")
 print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
 for r in rows:
-    print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.4f} | {r[5]} | {r[6]:.2f} | {r[7]:.2f} | {r[8]:.3e} | {r[9]:.3f} | {r[10]:.3f} | {r[11]:.3f} | {r[12]:.0f}/{r[13]:.0f}/{r[14]:.0f} |")
+    print(f"| {r[0]} | {r[1]} | {r[2]} | {r[3]} | {r[4]:.4g} | {r[5]} | {r[6]:.2f} | {r[7]:.2f} | {r[8]:.3e} | {r[9]:.3f} | {r[10]:.3f} | {r[11]:.3f} | {r[12]:.0f}/{r[13]:.0f}/{r[14]:.0f} |")
 print("\nwall: the whole run with diagnostics every batch; compute: the batches from submission to readback;")
 print("particle-steps/s from compute; ms/step and split from timestamp queries (two cell sorts, two force")
 print("evaluations, Δt/predictor/corrector per step).")

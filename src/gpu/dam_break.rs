@@ -397,14 +397,22 @@ pub fn timings_png(
     let cols = runs.len().max(1);
     let root = BitMapBackend::new(path, (520 * cols as u32, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| e.to_string())?;
-    let (title, body) = root.split_vertically(40);
-    title
-        .draw(&Text::new(
-            format!("Time per iteration and iterations against simulated time — {device}"),
-            (10, 10),
-            ("sans-serif", 20),
-        ))
-        .map_err(|e| e.to_string())?;
+    let (title, body) = root.split_vertically(52);
+    for (k, line) in [
+        "Figure 4: time per iteration and iterations against simulated time".to_string(),
+        device.to_string(),
+    ]
+    .iter()
+    .enumerate()
+    {
+        title
+            .draw(&Text::new(
+                line.clone(),
+                (10, 6 + 22 * k as i32),
+                ("sans-serif", 17),
+            ))
+            .map_err(|e| e.to_string())?;
+    }
     let panels = body.split_evenly((2, cols));
     for (c, (name, batches)) in runs.iter().enumerate() {
         let bins = binned(batches, 40);
