@@ -518,3 +518,53 @@ fn free_slip_and_blow_up_are_reported() {
         other => panic!("expected a blow-up, got {other:?}"),
     }
 }
+
+#[test]
+fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
+    let Some(ctx) = test_context() else { return };
+    let mut p = coarse(Method::Sph);
+    p.t_end = 0.004;
+    p.snapshot_times = vec![0.002];
+    let dir = std::env::temp_dir().join(format!("mlsph_gpu_driver_{}", std::process::id()));
+    let opts = mlsph::fluid::dam_break::RunOptions {
+        out_dir: dir.clone(),
+        vtk: false,
+        snapshots: true,
+        progress: false,
+    };
+    let run = mlsph::gpu::dam_break::run(&ctx, &p, &opts, 8).unwrap();
+    let s = &run.result.summary;
+    assert!(run.result.error.is_none());
+    assert_eq!(s.backend, "gpu");
+    assert_eq!(s.adapter.as_deref(), Some(ctx.adapter_name.as_str()));
+    assert!((s.t_reached - p.t_end).abs() < 1e-6, "t = {}", s.t_reached);
+    let m = dir.join("sph");
+    for f in [
+        "summary.json",
+        "series.csv",
+        "tables.md",
+        "density_t0.00.png",
+        "timings.csv",
+        "timings.png",
+        "gpu.json",
+    ] {
+        assert!(m.join(f).exists(), "{f} missing");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(m.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(json["backend"], "gpu");
+    assert_eq!(json["status"], "completed");
+    if ctx.timestamps {
+        assert!(s.timings_s.forces > 0.0 && s.timings_s.neighbors > 0.0);
+    }
+    // One series row per batch of 8 steps (plus t = 0), and the steps add up in timings.csv.
+    let csv = std::fs::read_to_string(m.join("timings.csv")).unwrap();
+    let total: usize = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse::<usize>().unwrap())
+        .sum();
+    assert_eq!(total, s.steps);
+    assert!(run.result.series.len() >= s.steps / 8);
+    let _ = std::fs::remove_dir_all(&dir);
+}
