@@ -18,3 +18,29 @@ fn scatter(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     sorted[k] = Sorted(p.pos, p.vel, p.rho, p.mass, tait_pressure(p.rho), tait_sound(p.rho));
     sorted_id[k] = i;
 }
+
+// Deterministic order: the atomic ranks of `count` depend on thread timing, so each cell's slice
+// is sorted by particle id (insertion sort; a cell holds about ten particles). Pair sums then run
+// in the same order on every run.
+@compute @workgroup_size(WG)
+fn sort_cells(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
+    let c = thread_index(gid, nwg);
+    if (control.idle != 0u || c >= params.n_cells) { return; }
+    let start = cell_start[c];
+    let end = cell_start[c + 1u];
+    for (var k = start + 1u; k < end; k++) {
+        let id = sorted_id[k];
+        let rec = sorted[k];
+        var m = k;
+        loop {
+            if (m <= start) { break; }
+            let prev = sorted_id[m - 1u];
+            if (prev <= id) { break; }
+            sorted_id[m] = prev;
+            sorted[m] = sorted[m - 1u];
+            m -= 1u;
+        }
+        sorted_id[m] = id;
+        sorted[m] = rec;
+    }
+}

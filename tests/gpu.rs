@@ -568,3 +568,19 @@ fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
     assert!(run.result.series.len() >= s.steps / 8);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn gpu_runs_are_deterministic() {
+    let Some(ctx) = test_context() else { return };
+    let p = coarse(Method::MlsCorr);
+    let s0 = water_column::<f32>(&p);
+    let run = || {
+        let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
+        assert_eq!(gpu.run_batch(30, p.t_end).unwrap(), 30);
+        (gpu.read_state().unwrap(), gpu.time)
+    };
+    let (a, ta) = run();
+    let (b, tb) = run();
+    assert_eq!(ta, tb);
+    assert_eq!(a, b, "two runs of the same case differ");
+}

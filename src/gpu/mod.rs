@@ -5,8 +5,9 @@
 //!
 //! 1. **Neighbour search by cell sort** ([`shaders`]: `cells_count`, `cells_scan`,
 //!    `cells_scatter`): the cell of each fluid particle and its rank in the cell (atomic
-//!    counts), a multi-level exclusive scan of the counts (cell starts), and a scatter of the
-//!    particles (with pressure and sound speed) into cell order. Cells are at least `2h` wide, so
+//!    counts), a multi-level exclusive scan of the counts (cell starts), a scatter of the
+//!    particles (with pressure and sound speed) into cell order, and a sort of each cell's slice
+//!    by particle id, so that every run sums the pairs in the same order (deterministic). Cells are at least `2h` wide, so
 //!    the pair loops visit the 3 × 3 cells around a particle.
 //! 2. **Walls**: mirror ghosts are not stored: a particle within `2h` of a wall also visits the
 //!    cells around its own mirror image and takes the particles found there as ghosts (mirrored

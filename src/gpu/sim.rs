@@ -183,6 +183,7 @@ pub struct GpuSimulation {
     pl_scan_block: wgpu::ComputePipeline,
     pl_scan_add: wgpu::ComputePipeline,
     pl_scatter: wgpu::ComputePipeline,
+    pl_sort_cells: wgpu::ComputePipeline,
     pl_forces: wgpu::ComputePipeline,
     pl_begin: wgpu::ComputePipeline,
     pl_dt1: wgpu::ComputePipeline,
@@ -521,6 +522,7 @@ impl GpuSimulation {
             pl_scan_block: m_scan.pipeline(d, "scan_block"),
             pl_scan_add: m_scan.pipeline(d, "scan_add"),
             pl_scatter: m_scatter.pipeline(d, "scatter"),
+            pl_sort_cells: m_scatter.pipeline(d, "sort_cells"),
             pl_forces: m_forces.pipeline(d, "forces"),
             pl_begin: m_integrate.pipeline(d, "begin"),
             pl_dt1: m_integrate.pipeline(d, "dt1"),
@@ -603,6 +605,12 @@ impl GpuSimulation {
             dispatch(pass, &self.pl_scan_add, bg, *len);
         }
         dispatch(pass, &self.pl_scatter, &self.bg_scatter[which], self.n);
+        dispatch(
+            pass,
+            &self.pl_sort_cells,
+            &self.bg_scatter[which],
+            self.sp.n_cells,
+        );
     }
 
     fn encode_step(&self, enc: &mut wgpu::CommandEncoder, q: Option<u32>) {
