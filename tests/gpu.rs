@@ -84,6 +84,8 @@ fn random_case(n: usize, seed: u64, walls: bool) -> (Params, State<f32>) {
         t_end: 1.0,
         snapshot_times: vec![],
         sort_every: 0,
+        // The shaders have no plain-SPH fallback for sparse MLS neighbourhoods: compare like with like.
+        min_mls_neighbors: 0,
         ..Params::default()
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -379,6 +381,8 @@ fn coarse(method: Method) -> Params {
         snapshot_times: vec![],
         epsilon: (method != Method::Sph).then_some(1e-2),
         solver: SolverKind::Auto,
+        // The shaders have no plain-SPH fallback for sparse MLS neighbourhoods: compare like with like.
+        min_mls_neighbors: 0,
         ..Params::default()
     }
 }

@@ -72,6 +72,13 @@ pub fn run(
     params
         .validate()
         .map_err(|e| GpuError::Fluid(FluidError::Config(e)))?;
+    if params.method != crate::fluid::Method::Sph && params.min_mls_neighbors > 0 {
+        eprintln!(
+            "note: the GPU path has no plain-SPH fallback for particles with fewer than \
+             min_mls_neighbors = {} MLS neighbours; every particle uses MLS",
+            params.min_mls_neighbors
+        );
+    }
     let state0 = water_column::<f32>(params);
     let mass0 = state0.total_mass();
     let mut gpu = GpuSimulation::new(ctx, params, &state0)?;
@@ -261,6 +268,8 @@ fn summarize(
             .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
         solver: params.solver.name().into(),
         mls_fallbacks: gpu.fallbacks,
+        // The shaders do not implement `min_mls_neighbors` (every particle uses MLS).
+        sph_fallbacks: 0,
         neighbor_builds: gpu.builds,
         status: if error.is_some() {
             "failed".into()
