@@ -317,14 +317,42 @@ fn io_err(path: &Path, e: io::Error) -> FluidError {
     })
 }
 
-/// Builds the summary of a run.
-pub fn summarize<T: Real>(
+/// What a backend reports about a finished (or failed) run, for [`summary_of`].
+#[derive(Clone, Debug)]
+pub struct RunRecord<'a> {
+    /// `cpu` or `gpu`.
+    pub backend: &'a str,
+    /// The GPU adapter's name.
+    pub adapter: Option<String>,
+    /// `f64` or `f32`.
+    pub precision: &'a str,
+    /// Number of fluid particles.
+    pub n_fluid: usize,
+    /// Time reached (s).
+    pub time: f64,
+    /// Steps taken.
+    pub steps: usize,
+    /// Cumulative phase timings (s).
+    pub timings: Timings,
+    /// Pseudo-inverse fallbacks.
+    pub mls_fallbacks: usize,
+    /// Plain-SPH fallbacks.
+    pub sph_fallbacks: usize,
+    /// Neighbour-list builds.
+    pub neighbor_builds: usize,
+    /// Total mass at the end.
+    pub mass: f64,
+    /// Total mass at the start.
+    pub mass0: f64,
+    /// Wall-clock time (s).
+    pub wall: f64,
+}
+
+/// Builds `summary.json` from a backend's record and the diagnostic series (both backends).
+pub fn summary_of(
     params: &Params,
-    sim: &Simulation<T>,
+    rec: RunRecord<'_>,
     series: &[Sample],
-    wall: f64,
-    mass0: f64,
-    precision: &str,
     error: Option<&FluidError>,
 ) -> Summary {
     let g = params.gravity;
@@ -338,65 +366,55 @@ pub fn summarize<T: Real>(
         .map(|s| (s.t * (g / a).sqrt(), s.column))
         .collect();
     let rows = table_rows();
-    let front = rows
-        .iter()
-        .filter(|r| r.front)
-        .map(|r| Crossing {
-            value: r.value,
-            t_nd: crossing_time(&front_series, r.value, true),
-        })
-        .collect();
-    let column = rows
-        .iter()
-        .filter(|r| !r.front)
-        .map(|r| Crossing {
-            value: r.value,
-            t_nd: crossing_time(&column_series, r.value, false),
-        })
-        .collect();
+    let crossings = |front: bool| -> Vec<Crossing> {
+        let series = if front { &front_series } else { &column_series };
+        rows.iter()
+            .filter(|r| r.front == front)
+            .map(|r| Crossing {
+                value: r.value,
+                t_nd: crossing_time(series, r.value, front),
+            })
+            .collect()
+    };
     let Timings {
         neighbors,
         forces,
         integrate,
-    } = sim.timings;
-    let n = sim.state.len();
+    } = rec.timings;
+    let (n, steps, wall) = (rec.n_fluid, rec.steps, rec.wall);
     Summary {
         method: params.method.name().into(),
-        backend: "cpu".into(),
-        adapter: None,
-        precision: precision.into(),
+        backend: rec.backend.into(),
+        adapter: rec.adapter,
+        precision: rec.precision.into(),
         n_fluid: n,
         dp: params.dp,
         h: params.h,
         t_end: params.t_end,
-        t_reached: sim.time,
-        steps: sim.step,
+        t_reached: rec.time,
+        steps,
         wall_s: wall,
         particle_steps_per_s: if wall > 0.0 {
-            n as f64 * sim.step as f64 / wall
+            n as f64 * steps as f64 / wall
         } else {
             0.0
         },
-        step_s: if sim.step > 0 {
-            wall / sim.step as f64
-        } else {
-            0.0
-        },
+        step_s: if steps > 0 { wall / steps as f64 } else { 0.0 },
         timings_s: TimingsJson {
             neighbors,
             forces,
             integrate,
         },
-        front,
-        column,
-        mass_drift: (sim.state.total_mass() - mass0) / mass0,
+        front: crossings(true),
+        column: crossings(false),
+        mass_drift: (rec.mass - rec.mass0) / rec.mass0,
         max_density_ratio: series
             .iter()
             .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
         solver: params.solver.name().into(),
-        mls_fallbacks: sim.fallbacks,
-        neighbor_builds: sim.builds,
-        sph_fallbacks: sim.sph_fallbacks,
+        mls_fallbacks: rec.mls_fallbacks,
+        sph_fallbacks: rec.sph_fallbacks,
+        neighbor_builds: rec.neighbor_builds,
         status: if error.is_some() {
             "failed".into()
         } else {
@@ -405,6 +423,34 @@ pub fn summarize<T: Real>(
         error: error.map(|e| e.to_string()),
         params: params.clone(),
     }
+}
+
+/// Builds the summary of a CPU run.
+pub fn summarize<T: Real>(
+    params: &Params,
+    sim: &Simulation<T>,
+    series: &[Sample],
+    wall: f64,
+    mass0: f64,
+    precision: &str,
+    error: Option<&FluidError>,
+) -> Summary {
+    let rec = RunRecord {
+        backend: "cpu",
+        adapter: None,
+        precision,
+        n_fluid: sim.state.len(),
+        time: sim.time,
+        steps: sim.step,
+        timings: sim.timings,
+        mls_fallbacks: sim.fallbacks,
+        sph_fallbacks: sim.sph_fallbacks,
+        neighbor_builds: sim.builds,
+        mass: sim.state.total_mass(),
+        mass0,
+        wall,
+    };
+    summary_of(params, rec, series, error)
 }
 
 /// Writes `summary.json`, `series.csv` and `tables.md` into `dir`.

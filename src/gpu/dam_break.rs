@@ -11,10 +11,10 @@
 use super::device::{GpuContext, GpuError};
 use super::sim::{GpuSimulation, GpuTimings};
 use crate::fluid::dam_break::{
-    Crossing, RunOptions, RunResult, Summary, TimingsJson, snapshot_png, table_rows, write_atomic,
+    RunOptions, RunRecord, RunResult, Summary, snapshot_png, summary_of, write_atomic,
     write_outputs,
 };
-use crate::fluid::diagnostics::{Sample, crossing_time, sample};
+use crate::fluid::diagnostics::{Sample, sample};
 use crate::fluid::params::Params;
 use crate::fluid::sim::{FluidError, Timings};
 use crate::fluid::state::{State, water_column};
@@ -203,82 +203,23 @@ fn summarize(
     mass0: f64,
     error: Option<&FluidError>,
 ) -> Summary {
-    let g = params.gravity;
-    let a = params.column_width;
-    let fs: Vec<(f64, f64)> = series
-        .iter()
-        .map(|s| (s.t * (2.0 * g / a).sqrt(), s.front))
-        .collect();
-    let cs: Vec<(f64, f64)> = series
-        .iter()
-        .map(|s| (s.t * (g / a).sqrt(), s.column))
-        .collect();
-    let rows = table_rows();
-    let crossings = |front: bool| -> Vec<Crossing> {
-        rows.iter()
-            .filter(|r| r.front == front)
-            .map(|r| Crossing {
-                value: r.value,
-                t_nd: if front {
-                    crossing_time(&fs, r.value, true)
-                } else {
-                    crossing_time(&cs, r.value, false)
-                },
-            })
-            .collect()
-    };
-    let Timings {
-        neighbors,
-        forces,
-        integrate,
-    } = gpu.timings;
-    let n = gpu.len();
-    Summary {
-        method: params.method.name().into(),
-        backend: "gpu".into(),
+    let rec = RunRecord {
+        backend: "gpu",
         adapter: Some(gpu.adapter_name().to_string()),
-        precision: "f32".into(),
-        n_fluid: n,
-        dp: params.dp,
-        h: params.h,
-        t_end: params.t_end,
-        t_reached: gpu.time,
+        precision: "f32",
+        n_fluid: gpu.len(),
+        time: gpu.time,
         steps: gpu.step,
-        wall_s: wall,
-        particle_steps_per_s: if wall > 0.0 {
-            n as f64 * gpu.step as f64 / wall
-        } else {
-            0.0
-        },
-        step_s: if gpu.step > 0 {
-            wall / gpu.step as f64
-        } else {
-            0.0
-        },
-        timings_s: TimingsJson {
-            neighbors,
-            forces,
-            integrate,
-        },
-        front: crossings(true),
-        column: crossings(false),
-        mass_drift: (state.total_mass() - mass0) / mass0,
-        max_density_ratio: series
-            .iter()
-            .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
-        solver: params.solver.name().into(),
+        timings: gpu.timings,
         mls_fallbacks: gpu.fallbacks,
         // The shaders do not implement `min_mls_neighbors` (every particle uses MLS).
         sph_fallbacks: 0,
         neighbor_builds: gpu.builds,
-        status: if error.is_some() {
-            "failed".into()
-        } else {
-            "completed".into()
-        },
-        error: error.map(|e| e.to_string()),
-        params: params.clone(),
-    }
+        mass: state.total_mass(),
+        mass0,
+        wall,
+    };
+    summary_of(params, rec, series, error)
 }
 
 /// Per-interval timings from cumulative CPU samples `(t, step, timings)` (as
