@@ -33,7 +33,11 @@ struct SimParams {
     t_end: f32,
     t_stop: f32,
     method: u32,
+    surface_lo: f32,
+    surface_hi: f32,
+    mls_visc: f32,
     pad0: u32,
+    pad1: u32,
 }
 
 // A fluid particle in the state buffers (original order, index = id).

@@ -108,6 +108,8 @@ fn mls_particle(ks: u32) -> One {
     var lap = vec2<f32>(0.0, 0.0);
     var grad_p = vec2<f32>(0.0, 0.0);
     var div = 0.0;
+    // Σ_j α_ij, the anchor vector of the difference form.
+    var anchor = vec2<f32>(0.0, 0.0);
     let side = wall_side(xi);
     for (var img = 0u; img < 4u; img++) {
         let im = image_of(img, side);
@@ -136,9 +138,8 @@ fn mls_particle(ks: u32) -> One {
                         one.acc.y += pc * a.y;
                         one.drho += rj * (v.x * a.x + v.y * a.y);
                     } else {
-                        let dp = nb.press - pi;
-                        grad_p.x += a.x * dp;
-                        grad_p.y += a.y * dp;
+                        grad_p += a.xy * nb.press;
+                        anchor += a.xy;
                         div -= a.x * v.x + a.y * v.y;
                     }
                 }
@@ -149,8 +150,13 @@ fn mls_particle(ks: u32) -> One {
         one.nu = params.nu;
         one.acc += params.nu * lap;
     } else {
+        // (∇P)_i = Σ α_ij P_j − (1 − 2θ) P_i Σ α_ij: difference form inside, sum form on the
+        // free surface (θ from the indicator h |Σ α_ij|).
+        let s = h * length(anchor);
+        let theta = clamp((s - params.surface_lo) / (params.surface_hi - params.surface_lo), 0.0, 1.0);
+        grad_p -= (1.0 - 2.0 * theta) * pi * anchor;
         var nu = params.nu;
-        if (div < 0.0) { nu = params.nu + params.alpha * params.c0 * h; }
+        if (div < 0.0) { nu = params.nu + params.mls_visc * params.alpha * params.c0 * h; }
         one.nu = nu;
         one.acc += -grad_p / rhoi + nu * lap;
         one.drho = -rhoi * div;

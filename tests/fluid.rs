@@ -4,9 +4,37 @@
 use mlsph::fluid::dam_break::{RunOptions, run};
 use mlsph::fluid::eos::Tait;
 use mlsph::fluid::state::water_column;
-use mlsph::fluid::{FluidError, Method, Params, Simulation, State};
+use mlsph::fluid::{FluidError, Method, MlsPressure, Params, Simulation, State};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+/// Direct MLS with the free-surface switch of the pressure gradient (the default): measured
+/// 0.02 % of √(gH) and +0.05 % at the bottom after 0.5 s.
+#[test]
+fn hydrostatic_tank_stays_at_rest_mls() {
+    hydrostatic(Method::Mls, Some(1e-2));
+}
+
+/// The paper's difference form `Σ α_ij (P_j − P_i)` everywhere: the top row's self-coupling
+/// (see `mlsph::fluid::forces`) grows like `exp(c |Σ α| t)` and the tank blows up (measured at
+/// t ≈ 0.057 s); the same tank with the switch stays at rest (the test above). The limit 0.2 s
+/// leaves room for rounding to shift the blow-up.
+#[test]
+fn the_difference_form_of_direct_mls_blows_up_at_the_free_surface() {
+    let mut p = tank(Method::Mls);
+    p.solver = mlsph::solve::SolverKind::Auto;
+    p.epsilon = Some(1e-2);
+    p.mls_pressure = MlsPressure::Difference;
+    let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+    let err = loop {
+        match sim.step() {
+            Ok(_) => assert!(sim.time < 0.2, "still running at t = {} s", sim.time),
+            Err(e) => break e,
+        }
+    };
+    eprintln!("difference form: {err}");
+    assert!(err.to_string().contains("blew up"), "{err}");
+}
 
 /// A 1 m wide, 0.5 m deep tank at rest, coarse (Δp = 0.025 m, 800 particles).
 fn tank(method: Method) -> Params {
@@ -29,6 +57,10 @@ fn hydrostatic(method: Method, solver_eps: Option<f64>) {
     if let Some(e) = solver_eps {
         p.solver = mlsph::solve::SolverKind::Jacobi;
         p.epsilon = Some(e);
+    }
+    if method == Method::Mls {
+        // The dam break's settings (experiments/dam_break.toml).
+        p.solver = mlsph::solve::SolverKind::Auto;
     }
     let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
     while sim.time < p.t_end - 1e-12 {
@@ -184,6 +216,49 @@ fn sph_conserves_momentum_and_mass() {
     assert!((px - p0x).abs() < 1e-10 * pscale && (py - p0y).abs() < 1e-10 * pscale);
 }
 
+/// Direct MLS on the coarse dam break to t = 0.45 s (T = 2.0): it runs (the paper's formula
+/// without the free-surface switch blows up at t ≈ 0.03 s here), conserves mass exactly, stays
+/// weakly compressible (measured peak ρ/ρ₀ 1.04; limit 1.1, the Tait model's few per cent plus
+/// impact transients) and the front passes Z/a = 1.89 (measured T = 1.89: late against the
+/// experiment's 1.56–1.67, from the paper's large MLS viscosity α c_s h, see the docs).
+#[test]
+fn coarse_dam_break_with_direct_mls_runs() {
+    let p = Params {
+        method: Method::Mls,
+        dp: 0.025,
+        h: 0.04,
+        t_end: 0.45,
+        solver: mlsph::solve::SolverKind::Auto,
+        epsilon: Some(1e-2),
+        snapshot_times: vec![],
+        ..Params::default()
+    };
+    let dir = tempdir("mls-front");
+    let opts = RunOptions {
+        out_dir: dir.clone(),
+        vtk: false,
+        snapshots: false,
+        progress: false,
+    };
+    let r = run::<f64>(&p, &opts).unwrap();
+    assert!(r.error.is_none(), "{:?}", r.error);
+    let s = &r.summary;
+    let t = s
+        .front
+        .iter()
+        .find(|c| (c.value - 1.89).abs() < 1e-9)
+        .unwrap()
+        .t_nd;
+    eprintln!(
+        "coarse direct MLS: Z/a = 1.89 at T = {t:?}, max ρ/ρ₀ {}, {} steps",
+        s.max_density_ratio, s.steps
+    );
+    assert!(t.is_some(), "the front never reached Z/a = 1.89");
+    assert!(s.mass_drift == 0.0);
+    assert!(s.max_density_ratio < 1.1, "{}", s.max_density_ratio);
+    let _ = std::fs::remove_dir_all(dir);
+}
+
 /// Table 1's Z/a = 1.89 with SPH at Δp = 0.025: the experiment says T ∈ [1.56, 1.67], the paper's
 /// SPH 1.46; we accept [1.40, 1.80].
 #[test]
@@ -287,6 +362,11 @@ fn negative_dp_is_rejected_naming_the_key() {
     assert!(!dir.exists(), "nothing is written for a bad config");
     let err = Params::from_toml("dp = 0.01\nbogus_key = 3\n").unwrap_err();
     assert!(err.to_string().contains("bogus_key"), "{err}");
+    let q = Params::from_toml("surface_lo = 0.3\nsurface_hi = 0.2\n").unwrap();
+    let err = q.validate().unwrap_err();
+    assert!(err.to_string().contains("`surface_hi`"), "{err}");
+    let err = Params::from_toml("mls_pressure = \"sum\"\n").unwrap_err();
+    assert!(err.to_string().contains("surface-switch"), "{err}");
 }
 
 /// Without pressure support (a tiny sound speed) and without Lennard-Jones walls the column

@@ -12,7 +12,40 @@
 //!   `∇̃_i W_ij` (Eq. 18), and the viscous term by `ν (∇²v)_i` from the order-2 MLS Laplacian
 //!   (Eq. 17).
 //! - **`mls`**: `dρ_i/dt = −ρ_i (∇·v)_i`, `dv_i/dt = −(∇P)_i/ρ_i + ν_i (∇²v)_i + g + f_LJ`, all
-//!   derivatives from order-2 MLS, with `ν_i = ν + α c_s h` where `(∇·v)_i < 0`, else `ν`.
+//!   derivatives from order-2 MLS, with `ν_i = ν + k_ν α c_s h` where `(∇·v)_i < 0`, else `ν`
+//!   (`k_ν = mls_visc_factor`, 1 in the paper). The pressure gradient, see below.
+//!
+//! # The free surface in direct MLS
+//!
+//! The MLS gradient is the difference form `(∇u)_i = Σ_j α_ij (u_j − u_i)` (Eq. 16), i.e.
+//! `Σ_j α_ij u_j − u_i A_i` with the *anchor vector* `A_i = Σ_j α_ij`. `A_i = 0` for a
+//! neighbourhood symmetric about `i` (the interior, and near walls, whose mirror ghosts complete
+//! the neighbourhood); at a free surface, where the neighbours lie on one side, `A_i` points into
+//! the fluid with `h |A_i| ≈ 0.86` for the top row of a lattice at `h = 1.6 Δp`, ≈ 0.19 for the
+//! second row, below 10⁻³ deeper (measured). Linearising the surface particle's own density and
+//! velocity, `dδρ/dt = −ρ (∂(∇·v)/∂v_i) δv = ρ A_i·δv` and
+//! `dδv/dt = −(c²/ρ) (∂(∇P)/∂P_i) δρ = (c²/ρ) A_i δρ`, so `d²δρ/dt² = c² |A_i|² δρ`: the
+//! difference form makes a free-surface particle a saddle that grows like `exp(c |A_i| t)`
+//! (≈ 1 500 s⁻¹ at the paper's resolution; the paper's formula as written blows the dam break up
+//! at t ≈ 0.012 s, and a tank at rest at t ≈ 0.06 s, measured). Damping (density diffusion,
+//! viscosity) cannot remove a saddle; the sign of the self-coupling must change. SPH's symmetric
+//! form `Σ_j m_j (P_i/ρ_i² + P_j/ρ_j²) ∇_i W_ij` has the opposite sign there, which is why SPH
+//! and `mls-corr` are stable.
+//!
+//! `mls_pressure = "surface-switch"` (the default) therefore uses
+//!
+//! `(∇P)_i = Σ_j α_ij P_j − (1 − 2θ_i) P_i A_i`,
+//! `θ_i = clamp((h |A_i| − s_lo)/(s_hi − s_lo), 0, 1)`,
+//!
+//! with `s_lo = surface_lo = 0.05`, `s_hi = surface_hi = 0.2`: the difference form (exact for
+//! constant and linear fields) where `θ = 0`, i.e. everywhere but the outer two rows; the
+//! sum form `Σ_j α_ij (P_j + P_i)` where `θ = 1`, which flips the self-coupling to a stable
+//! oscillation and is consistent where `P_i = 0`, the free-surface condition (surface particles
+//! settle at `P_i ≈ −ρ g Δp/2` instead of `+ρ g Δp/2`, a density change of 10⁻⁴ ρ₀). The same
+//! switch is used for SPH by Sun et al. (2017, δ⁺-SPH, "tensile instability control"); here the
+//! indicator is the MLS anchor itself, so no separate surface detection is needed. Measured on
+//! the tank at rest (1 m × 0.5 m, Δp = 0.025): largest speed after 0.5 s 5·10⁻⁴ m/s (0.02 % of
+//! √(gH)), bottom pressure +0.05 %. `mls_pressure = "difference"` keeps the paper's formula.
 //!
 //! The MLS stencils use weights `V_j W(r_ij, h_mls)` with `V_j = m_j/ρ_j` and the Wendland C2
 //! kernel; ghosts take part as neighbours. Only the gradient and Laplacian rows are formed
@@ -62,6 +95,11 @@ pub struct ForceParams<T> {
     pub eps: T,
     /// Fewer MLS neighbours than this: plain SPH for that particle.
     pub min_mls_neighbors: usize,
+    /// Direct MLS: the free-surface ramp `(lo, hi)` of the indicator `h |Σ_j α_ij|`; `None`:
+    /// the difference form everywhere.
+    pub surface: Option<(T, T)>,
+    /// Direct MLS: the factor on `α c_s h` in `ν_i`.
+    pub mls_visc_factor: T,
 }
 
 /// Fluid particles followed by ghosts, with the per-particle quantities the pair loop reads.
@@ -361,6 +399,8 @@ fn mls_particle<T: Real, S: SymSolver>(
     let mut lap = [T::zero(); 2];
     let mut grad_p = [T::zero(); 2];
     let mut div = T::zero();
+    // Σ_j α_ij, the anchor vector of the difference form.
+    let mut anchor = [T::zero(); 2];
     for (&j, a) in nb.iter().zip(rows.iter()) {
         let j = j as usize;
         if j == i {
@@ -399,9 +439,11 @@ fn mls_particle<T: Real, S: SymSolver>(
                 one.drho += rj * (v[0] * a[0] + v[1] * a[1]);
             }
             _ => {
-                let dp = parts.press[j] - pi;
-                grad_p[0] += a[0] * dp;
-                grad_p[1] += a[1] * dp;
+                let pj = parts.press[j];
+                grad_p[0] += a[0] * pj;
+                grad_p[1] += a[1] * pj;
+                anchor[0] += a[0];
+                anchor[1] += a[1];
                 div -= a[0] * v[0] + a[1] * v[1];
             }
         }
@@ -413,8 +455,20 @@ fn mls_particle<T: Real, S: SymSolver>(
             one.acc[1] += fp.nu * lap[1];
         }
         _ => {
+            // (∇P)_i = Σ_j α_ij P_j − (1 − 2θ_i) P_i Σ_j α_ij: the difference form at θ = 0,
+            // the sum form at θ = 1.
+            let theta = match fp.surface {
+                Some((lo, hi)) => {
+                    let s = h * (anchor[0] * anchor[0] + anchor[1] * anchor[1]).sqrt();
+                    ((s - lo) / (hi - lo)).max(T::zero()).min(T::one())
+                }
+                None => T::zero(),
+            };
+            let self_p = pi * (T::one() - T::c(2.0) * theta);
+            grad_p[0] -= self_p * anchor[0];
+            grad_p[1] -= self_p * anchor[1];
             let nu = if div < T::zero() {
-                fp.nu + fp.alpha * fp.tait.c0 * h
+                fp.nu + fp.mls_visc_factor * fp.alpha * fp.tait.c0 * h
             } else {
                 fp.nu
             };

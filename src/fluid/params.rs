@@ -54,6 +54,20 @@ pub enum WallSlip {
     FreeSlip,
 }
 
+/// The pressure gradient of direct MLS (`method = "mls"`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum MlsPressure {
+    /// `Σ_j α_ij (P_j − P_i)` in the interior, blended into `Σ_j α_ij (P_j + P_i)` at the free
+    /// surface, where the anchor vector `h |Σ_j α_ij|` exceeds `surface_lo` (fully at
+    /// `surface_hi`): see [`crate::fluid::forces`]. Stable.
+    #[default]
+    SurfaceSwitch,
+    /// `Σ_j α_ij (P_j − P_i)` everywhere, the paper's formula as written: unstable at the free
+    /// surface (the run blows up within about 0.01 s), kept for the record.
+    Difference,
+}
+
 /// Parameters of a weakly compressible SPH run in a closed 2D box.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -104,6 +118,15 @@ pub struct Params {
     /// sheet) uses the plain SPH formulas instead of MLS (Müller et al. 2004 ask for at least 10
     /// neighbours; the paper cites them). 0 disables the fallback.
     pub min_mls_neighbors: usize,
+    /// Direct MLS: the pressure-gradient form.
+    pub mls_pressure: MlsPressure,
+    /// Direct MLS: the free-surface indicator `h |Σ_j α_ij|` below which a particle is interior
+    /// (difference form).
+    pub surface_lo: f64,
+    /// Direct MLS: the indicator at and above which a particle is on the free surface (sum form).
+    pub surface_hi: f64,
+    /// Direct MLS: `ν_i = ν + mls_visc_factor · α c_s h` where `(∇·v)_i < 0` (1: the paper).
+    pub mls_visc_factor: f64,
     /// Zero threshold of the solvers; when absent, the paper's `d_M ε_M`.
     pub epsilon: Option<f64>,
     /// Neighbour-list skin as a multiple of `h`: the list is built with radius `2h (1 + skin)`
@@ -144,6 +167,10 @@ impl Default for Params {
             lj_r0: 0.5,
             solver: SolverKind::Ldlt,
             min_mls_neighbors: 10,
+            mls_pressure: MlsPressure::SurfaceSwitch,
+            surface_lo: 0.05,
+            surface_hi: 0.2,
+            mls_visc_factor: 1.0,
             epsilon: None,
             skin: 0.2,
             sort_every: 20,
@@ -246,6 +273,17 @@ impl Params {
         }
         if let Some(e) = self.epsilon {
             nonneg("epsilon", e)?;
+        }
+        nonneg("surface_lo", self.surface_lo)?;
+        nonneg("mls_visc_factor", self.mls_visc_factor)?;
+        if !(self.surface_hi.is_finite() && self.surface_hi > self.surface_lo) {
+            return Err(bad(
+                "surface_hi",
+                format!(
+                    "must be a finite number > surface_lo = {}, got {}",
+                    self.surface_lo, self.surface_hi
+                ),
+            ));
         }
         if !(self.h_mls_ratio > 0.0 && self.h_mls_ratio <= 1.0) {
             return Err(bad(

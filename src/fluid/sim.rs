@@ -17,7 +17,7 @@
 
 use super::eos::Tait;
 use super::forces::{Derivs, ForceError, ForceParams, Particles, evaluate};
-use super::params::Params;
+use super::params::{MlsPressure, Params};
 use super::state::State;
 use super::walls::{BoxWalls, Ghost};
 use crate::Real;
@@ -143,6 +143,13 @@ impl<T: Real> Simulation<T> {
             solver: params.solver,
             eps,
             min_mls_neighbors: params.min_mls_neighbors,
+            surface: match params.mls_pressure {
+                MlsPressure::SurfaceSwitch => {
+                    Some((T::c(params.surface_lo), T::c(params.surface_hi)))
+                }
+                MlsPressure::Difference => None,
+            },
+            mls_visc_factor: T::c(params.mls_visc_factor),
         };
         Ok(Simulation {
             params,

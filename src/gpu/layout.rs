@@ -68,8 +68,16 @@ pub struct SimParams {
     pub t_stop: f32,
     /// 0 sph, 1 mls-corr, 2 mls (informative: the shader is specialised).
     pub method: u32,
+    /// Direct MLS: the free-surface indicator where the sum form starts (huge: never).
+    pub surface_lo: f32,
+    /// Direct MLS: the free-surface indicator where the sum form is complete.
+    pub surface_hi: f32,
+    /// Direct MLS: the factor on `α c_s h` in `ν_i`.
+    pub mls_visc: f32,
     /// Padding.
     pub pad0: u32,
+    /// Padding.
+    pub pad1: u32,
 }
 
 /// A fluid particle in the state buffers (`Particle` in WGSL).
@@ -188,7 +196,11 @@ pub fn host_layouts() -> Vec<StructLayout> {
                 ("t_end", offset_of!(SimParams, t_end)),
                 ("t_stop", offset_of!(SimParams, t_stop)),
                 ("method", offset_of!(SimParams, method)),
+                ("surface_lo", offset_of!(SimParams, surface_lo)),
+                ("surface_hi", offset_of!(SimParams, surface_hi)),
+                ("mls_visc", offset_of!(SimParams, mls_visc)),
                 ("pad0", offset_of!(SimParams, pad0)),
+                ("pad1", offset_of!(SimParams, pad1)),
             ],
         ),
         (

@@ -4,7 +4,7 @@ use super::device::{GpuContext, GpuError};
 use super::layout::{Control, GpuParticle, GpuSorted, ScanLevel, SimParams};
 use super::shaders::{Shader, WORKGROUP_SIZE, source};
 use crate::fluid::forces::ForceError;
-use crate::fluid::params::{Method, Params, WallSlip};
+use crate::fluid::params::{Method, MlsPressure, Params, WallSlip};
 use crate::fluid::sim::{FluidError, Timings};
 use crate::fluid::state::State;
 use crate::solve::{SolveError, SolverKind};
@@ -313,7 +313,18 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
             Method::MlsCorr => 1,
             Method::Mls => 2,
         },
+        // The difference form everywhere: an indicator threshold no particle reaches.
+        surface_lo: match p.mls_pressure {
+            MlsPressure::SurfaceSwitch => p.surface_lo as f32,
+            MlsPressure::Difference => 1e30,
+        },
+        surface_hi: match p.mls_pressure {
+            MlsPressure::SurfaceSwitch => p.surface_hi as f32,
+            MlsPressure::Difference => 2e30,
+        },
+        mls_visc: p.mls_visc_factor as f32,
         pad0: 0,
+        pad1: 0,
     })
 }
 
