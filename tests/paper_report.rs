@@ -54,6 +54,7 @@ fn report_on_a_tiny_study_is_complete() {
         dam_break: db,
         convergence_command: "tiny convergence".into(),
         dam_break_command: "tiny dam break".into(),
+        variants: None,
     };
     let rep = generate(&inputs, &out).unwrap();
     let md = std::fs::read_to_string(&rep.readme).unwrap();

@@ -30,6 +30,10 @@ struct Cli {
         default_value = "cargo run --release --bin dam_break -- --method all"
     )]
     dam_break_command: String,
+    /// Root of the sensitivity runs (`experiments/variants.sh`): `<DIR>/<variant>/<method>/`;
+    /// skipped when missing.
+    #[arg(long, default_value = "results/variants")]
+    variants: PathBuf,
 }
 
 fn main() -> ExitCode {
@@ -39,6 +43,7 @@ fn main() -> ExitCode {
         dam_break: cli.dam_break,
         convergence_command: cli.convergence_command,
         dam_break_command: cli.dam_break_command,
+        variants: cli.variants.is_dir().then_some(cli.variants),
     };
     match generate(&inputs, &cli.out) {
         Ok(r) => {

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Sensitivity runs of the dam break, one setting changed at a time, for the reproduction report
+# (paper_report reads results/variants/<run>/<method>/summary.json):
+#   coarse-no-slip       the three methods at dp = 0.025 (--quick), the paper's walls
+#   coarse-free-slip     the same with free-slip ghosts
+#   coarse-mls-visc-K    direct MLS with K times the paper's MLS viscosity alpha c_s h
+#   paper-free-slip      (with --full) direct MLS at the paper's resolution, free-slip, to 1.6 s
+# Each run's configuration is written beside it as config.toml. About 5 minutes on 2 cores
+# (--full: add about 13).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --bin dam_break
+root=results/variants
+mkdir -p "$root"
+
+# run NAME METHOD [KEY=VALUE ...]: the default config with the keys replaced.
+run() {
+  local name=$1 method=$2; shift 2
+  local dir="$root/$name" cfg
+  mkdir -p "$dir"
+  cfg="$dir/config.toml"
+  cp experiments/dam_break.toml "$cfg"
+  for kv in "$@"; do
+    local k=${kv%%=*}
+    sed -i "/^$k *=/d" "$cfg"
+    echo "$kv" >> "$cfg"
+  done
+  echo "variants: $name / $method"
+  # A run that blows up still writes its outputs (status "failed"); keep going.
+  target/release/dam_break --config "$cfg" --method "$method" $QUICK --out "$dir" --no-progress \
+    | grep -E 'steps in|blew up' || true
+}
+
+QUICK=--quick
+for m in sph mls-corr mls; do run coarse-no-slip "$m"; done
+for m in sph mls-corr mls; do run coarse-free-slip "$m" 'wall_slip = "free-slip"'; done
+for k in 0.5 0.25 0.125; do run "coarse-mls-visc-$k" mls "mls_visc_factor = $k"; done
+if [[ "${1:-}" == "--full" ]]; then
+  QUICK=
+  run paper-free-slip mls 'wall_slip = "free-slip"'
+fi
