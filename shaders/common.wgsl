@@ -36,7 +36,7 @@ struct SimParams {
     surface_lo: f32,
     surface_hi: f32,
     mls_visc: f32,
-    pad0: u32,
+    min_mls: u32,
     pad1: u32,
 }
 
@@ -82,6 +82,7 @@ const F_C: u32 = 6u;           // f32 bits: pivot value
 const F_D: u32 = 7u;           // pivot index
 const F_E: u32 = 8u;           // neighbours
 const F_FALLBACKS: u32 = 9u;   // MLS rows solved by the pseudo-inverse (auto)
+const F_SPH: u32 = 10u;        // particle evaluations that used plain SPH (min_mls)
 const E_SINGULAR: u32 = 1u;
 const E_POSITION: u32 = 2u;
 const E_VELOCITY: u32 = 3u;

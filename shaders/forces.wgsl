@@ -24,6 +24,8 @@ var<workgroup> r_nu: array<u32, WG>;
 var<workgroup> r_c: array<u32, WG>;
 // MLS rows of this workgroup solved by the pseudo-inverse after an LDLᵀ failure.
 var<workgroup> wg_fallbacks: atomic<u32>;
+// Particles of this workgroup with too few MLS neighbours (plain SPH instead).
+var<workgroup> wg_sph: atomic<u32>;
 
 fn sph_particle(ks: u32) -> One {
     var one = One(vec2<f32>(0.0, 0.0), 0.0, 0.0, params.nu);
@@ -92,6 +94,11 @@ fn mls_particle(ks: u32) -> One {
     if (rows.status >= 3u) {
         raise_singular(ks, rows);
         return one;
+    }
+    if (rows.in_support < params.min_mls) {
+        // A splash or a thin sheet: too few neighbours for a trustworthy quadratic fit.
+        atomicAdd(&wg_sph, 1u);
+        return sph_particle(ks);
     }
     if (rows.status == 1u) { atomicAdd(&wg_fallbacks, 1u); }
     let ci = sorted[ks];
@@ -171,7 +178,10 @@ fn forces(
     @builtin(local_invocation_id) lid: vec3<u32>,
 ) {
     let ks = thread_index(gid, nwg);
-    if (lid.x == 0u) { atomicStore(&wg_fallbacks, 0u); }
+    if (lid.x == 0u) {
+        atomicStore(&wg_fallbacks, 0u);
+        atomicStore(&wg_sph, 0u);
+    }
     workgroupBarrier();
     var a_abs = 0.0;
     var mu = 0.0;
@@ -210,5 +220,7 @@ fn forces(
         atomicMax(&red[3], r_c[0]);
         let fb = atomicLoad(&wg_fallbacks);
         if (fb != 0u) { atomicAdd(&flags[F_FALLBACKS], fb); }
+        let ns = atomicLoad(&wg_sph);
+        if (ns != 0u) { atomicAdd(&flags[F_SPH], ns); }
     }
 }

@@ -84,7 +84,7 @@ fn random_case(n: usize, seed: u64, walls: bool) -> (Params, State<f32>) {
         t_end: 1.0,
         snapshot_times: vec![],
         sort_every: 0,
-        // The shaders have no plain-SPH fallback for sparse MLS neighbourhoods: compare like with like.
+        // Pure MLS (the plain-SPH fallback is compared separately, with 10).
         min_mls_neighbors: 0,
         ..Params::default()
     };
@@ -193,16 +193,39 @@ fn assert_close_rows(gpu: &[[f32; 3]], cpu: &[[f32; 3]], tol: f32, what: &str) {
 #[test]
 fn forces_match_the_cpu_for_each_method() {
     let Some(ctx) = test_context() else { return };
+    // min_mls_neighbors = 10 on the sparse case (≈ 9 neighbours on average) sends 145 of the 200
+    // particles to the plain-SPH fallback (asserted > 0 on the CPU), on both sides.
     for m in Method::ALL {
-        for (n, seed, walls) in [(500, 11, true), (200, 12, false)] {
+        for (n, seed, walls, min_mls) in [
+            (500, 11, true, 0),
+            (200, 12, false, 0),
+            (200, 12, false, 10),
+        ] {
             let (mut p, s) = random_case(n, seed, walls);
             p.method = m;
             p.solver = SolverKind::Auto;
             p.epsilon = Some(1e-2);
+            p.min_mls_neighbors = min_mls;
             let (cpu, cmax) = cpu_derivatives(&p, &s);
+            if min_mls > 0 && m != Method::Sph {
+                let mut sim = Simulation::<f32>::new(p.clone(), s.clone()).unwrap();
+                sim.prepare().unwrap();
+                let n = sim.derivatives().unwrap().sph_fallbacks;
+                eprintln!(
+                    "{}: {n} of {} particles use the SPH fallback",
+                    m.name(),
+                    s.len()
+                );
+                assert!(n > 0 && n < s.len(), "{n} fallbacks");
+            }
             let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
             let (g, gmax) = gpu.derivatives().unwrap();
-            assert_close_rows(&g, &cpu, 1e-4, &format!("{} walls={walls}", m.name()));
+            assert_close_rows(
+                &g,
+                &cpu,
+                1e-4,
+                &format!("{} walls={walls} min_mls={min_mls}", m.name()),
+            );
             for k in 0..4 {
                 let rel = (gmax[k] - cmax[k]).abs() / cmax[k].abs().max(1e-6);
                 assert!(
@@ -381,7 +404,7 @@ fn coarse(method: Method) -> Params {
         snapshot_times: vec![],
         epsilon: (method != Method::Sph).then_some(1e-2),
         solver: SolverKind::Auto,
-        // The shaders have no plain-SPH fallback for sparse MLS neighbourhoods: compare like with like.
+        // Pure MLS (the plain-SPH fallback is compared separately, with 10).
         min_mls_neighbors: 0,
         ..Params::default()
     }
@@ -529,10 +552,11 @@ fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
     let mut p = coarse(Method::Sph);
     p.t_end = 0.004;
     p.snapshot_times = vec![0.002];
+    p.vtk_interval = 0.0015;
     let dir = std::env::temp_dir().join(format!("mlsph_gpu_driver_{}", std::process::id()));
     let opts = mlsph::fluid::dam_break::RunOptions {
         out_dir: dir.clone(),
-        vtk: false,
+        vtk: true,
         snapshots: true,
         progress: false,
     };
@@ -570,6 +594,23 @@ fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
         .sum();
     assert_eq!(total, s.steps);
     assert!(run.result.series.len() >= s.steps / 8);
+    // VTU frames at t = 0, 0.0015, 0.003 and the end (0.004), each a full frame, indexed in order.
+    let pvd = std::fs::read_to_string(m.join("dam_break.pvd")).unwrap();
+    let times: Vec<f64> = pvd
+        .split("timestep=\"")
+        .skip(1)
+        .map(|t| t.split('"').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(times.len(), 4, "{pvd}");
+    for (t, want) in times.iter().zip([0.0, 0.0015, 0.003, 0.004]) {
+        assert!((t - want).abs() < 2e-4, "frame at {t} s, wanted {want} s");
+    }
+    for k in 0..4 {
+        let vtu = std::fs::read_to_string(m.join(format!("vtk/frame_{k:05}.vtu"))).unwrap();
+        assert!(
+            vtu.contains(&format!("NumberOfPoints=\"{}\"", s.n_fluid)) && vtu.contains("pressure")
+        );
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

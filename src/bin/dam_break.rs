@@ -135,9 +135,6 @@ fn main() -> ExitCode {
     } else {
         None
     };
-    if cli.gpu && cli.vtk {
-        eprintln!("note: the GPU driver writes no VTU series; --vtk is ignored with --gpu");
-    }
     let mut gpu_timings = vec![];
     let mut summaries = vec![];
     let mut failed = false;

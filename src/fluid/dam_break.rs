@@ -13,6 +13,7 @@
 //! Every file is written to a temporary name and renamed, so a failed run leaves valid files.
 
 use super::diagnostics::{Sample, crossing_time, sample};
+use super::eos::Tait;
 use super::params::{Method, Params};
 use super::sim::{FluidError, Simulation, Timings};
 use super::state::{State, water_column};
@@ -640,7 +641,11 @@ pub fn snapshot_png<T: Real>(
 
 /// Writes one VTU frame (ASCII): positions, velocity, density, pressure.
 pub fn write_vtu<T: Real>(path: &Path, sim: &Simulation<T>) -> io::Result<()> {
-    let s = &sim.state;
+    write_vtu_state(path, &sim.state, &sim.fp.tait)
+}
+
+/// Writes one VTU frame of `s` (positions, velocity, density, pressure from `tait`, id).
+pub fn write_vtu_state<T: Real>(path: &Path, s: &State<T>, tait: &Tait<T>) -> io::Result<()> {
     let n = s.len();
     let mut x = String::with_capacity(n * 100);
     x.push_str("<?xml version=\"1.0\"?>\n<VTKFile type=\"UnstructuredGrid\" version=\"0.1\" byte_order=\"LittleEndian\">\n<UnstructuredGrid>\n");
@@ -674,7 +679,7 @@ pub fn write_vtu<T: Real>(path: &Path, sim: &Simulation<T>) -> io::Result<()> {
     }
     x.push_str("</DataArray>\n<DataArray type=\"Float64\" Name=\"pressure\" format=\"ascii\">\n");
     for r in &s.rho {
-        let _ = writeln!(x, "{:e}", sim.fp.tait.pressure(*r).f64());
+        let _ = writeln!(x, "{:e}", tait.pressure(*r).f64());
     }
     x.push_str("</DataArray>\n<DataArray type=\"UInt32\" Name=\"id\" format=\"ascii\">\n");
     for i in &s.id {

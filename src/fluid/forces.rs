@@ -26,7 +26,8 @@
 //! velocity, `dδρ/dt = −ρ (∂(∇·v)/∂v_i) δv = ρ A_i·δv` and
 //! `dδv/dt = −(c²/ρ) (∂(∇P)/∂P_i) δρ = (c²/ρ) A_i δρ`, so `d²δρ/dt² = c² |A_i|² δρ`: the
 //! difference form makes a free-surface particle a saddle that grows like `exp(c |A_i| t)`
-//! (≈ 1 500 s⁻¹ at the paper's resolution; the paper's formula as written blows the dam break up
+//! (`c |A_i|` ≈ 2 700 s⁻¹ on the top row at the paper's resolution, c_s = 62.6 m/s, h = 0.02 m;
+//! the coupling to the neighbours slows it, but not by much: the paper's formula as written blows the dam break up
 //! at t ≈ 0.012 s, and a tank at rest at t ≈ 0.06 s, measured). Damping (density diffusion,
 //! viscosity) cannot remove a saddle; the sign of the self-coupling must change. SPH's symmetric
 //! form `Σ_j m_j (P_i/ρ_i² + P_j/ρ_j²) ∇_i W_ij` has the opposite sign there, which is why SPH

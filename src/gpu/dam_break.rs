@@ -6,15 +6,17 @@
 //! The device takes batches of up to `batch` steps per submission; diagnostics are sampled at
 //! the end of each batch (so `series.csv` has a row every `batch` steps, not `diag_every`), and
 //! a batch stops at each snapshot time so the snapshot shows the state just past it, as on the
-//! CPU.
+//! CPU. With VTK on, batches also stop every `vtk_interval` for a VTU frame (`vtk/`, indexed by
+//! `dam_break.pvd`), as on the CPU.
 
 use super::device::{GpuContext, GpuError};
 use super::sim::{GpuSimulation, GpuTimings};
 use crate::fluid::dam_break::{
     RunOptions, RunRecord, RunResult, Summary, snapshot_png, summary_of, write_atomic,
-    write_outputs,
+    write_outputs, write_pvd, write_vtu_state,
 };
 use crate::fluid::diagnostics::{Sample, sample};
+use crate::fluid::eos::Tait;
 use crate::fluid::params::Params;
 use crate::fluid::sim::{FluidError, Timings};
 use crate::fluid::state::{State, water_column};
@@ -72,13 +74,6 @@ pub fn run(
     params
         .validate()
         .map_err(|e| GpuError::Fluid(FluidError::Config(e)))?;
-    if params.method != crate::fluid::Method::Sph && params.min_mls_neighbors > 0 {
-        eprintln!(
-            "note: the GPU path has no plain-SPH fallback for particles with fewer than \
-             min_mls_neighbors = {} MLS neighbours; every particle uses MLS",
-            params.min_mls_neighbors
-        );
-    }
     let state0 = water_column::<f32>(params);
     let mass0 = state0.total_mass();
     let mut gpu = GpuSimulation::new(ctx, params, &state0)?;
@@ -105,12 +100,36 @@ pub fn run(
     snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let reached = |t: f64, target: f64| t >= target - 1e-6 * target.max(1.0);
     let mut next_snap = 0;
+    let tait = Tait {
+        rho0: params.rho0 as f32,
+        c0: params.sound_speed() as f32,
+        gamma: params.gamma as f32,
+    };
+    let mut vtk_frames: Vec<(f64, String)> = vec![];
+    let vdir = dir.join("vtk");
+    let mut frame = |state: &State<f32>, t: f64| -> Result<(), GpuError> {
+        let name = format!("frame_{:05}.vtu", vtk_frames.len());
+        std::fs::create_dir_all(&vdir).map_err(|e| io_err(&vdir, e))?;
+        write_vtu_state(&vdir.join(&name), state, &tait).map_err(|e| io_err(&vdir, e))?;
+        vtk_frames.push((t, format!("vtk/{name}")));
+        Ok(())
+    };
+    let mut next_vtk = f64::INFINITY;
+    if opts.vtk {
+        frame(&state0, 0.0)?;
+        next_vtk = params.vtk_interval;
+    }
     let mut series = vec![measure(&state0, params, 0.0, 0, 0.0)];
     let mut state = state0;
     let mut error = None;
     let t_start = Instant::now();
     while !reached(gpu.time, params.t_end) {
-        let stop = snaps.get(next_snap).copied().unwrap_or(params.t_end);
+        let stop = snaps
+            .get(next_snap)
+            .copied()
+            .unwrap_or(params.t_end)
+            .min(next_vtk)
+            .min(params.t_end);
         let k = gpu.steps_to(stop, batch);
         let taken = match gpu.run_batch_with_state(k, stop) {
             Ok(k) => k,
@@ -145,7 +164,15 @@ pub fn run(
             next_snap += 1;
             took_snap = true;
         }
-        if taken == 0 && !took_snap {
+        let mut took_frame = false;
+        if reached(gpu.time, next_vtk) || (taken == 0 && stop == next_vtk) {
+            frame(&state, gpu.time)?;
+            while next_vtk <= stop || reached(gpu.time, next_vtk) {
+                next_vtk += params.vtk_interval;
+            }
+            took_frame = true;
+        }
+        if taken == 0 && !took_snap && !took_frame {
             // The device's clock says t_end is reached.
             break;
         }
@@ -161,6 +188,12 @@ pub fn run(
         b.finish_and_clear();
     }
     let wall = t_start.elapsed().as_secs_f64();
+    if opts.vtk {
+        if error.is_none() {
+            frame(&state, gpu.time)?;
+        }
+        write_pvd(&dir.join("dam_break.pvd"), &vtk_frames).map_err(|e| io_err(&dir, e))?;
+    }
     let summary = summarize(params, &gpu, &state, &series, wall, mass0, error.as_ref());
     write_outputs(&dir, &summary, &series).map_err(GpuError::Fluid)?;
     let device = format!("{} (GPU, f32)", gpu.adapter_name());
@@ -212,8 +245,7 @@ fn summarize(
         steps: gpu.step,
         timings: gpu.timings,
         mls_fallbacks: gpu.fallbacks,
-        // The shaders do not implement `min_mls_neighbors` (every particle uses MLS).
-        sph_fallbacks: 0,
+        sph_fallbacks: gpu.sph_fallbacks,
         neighbor_builds: gpu.builds,
         mass: state.total_mass(),
         mass0,

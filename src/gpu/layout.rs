@@ -74,8 +74,8 @@ pub struct SimParams {
     pub surface_hi: f32,
     /// Direct MLS: the factor on `α c_s h` in `ν_i`.
     pub mls_visc: f32,
-    /// Padding.
-    pub pad0: u32,
+    /// MLS methods: fewer MLS neighbours than this, plain SPH for the particle.
+    pub min_mls: u32,
     /// Padding.
     pub pad1: u32,
 }
@@ -199,7 +199,7 @@ pub fn host_layouts() -> Vec<StructLayout> {
                 ("surface_lo", offset_of!(SimParams, surface_lo)),
                 ("surface_hi", offset_of!(SimParams, surface_hi)),
                 ("mls_visc", offset_of!(SimParams, mls_visc)),
-                ("pad0", offset_of!(SimParams, pad0)),
+                ("min_mls", offset_of!(SimParams, min_mls)),
                 ("pad1", offset_of!(SimParams, pad1)),
             ],
         ),

@@ -210,6 +210,8 @@ pub struct GpuSimulation {
     pub batches: Vec<GpuTimings>,
     /// MLS rows solved by the pseudo-inverse after an LDLᵀ failure.
     pub fallbacks: usize,
+    /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours).
+    pub sph_fallbacks: usize,
     /// Cell sorts so far (two per step).
     pub builds: usize,
     /// The state read back with the last batch of [`run_batch_with_state`](Self::run_batch_with_state).
@@ -323,7 +325,7 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
             MlsPressure::Difference => 2e30,
         },
         mls_visc: p.mls_visc_factor as f32,
-        pad0: 0,
+        min_mls: p.min_mls_neighbors.min(u32::MAX as usize) as u32,
         pad1: 0,
     })
 }
@@ -569,6 +571,7 @@ impl GpuSimulation {
             timings: Timings::default(),
             batches: vec![],
             fallbacks: 0,
+            sph_fallbacks: 0,
             builds: 0,
             last_state: None,
         })
@@ -800,6 +803,7 @@ impl GpuSimulation {
         self.step = control.step as usize;
         self.builds += 2 * taken;
         self.fallbacks = flags[9] as usize;
+        self.sph_fallbacks = flags[10] as usize;
         let mut bt = GpuTimings {
             t: self.time,
             steps: taken,

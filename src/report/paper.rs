@@ -425,8 +425,8 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          - **Direct MLS: the free surface.** The paper's difference form of the pressure gradient, `Σ_j α_ij (P_j − P_i)`, \
          is unstable at a free surface. Written as `Σ_j α_ij P_j − P_i A_i` with the anchor `A_i = Σ_j α_ij` (zero for a \
          symmetric neighbourhood, `h |A_i|` ≈ 0.86 on the top row of a lattice), and linearised in a surface particle's \
-         own density and velocity, it gives `d²δρ/dt² = c² |A_i|² δρ`: a saddle that grows at ≈ 1 500 s⁻¹ at the \
-         paper's resolution. As written, the dam break blows up at t ≈ 0.012 s and a tank at rest at t ≈ 0.06 s. We use \
+         own density and velocity, it gives `d²δρ/dt² = c² |A_i|² δρ`: a saddle that grows like `exp(c |A_i| t)`, \
+         `c |A_i|` ≈ 2 700 s⁻¹ on the top row at the paper's resolution. As written, the dam break blows up at t ≈ 0.012 s and a tank at rest at t ≈ 0.06 s. We use \
          the sum form `Σ_j α_ij (P_j + P_i)` on the free surface, blended in as `h |A_i|` goes from 0.05 to 0.2 \
          (`mls_pressure = \"surface-switch\"`; Sun et al. 2017 use the same switch in δ⁺-SPH), which turns the saddle \
          into an oscillation and is consistent where the free-surface condition `P = 0` holds; the tank at rest then \
@@ -434,11 +434,16 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          - **Direct MLS: the viscosity.** The paper's direct MLS adds `α c_s h` to `ν` where `∇·v < 0`: {:.2} m²/s \
          here, about eight times the viscosity that SPH's artificial term implies (`α c h / 8` in 2D), and the flow is \
          visibly more viscous than SPH's (a rounded front, a slower column). `mls_visc_factor` scales that term. On the \
-         coarse case (Δp = 0.025 m) a quarter of it brings the front within 0.1 of the experiment but makes the free \
-         surface noisy (largest ρ/ρ₀ 1.49 against 1.04), and an eighth breaks the front up into spray. We think the \
+         coarse case (the sensitivity runs) a quarter of it brings the front within 0.1 of the experiment but makes \
+         the free surface noisy (see the largest ρ/ρ₀), and an eighth breaks the front up into spray. We think the \
          difference form, which is exact for a constant pressure whatever the particle positions, exerts no force \
          that keeps the particles evenly spaced, and the paper's large viscosity is what holds direct MLS together.\n\
-         - **Walls.** The column times lag (see Claim 2) for the reason the paper gives; the front times match.\n",
+         - **Walls.** With the paper's no-slip ghosts the column lags in every method (Claim 2), for the reason the \
+         paper gives. With free-slip ghosts (the sensitivity runs) the column times of all three methods come within \
+         about 0.1 of the experiment and the front runs early instead (nothing holds it back at the floor): the \
+         experiment lies between the two wall models. Direct MLS lags most with no-slip walls: its viscosity grows a \
+         boundary layer `√(ν t)` tens of centimetres thick on the left wall, a film that keeps the column height up \
+         (its snapshots at 0.8 and 1.6 s).\n",
         runs.iter()
             .find_map(|r| r.params.epsilon)
             .map(|e| format!("{e:e}"))
