@@ -149,6 +149,49 @@ fn blob(seed: u64) -> (Params, State<f64>) {
 
 /// Σ m_i dv_i/dt = 0 for the symmetric SPH forces (pressure, artificial and Morris viscosity),
 /// and the mass never changes.
+/// The pair-once SPH evaluation against the per-particle loop (which MLS-corrected SPH uses for
+/// its sparse-neighbourhood fallback: `min_mls_neighbors = usize::MAX` sends every particle
+/// there), on a jittered blob with random velocities, walls on (the blob sits against the left
+/// wall and the floor) and gravity: every acceleration and density rate to 1e-12 relative to the
+/// largest (rounding of sums taken in another order).
+#[test]
+fn pair_once_sph_equals_the_per_particle_loop() {
+    let (mut p, mut s) = blob(7);
+    p.walls = true;
+    p.gravity = 9.81;
+    for x in &mut s.pos {
+        x[0] -= 0.99;
+        x[1] -= 0.99;
+    }
+    let mut q = p.clone();
+    q.method = Method::MlsCorr;
+    q.min_mls_neighbors = usize::MAX;
+    q.solver = mlsph::solve::SolverKind::Auto;
+    let eval = |p: &Params| {
+        let mut sim = Simulation::new(p.clone(), s.clone()).unwrap();
+        sim.prepare().unwrap();
+        sim.derivatives().unwrap()
+    };
+    let (a, b) = (eval(&p), eval(&q));
+    assert_eq!(b.sph_fallbacks, s.len());
+    let amax = b.acc.iter().fold(0.0f64, |m, v| m.max(v[0].hypot(v[1])));
+    let dmax = b.drho.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    let mut worst = (0.0f64, 0.0f64);
+    for k in 0..s.len() {
+        worst.0 = worst
+            .0
+            .max((a.acc[k][0] - b.acc[k][0]).hypot(a.acc[k][1] - b.acc[k][1]) / amax);
+        worst.1 = worst.1.max((a.drho[k] - b.drho[k]).abs() / dmax);
+    }
+    eprintln!(
+        "pair-once vs per-particle SPH: acc {:.1e}, drho {:.1e} (relative to the largest)",
+        worst.0, worst.1
+    );
+    assert!(worst.0 < 1e-12 && worst.1 < 1e-12, "{worst:?}");
+    assert!((a.max_mu - b.max_mu).abs() <= 1e-12 * b.max_mu.abs().max(1.0));
+    assert!((a.max_acc - b.max_acc).abs() <= 1e-12 * b.max_acc);
+}
+
 #[test]
 fn sph_conserves_momentum_and_mass() {
     let (p, s) = blob(3);
@@ -308,38 +351,48 @@ fn without_timings(v: &mut serde_json::Value) {
 
 #[test]
 fn identical_runs_give_identical_summaries() {
-    let p = Params {
-        method: Method::MlsCorr,
-        dp: 0.05,
-        h: 0.08,
-        t_end: 0.05,
-        epsilon: Some(1e-2),
-        solver: mlsph::solve::SolverKind::Jacobi,
-        snapshot_times: vec![],
-        ..Params::default()
-    };
-    let mut out = vec![];
-    for k in 0..2 {
-        let dir = tempdir(&format!("det{k}"));
-        let opts = RunOptions {
-            out_dir: dir.clone(),
-            vtk: false,
-            snapshots: false,
-            progress: false,
+    // The second run of each pair on one thread: the sums must not depend on the scheduling.
+    for method in [Method::MlsCorr, Method::Sph] {
+        let p = Params {
+            method,
+            dp: 0.05,
+            h: 0.08,
+            t_end: 0.05,
+            epsilon: Some(1e-2),
+            solver: mlsph::solve::SolverKind::Jacobi,
+            snapshot_times: vec![],
+            ..Params::default()
         };
-        run::<f64>(&p, &opts).unwrap();
-        let text = std::fs::read_to_string(dir.join("mls-corr/summary.json")).unwrap();
-        let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
-        without_timings(&mut v);
-        out.push((
-            v,
-            std::fs::read_to_string(dir.join("mls-corr/series.csv")).unwrap(),
-        ));
-        let _ = std::fs::remove_dir_all(dir);
+        let mut out = vec![];
+        for k in 0..2 {
+            let dir = tempdir(&format!("det{k}"));
+            let opts = RunOptions {
+                out_dir: dir.clone(),
+                vtk: false,
+                snapshots: false,
+                progress: false,
+            };
+            if k == 0 {
+                run::<f64>(&p, &opts).unwrap();
+            } else {
+                rayon::ThreadPoolBuilder::new()
+                    .num_threads(1)
+                    .build()
+                    .unwrap()
+                    .install(|| run::<f64>(&p, &opts))
+                    .unwrap();
+            }
+            let m = dir.join(method.name());
+            let text = std::fs::read_to_string(m.join("summary.json")).unwrap();
+            let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            without_timings(&mut v);
+            out.push((v, std::fs::read_to_string(m.join("series.csv")).unwrap()));
+            let _ = std::fs::remove_dir_all(dir);
+        }
+        assert_eq!(out[0].0, out[1].0, "{}", method.name());
+        assert_eq!(out[0].1, out[1].1, "{}", method.name());
+        assert!(out[0].0["steps"].as_u64().unwrap() > 10);
     }
-    assert_eq!(out[0].0, out[1].0);
-    assert_eq!(out[0].1, out[1].1);
-    assert!(out[0].0["steps"].as_u64().unwrap() > 10);
 }
 
 #[test]

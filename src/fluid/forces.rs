@@ -48,6 +48,9 @@
 //! the tank at rest (1 m × 0.5 m, Δp = 0.025): largest speed after 0.5 s 5·10⁻⁴ m/s (0.02 % of
 //! √(gH)), bottom pressure +0.05 %. `mls_pressure = "difference"` keeps the paper's formula.
 //!
+//! `sph` evaluates each fluid pair once and applies it to both particles (deterministically,
+//! whatever the thread count); the MLS methods loop per particle.
+//!
 //! The MLS stencils use weights `V_j W(r_ij, h_mls)` with `V_j = m_j/ρ_j` and the Wendland C2
 //! kernel; ghosts take part as neighbours. Only the gradient and Laplacian rows are formed
 //! ([`stencil_row_projected`]), inside the particle loop, so nothing per pair is stored.
@@ -221,6 +224,10 @@ pub fn evaluate<T: Real>(
     nl: &NeighborList,
     out: &mut Derivs<T>,
 ) -> Result<(), ForceError> {
+    if fp.method == Method::Sph {
+        sph_pairs(fp, parts, nl, out);
+        return Ok(());
+    }
     match fp.solver {
         SolverKind::Ldlt => evaluate_with::<T, Ldlt>(fp, parts, nl, out),
         SolverKind::Jacobi => evaluate_with::<T, Jacobi>(fp, parts, nl, out),
@@ -276,6 +283,122 @@ fn evaluate_with<T: Real, S: SymSolver>(
     }
     out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
     Ok(())
+}
+
+/// Fixed chunks of the pair-once SPH evaluation (independent of the thread count, so that the
+/// sums, and the runs, are reproducible).
+const SPH_CHUNKS: usize = 8;
+
+/// Plain SPH with each fluid–fluid pair evaluated once and applied to both particles (the pair
+/// terms are antisymmetric in `x_ij`, `v_ij`; `dρ` is symmetric), fluid–ghost pairs from the
+/// fluid side. The fluid particles are cut into [`SPH_CHUNKS`] fixed ranges, each accumulating
+/// into its own buffer in a fixed order, and the buffers are summed in chunk order: the result
+/// does not depend on the scheduling. Equal to [`sph_particle`] for every particle up to
+/// rounding (tests/fluid.rs).
+fn sph_pairs<T: Real>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T>,
+    nl: &NeighborList,
+    out: &mut Derivs<T>,
+) {
+    let n = parts.n_fluid;
+    let h = fp.h;
+    let eta2 = T::c(MORRIS_EPS) * h * h;
+    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
+    let fnorm = T::c(FluidKernel::sigma(2)) / (h * h * h * h);
+    let inv_h = T::one() / h;
+    let four_nu = T::c(4.0) * fp.nu;
+    let chunk = n.div_ceil(SPH_CHUNKS).max(1);
+    // Per chunk: [a_x, a_y, dρ] for every fluid particle, and the largest |μ|.
+    let bufs: Vec<(Vec<[T; 3]>, T)> = (0..n.div_ceil(chunk))
+        .into_par_iter()
+        .map(|c| {
+            let mut b = vec![[T::zero(); 3]; n];
+            let mut mu_max = T::zero();
+            for i in c * chunk..((c + 1) * chunk).min(n) {
+                let (xi, vi, rhoi, pri, mi) = (
+                    parts.pos[i],
+                    parts.vel[i],
+                    parts.rho[i],
+                    parts.p_rho2[i],
+                    parts.mass[i],
+                );
+                let mut ai = [T::zero(); 3];
+                for &j in nl.neighbors(i) {
+                    let j = j as usize;
+                    // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i.
+                    if j <= i {
+                        continue;
+                    }
+                    let xj = parts.pos[j];
+                    let x = [xi[0] - xj[0], xi[1] - xj[1]];
+                    let r2 = x[0] * x[0] + x[1] * x[1];
+                    if !(r2 < r2max) {
+                        continue;
+                    }
+                    let f = fnorm * FluidKernel::f(r2.sqrt() * inv_h);
+                    let vj = parts.vel[j];
+                    let v = [vi[0] - vj[0], vi[1] - vj[1]];
+                    let vdx = v[0] * x[0] + v[1] * x[1];
+                    let inv_e = T::one() / (r2 + eta2);
+                    let inv_rs = T::one() / (rhoi + parts.rho[j]);
+                    let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
+                    mu_max = mu_max.max(mu);
+                    // Per unit mass of the other particle: −g x + k v on i, +g x − k v on j.
+                    let g = f * (pri + parts.p_rho2[j] + pi_ij);
+                    let k = f * four_nu * inv_rs * r2 * inv_e;
+                    let fd = f * vdx;
+                    let mj = parts.mass[j];
+                    ai[0] += mj * (k * v[0] - g * x[0]);
+                    ai[1] += mj * (k * v[1] - g * x[1]);
+                    ai[2] += mj * fd;
+                    if j < n {
+                        let bj = &mut b[j];
+                        bj[0] += mi * (g * x[0] - k * v[0]);
+                        bj[1] += mi * (g * x[1] - k * v[1]);
+                        bj[2] += mi * fd;
+                    }
+                }
+                let bi = &mut b[i];
+                bi[0] += ai[0];
+                bi[1] += ai[1];
+                bi[2] += ai[2];
+            }
+            (b, mu_max)
+        })
+        .collect();
+    out.acc.resize(n, [T::zero(); 2]);
+    out.drho.resize(n, T::zero());
+    let walls = fp.walls;
+    out.acc
+        .par_iter_mut()
+        .zip(out.drho.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (a, d))| {
+            let mut s = [T::zero(); 3];
+            for (b, _) in &bufs {
+                s[0] += b[i][0];
+                s[1] += b[i][1];
+                s[2] += b[i][2];
+            }
+            s[1] -= fp.gravity;
+            if let Some(w) = &walls {
+                let f = w.lennard_jones(&parts.pos[i], fp.lj_strength, fp.lj_r0);
+                s[0] += f[0];
+                s[1] += f[1];
+            }
+            *a = [s[0], s[1]];
+            *d = s[2];
+        });
+    out.max_acc = out
+        .acc
+        .iter()
+        .fold(T::zero(), |m, a| m.max((a[0] * a[0] + a[1] * a[1]).sqrt()));
+    out.max_mu = bufs.iter().fold(T::zero(), |m, b| m.max(b.1));
+    out.max_nu = fp.nu;
+    out.fallbacks = 0;
+    out.sph_fallbacks = 0;
+    out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
 }
 
 /// The artificial viscosity `Π_ij = −α c̄ μ_ij / ρ̄` and `|μ_ij|` of a pair, branch-free:
