@@ -431,8 +431,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          (`mls_pressure = \"surface-switch\"`; Sun et al. 2017 use the same switch in δ⁺-SPH), which turns the saddle \
          into an oscillation and is consistent where the free-surface condition `P = 0` holds; the tank at rest then \
          stays within 0.02 % of √(gH) and its bottom pressure within 0.05 %. The direct-MLS run above used {}.\n\
-         - **Direct MLS: the viscosity.** The paper's direct MLS adds `α c_s h` to `ν` where `∇·v < 0`: {:.2} m²/s \
-         here, about eight times the viscosity that SPH's artificial term implies (`α c h / 8` in 2D), and the flow is \
+         - **Direct MLS: the viscosity.** The paper's direct MLS adds `α c_s h` to `ν` where `∇·v < 0`{}, about eight times the viscosity that SPH's artificial term implies (`α c h / 8` in 2D), and the flow is \
          visibly more viscous than SPH's (a rounded front, a slower column). `mls_visc_factor` scales that term. On the \
          coarse case (the sensitivity runs) a quarter of it brings the front within 0.1 of the experiment but makes \
          the free surface noisy (see the largest ρ/ρ₀), and an eighth breaks the front up into spray. We think the \
@@ -461,8 +460,11 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         runs.iter()
             .find(|r| r.method == "mls")
             .map(|r| &r.params)
-            .map(|p| p.mls_visc_factor * p.alpha * p.sound_speed() * p.h)
-            .unwrap_or(f64::NAN)
+            .map(|p| format!(
+                ": {:.2} m²/s here",
+                p.mls_visc_factor * p.alpha * p.sound_speed() * p.h
+            ))
+            .unwrap_or_default()
     );
 
     let readme = out.join("README.md");
