@@ -189,7 +189,7 @@ pub enum ForceError {
     /// The MLS matrix of a fluid particle is singular for LDLᵀ.
     #[error(
         "the MLS matrix of particle {particle} at ({x:.4}, {y:.4}) m is singular ({source}); it \
-         has {neighbors} neighbours within the search radius: use --solver auto or jacobi, or a \
+         has {neighbors} neighbours within 2h: use --solver auto or jacobi, or a \
          larger h"
     )]
     Singular {
@@ -245,12 +245,18 @@ fn evaluate_with<T: Real, S: SymSolver>(
     let results: Vec<Result<One<T>, ForceError>> = (0..n)
         .into_par_iter()
         .map_init(
-            || (vec![[T::zero(); 5]; 128], vec![[T::zero(); 3]; 128]),
-            |(scratch, rows), i| {
+            || {
+                (
+                    vec![[T::zero(); 5]; 128],
+                    vec![[T::zero(); 3]; 128],
+                    Vec::<u32>::with_capacity(128),
+                )
+            },
+            |(scratch, rows, close), i| {
                 let mut one = match fp.method {
                     Method::Sph => sph_particle(fp, parts, nl, i),
                     Method::MlsCorr | Method::Mls => {
-                        mls_particle::<T, S>(fp, parts, nl, i, scratch, rows)?
+                        mls_particle::<T, S>(fp, parts, nl, i, scratch, rows, close)?
                     }
                 };
                 one.acc[1] -= fp.gravity;
@@ -475,8 +481,19 @@ fn mls_particle<T: Real, S: SymSolver>(
     i: usize,
     scratch: &mut Vec<[T; 5]>,
     rows: &mut Vec<[T; 3]>,
+    close: &mut Vec<u32>,
 ) -> Result<One<T>, ForceError> {
-    let nb = nl.neighbors(i);
+    // The Verlet list reaches 2h (1 + skin): keep the neighbours within 2h (≥ the MLS support
+    // 2 h_mls), which is all the stencil and the pair terms use.
+    let r2max = FluidKernel::radius(fp.h) * FluidKernel::radius(fp.h);
+    let xi = parts.pos[i];
+    close.clear();
+    close.extend(nl.neighbors(i).iter().copied().filter(|&j| {
+        let xj = parts.pos[j as usize];
+        let d = [xj[0] - xi[0], xj[1] - xi[1]];
+        d[0] * d[0] + d[1] * d[1] < r2max
+    }));
+    let nb = &close[..];
     if scratch.len() < nb.len() {
         scratch.resize(nb.len(), [T::zero(); 5]);
         rows.resize(nb.len(), [T::zero(); 3]);
