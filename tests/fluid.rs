@@ -277,12 +277,7 @@ fn coarse_dam_break_with_direct_mls_runs() {
         ..Params::default()
     };
     let dir = tempdir("mls-front");
-    let opts = RunOptions {
-        out_dir: dir.clone(),
-        vtk: false,
-        snapshots: false,
-        progress: false,
-    };
+    let opts = quiet(&dir);
     let r = run::<f64>(&p, &opts).unwrap();
     assert!(r.error.is_none(), "{:?}", r.error);
     let s = &r.summary;
@@ -314,12 +309,7 @@ fn coarse_dam_break_front() {
         ..Params::default()
     };
     let dir = tempdir("front");
-    let opts = RunOptions {
-        out_dir: dir.clone(),
-        vtk: false,
-        snapshots: false,
-        progress: false,
-    };
+    let opts = quiet(&dir);
     let r = run::<f64>(&p, &opts).unwrap();
     assert!(r.error.is_none(), "{:?}", r.error);
     let t = r
@@ -334,6 +324,16 @@ fn coarse_dam_break_front() {
     assert!((1.40..=1.80).contains(&t), "T = {t}");
     assert!(r.summary.mass_drift == 0.0);
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// Run options without snapshots, VTK or progress bar, writing under `dir`.
+fn quiet(dir: &std::path::Path) -> RunOptions {
+    RunOptions {
+        out_dir: dir.to_path_buf(),
+        vtk: false,
+        snapshots: false,
+        progress: false,
+    }
 }
 
 fn tempdir(name: &str) -> std::path::PathBuf {
@@ -366,12 +366,7 @@ fn identical_runs_give_identical_summaries() {
         let mut out = vec![];
         for k in 0..2 {
             let dir = tempdir(&format!("det{k}"));
-            let opts = RunOptions {
-                out_dir: dir.clone(),
-                vtk: false,
-                snapshots: false,
-                progress: false,
-            };
+            let opts = quiet(&dir);
             if k == 0 {
                 run::<f64>(&p, &opts).unwrap();
             } else {
@@ -405,12 +400,7 @@ fn negative_dp_is_rejected_naming_the_key() {
     let msg = err.to_string();
     assert!(msg.contains("`dp`") && msg.contains("> 0"), "{msg}");
     let dir = tempdir("neg");
-    let opts = RunOptions {
-        out_dir: dir.clone(),
-        vtk: false,
-        snapshots: false,
-        progress: false,
-    };
+    let opts = quiet(&dir);
     assert!(matches!(run::<f64>(&p, &opts), Err(FluidError::Config(_))));
     assert!(!dir.exists(), "nothing is written for a bad config");
     let err = Params::from_toml("dp = 0.01\nbogus_key = 3\n").unwrap_err();

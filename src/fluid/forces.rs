@@ -308,27 +308,16 @@ fn sph_pairs<T: Real>(
     out: &mut Derivs<T>,
 ) {
     let n = parts.n_fluid;
-    let h = fp.h;
-    let eta2 = T::c(MORRIS_EPS) * h * h;
-    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
-    let fnorm = T::c(FluidKernel::sigma(2)) / (h * h * h * h);
-    let inv_h = T::one() / h;
-    let four_nu = T::c(4.0) * fp.nu;
+    let c = SphConsts::new(fp);
     let chunk = n.div_ceil(SPH_CHUNKS).max(1);
     // Per chunk: [a_x, a_y, dρ] for every fluid particle, and the largest |μ|.
     let bufs: Vec<(Vec<[T; 3]>, T)> = (0..n.div_ceil(chunk))
         .into_par_iter()
-        .map(|c| {
+        .map(|ck| {
             let mut b = vec![[T::zero(); 3]; n];
             let mut mu_max = T::zero();
-            for i in c * chunk..((c + 1) * chunk).min(n) {
-                let (xi, vi, rhoi, pri, mi) = (
-                    parts.pos[i],
-                    parts.vel[i],
-                    parts.rho[i],
-                    parts.p_rho2[i],
-                    parts.mass[i],
-                );
+            for i in ck * chunk..((ck + 1) * chunk).min(n) {
+                let mi = parts.mass[i];
                 let mut ai = [T::zero(); 3];
                 for &j in nl.neighbors(i) {
                     let j = j as usize;
@@ -336,33 +325,19 @@ fn sph_pairs<T: Real>(
                     if j <= i {
                         continue;
                     }
-                    let xj = parts.pos[j];
-                    let x = [xi[0] - xj[0], xi[1] - xj[1]];
-                    let r2 = x[0] * x[0] + x[1] * x[1];
-                    if !(r2 < r2max) {
+                    let Some(t) = sph_pair(fp, &c, parts, i, j) else {
                         continue;
-                    }
-                    let f = fnorm * FluidKernel::f(r2.sqrt() * inv_h);
-                    let vj = parts.vel[j];
-                    let v = [vi[0] - vj[0], vi[1] - vj[1]];
-                    let vdx = v[0] * x[0] + v[1] * x[1];
-                    let inv_e = T::one() / (r2 + eta2);
-                    let inv_rs = T::one() / (rhoi + parts.rho[j]);
-                    let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
-                    mu_max = mu_max.max(mu);
-                    // Per unit mass of the other particle: −g x + k v on i, +g x − k v on j.
-                    let g = f * (pri + parts.p_rho2[j] + pi_ij);
-                    let k = f * four_nu * inv_rs * r2 * inv_e;
-                    let fd = f * vdx;
+                    };
+                    mu_max = mu_max.max(t.mu);
                     let mj = parts.mass[j];
-                    ai[0] += mj * (k * v[0] - g * x[0]);
-                    ai[1] += mj * (k * v[1] - g * x[1]);
-                    ai[2] += mj * fd;
+                    ai[0] += mj * (t.k * t.v[0] - t.g * t.x[0]);
+                    ai[1] += mj * (t.k * t.v[1] - t.g * t.x[1]);
+                    ai[2] += mj * t.fd;
                     if j < n {
                         let bj = &mut b[j];
-                        bj[0] += mi * (g * x[0] - k * v[0]);
-                        bj[1] += mi * (g * x[1] - k * v[1]);
-                        bj[2] += mi * fd;
+                        bj[0] += mi * (t.g * t.x[0] - t.k * t.v[0]);
+                        bj[1] += mi * (t.g * t.x[1] - t.k * t.v[1]);
+                        bj[2] += mi * t.fd;
                     }
                 }
                 let bi = &mut b[i];
@@ -427,6 +402,72 @@ fn artificial<T: Real>(
     )
 }
 
+/// The per-run constants of the SPH pair terms.
+struct SphConsts<T> {
+    eta2: T,
+    r2max: T,
+    fnorm: T,
+    inv_h: T,
+    four_nu: T,
+}
+
+impl<T: Real> SphConsts<T> {
+    fn new(fp: &ForceParams<T>) -> Self {
+        let h = fp.h;
+        SphConsts {
+            eta2: T::c(MORRIS_EPS) * h * h,
+            r2max: FluidKernel::radius(h) * FluidKernel::radius(h),
+            fnorm: T::c(FluidKernel::sigma(2)) / (h * h * h * h),
+            inv_h: T::one() / h,
+            four_nu: T::c(4.0) * fp.nu,
+        }
+    }
+}
+
+/// The SPH terms of one pair, per unit mass of the other particle: `dv_i/dt` gains
+/// `m_j (k v − g x)` and `dρ_i/dt` gains `m_j fd`, with `x = x_ij`, `v = v_ij`,
+/// `g = F_ij (P_i/ρ_i² + P_j/ρ_j² + Π_ij)`, `k = F_ij 4ν/(ρ_i + ρ_j) r²/(r² + η²)`,
+/// `fd = F_ij v_ij·x_ij`; `mu = |μ_ij|`. `None` outside the support.
+struct PairTerms<T> {
+    x: [T; 2],
+    v: [T; 2],
+    g: T,
+    k: T,
+    fd: T,
+    mu: T,
+}
+
+#[inline(always)]
+fn sph_pair<T: Real>(
+    fp: &ForceParams<T>,
+    c: &SphConsts<T>,
+    parts: &Particles<T>,
+    i: usize,
+    j: usize,
+) -> Option<PairTerms<T>> {
+    let (xi, xj) = (parts.pos[i], parts.pos[j]);
+    let x = [xi[0] - xj[0], xi[1] - xj[1]];
+    let r2 = x[0] * x[0] + x[1] * x[1];
+    if !(r2 < c.r2max) {
+        return None;
+    }
+    let f = c.fnorm * FluidKernel::f(r2.sqrt() * c.inv_h);
+    let (vi, vj) = (parts.vel[i], parts.vel[j]);
+    let v = [vi[0] - vj[0], vi[1] - vj[1]];
+    let vdx = v[0] * x[0] + v[1] * x[1];
+    let inv_e = T::one() / (r2 + c.eta2);
+    let inv_rs = T::one() / (parts.rho[i] + parts.rho[j]);
+    let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
+    Some(PairTerms {
+        x,
+        v,
+        g: f * (parts.p_rho2[i] + parts.p_rho2[j] + pi_ij),
+        k: f * c.four_nu * inv_rs * r2 * inv_e,
+        fd: f * vdx,
+        mu,
+    })
+}
+
 #[inline]
 fn sph_particle<T: Real>(
     fp: &ForceParams<T>,
@@ -434,41 +475,21 @@ fn sph_particle<T: Real>(
     nl: &NeighborList,
     i: usize,
 ) -> One<T> {
-    let h = fp.h;
-    let eta2 = T::c(MORRIS_EPS) * h * h;
-    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
-    let fnorm = T::c(FluidKernel::sigma(2)) / (h * h * h * h);
-    let inv_h = T::one() / h;
-    let (xi, vi, rhoi, pri) = (parts.pos[i], parts.vel[i], parts.rho[i], parts.p_rho2[i]);
-    let four_nu = T::c(4.0) * fp.nu;
+    let c = SphConsts::new(fp);
     let mut one = One {
         nu: fp.nu,
         ..Default::default()
     };
     for &j in nl.neighbors(i) {
-        let j = j as usize;
-        let xj = parts.pos[j];
-        let x = [xi[0] - xj[0], xi[1] - xj[1]];
-        let r2 = x[0] * x[0] + x[1] * x[1];
         // The centre itself has r2 = 0 and x = 0: it contributes nothing, no test needed.
-        if !(r2 < r2max) {
+        let Some(t) = sph_pair(fp, &c, parts, i, j as usize) else {
             continue;
-        }
-        let f = fnorm * FluidKernel::f(r2.sqrt() * inv_h);
-        let vj = parts.vel[j];
-        let v = [vi[0] - vj[0], vi[1] - vj[1]];
-        let vdx = v[0] * x[0] + v[1] * x[1];
-        let inv_e = T::one() / (r2 + eta2);
-        let inv_rs = T::one() / (rhoi + parts.rho[j]);
-        let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
-        one.mu = one.mu.max(mu);
-        let mj = parts.mass[j];
-        let mf = mj * f;
-        let pc = -mf * (pri + parts.p_rho2[j] + pi_ij);
-        let vc = mf * four_nu * inv_rs * r2 * inv_e;
-        one.acc[0] += pc * x[0] + vc * v[0];
-        one.acc[1] += pc * x[1] + vc * v[1];
-        one.drho += mf * vdx;
+        };
+        one.mu = one.mu.max(t.mu);
+        let mj = parts.mass[j as usize];
+        one.acc[0] += mj * (t.k * t.v[0] - t.g * t.x[0]);
+        one.acc[1] += mj * (t.k * t.v[1] - t.g * t.x[1]);
+        one.drho += mj * t.fd;
     }
     one
 }
