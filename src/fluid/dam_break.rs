@@ -40,6 +40,26 @@ pub struct TableRow {
     pub paper: [f64; 3],
 }
 
+impl TableRow {
+    /// The run's `T` for this row (`None` if never reached).
+    pub fn time_in(&self, s: &Summary) -> Option<f64> {
+        let list = if self.front { &s.front } else { &s.column };
+        list.iter()
+            .find(|c| (c.value - self.value).abs() < 1e-9)
+            .and_then(|c| c.t_nd)
+    }
+
+    /// How far `t` lies outside the experimental range: negative below it, positive above,
+    /// 0 inside.
+    pub fn outside(&self, t: f64) -> f64 {
+        if t < self.exp.0 {
+            t - self.exp.0
+        } else {
+            (t - self.exp.1).max(0.0)
+        }
+    }
+}
+
 /// Parses [`TABLES_CSV`].
 pub fn table_rows() -> Vec<TableRow> {
     TABLES_CSV
@@ -506,21 +526,8 @@ pub fn tables_markdown(runs: &[&Summary]) -> String {
                     "mls-corr" => 1,
                     _ => 2,
                 };
-                let list = if front { &r.front } else { &r.column };
-                let ours = list
-                    .iter()
-                    .find(|c| (c.value - row.value).abs() < 1e-9)
-                    .and_then(|c| c.t_nd);
-                let delta = ours.map(|t| {
-                    let d = if t < row.exp.0 {
-                        t - row.exp.0
-                    } else if t > row.exp.1 {
-                        t - row.exp.1
-                    } else {
-                        0.0
-                    };
-                    format!("{d:+.2}")
-                });
+                let ours = row.time_in(r);
+                let delta = ours.map(|t| format!("{:+.2}", row.outside(t)));
                 let _ = write!(
                     line,
                     " {:.2} | {} | {} |",

@@ -234,17 +234,8 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             let rows = table_rows();
             let mut v = vec![];
             for row in rows {
-                let list = if row.front { &r.front } else { &r.column };
-                if let Some(t) = list
-                    .iter()
-                    .find(|c| (c.value - row.value).abs() < 1e-9)
-                    .and_then(|c| c.t_nd)
-                {
-                    let d = if t < row.exp.0 {
-                        row.exp.0 - t
-                    } else {
-                        (t - row.exp.1).max(0.0)
-                    };
+                if let Some(t) = row.time_in(r) {
+                    let d = row.outside(t).abs();
                     if d > 0.1 {
                         v.push(format!(
                             "{} {} {:.2} (T = {t:.2}, {d:.2} outside)",
@@ -542,15 +533,10 @@ fn variants_section(root: &Path) -> Result<String, String> {
             }
         );
         for r in &rows {
-            let list = if r.front { &s.front } else { &s.column };
-            let t = list
-                .iter()
-                .find(|c| (c.value - r.value).abs() < 1e-9)
-                .and_then(|c| c.t_nd);
-            match t {
+            match r.time_in(s) {
                 Some(t) => {
-                    let d = (r.exp.0 - t).max(t - r.exp.1).max(0.0);
-                    let _ = write!(line, " {t:.2}{} |", if d > 0.1 { "*" } else { "" });
+                    let far = r.outside(t).abs() > 0.1;
+                    let _ = write!(line, " {t:.2}{} |", if far { "*" } else { "" });
                 }
                 None => line.push_str(" — |"),
             }
