@@ -4,15 +4,20 @@
 //! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
 //!   times, mass drift, largest density ratio, and `status` (`"completed"` or `"failed"` with the
 //!   error);
-//! - `series.csv`: `t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio` every
-//!   `diag_every` steps (`front_z` = `Z/a`, `column_h` = `H/H_0`);
+//! - `series.csv`: `t,step,dt,front_z,column_h,column_near,column_wall,kinetic_energy,`
+//!   `max_density_ratio,density_noise` every `diag_every` steps and at the snapshot times
+//!   (`front_z` = `Z/a`; `column_h`, `column_near`, `column_wall` = `H/H_0` from the gauge at
+//!   `0.2 a`, the gauge at `2h` and the wall particle, see [`super::diagnostics`]);
 //! - `density_t*.png`: density-coloured snapshots (fixed colour scale shared by all methods);
+//! - `density_dev_t*.png`: the same snapshots coloured by `ρ − ρ_H`, the departure from the
+//!   hydrostatic density below the local free surface ([`hydrostatic_deviation`]), on a
+//!   symmetric scale shared by all methods ([`DEVIATION_SCALE`]);
 //! - `tables.md`: Tables 1 and 2 with the experiment's range, the paper's value and ours;
 //! - with VTK on, `vtk/frame_*.vtu` and `dam_break.pvd` (ParaView).
 //!
 //! Every file is written to a temporary name and renamed, so a failed run leaves valid files.
 
-use super::diagnostics::{Sample, crossing_time, sample};
+use super::diagnostics::{Sample, crossing_time, measure};
 use super::eos::Tait;
 use super::params::{Method, Params};
 use super::sim::{FluidError, Simulation, Timings};
@@ -41,11 +46,24 @@ pub struct TableRow {
 }
 
 impl TableRow {
-    /// The run's `T` for this row (`None` if never reached).
+    /// The run's `T` for this row (`None` if never reached); Table 2 from the gauge at `0.2 a`.
     pub fn time_in(&self, s: &Summary) -> Option<f64> {
         let list = if self.front { &s.front } else { &s.column };
+        Self::find(list, self.value)
+    }
+
+    /// The run's `T` for a Table 2 row from another column measure (`near`: the gauge at `2h`;
+    /// else the highest particle at the wall); `None` for Table 1 rows.
+    pub fn column_time_in(&self, s: &Summary, near: bool) -> Option<f64> {
+        if self.front {
+            return None;
+        }
+        Self::find(if near { &s.column_near } else { &s.column_wall }, self.value)
+    }
+
+    fn find(list: &[Crossing], value: f64) -> Option<f64> {
         list.iter()
-            .find(|c| (c.value - self.value).abs() < 1e-9)
+            .find(|c| (c.value - value).abs() < 1e-9)
             .and_then(|c| c.t_nd)
     }
 
@@ -96,8 +114,20 @@ pub struct RunOptions {
 pub struct Crossing {
     /// The value of `Z/a` or `H/H_0`.
     pub value: f64,
+    /// Time (s) at which it is first reached (None: never).
+    #[serde(default)]
+    pub t: Option<f64>,
     /// Non-dimensional time at which it is first reached (None: never).
     pub t_nd: Option<f64>,
+}
+
+/// The density noise at one instant (`summary.json`'s `density_noise`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct NoisePoint {
+    /// Time (s).
+    pub t: f64,
+    /// RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body.
+    pub rms: f64,
 }
 
 /// Phase timings in `summary.json`.
@@ -144,8 +174,18 @@ pub struct Summary {
     pub timings_s: TimingsJson,
     /// Table 1: times at which `Z/a` reaches each value, `T = t √(2g/a)`.
     pub front: Vec<Crossing>,
-    /// Table 2: times at which `H/H_0` falls to each value, `T = t √(g/a)`.
+    /// Table 2: times at which `H/H_0` (the free-surface gauge at `0.2 a`) falls to each value,
+    /// `T = t √(g/a)`.
     pub column: Vec<Crossing>,
+    /// Table 2 from the gauge at `2h` (inside the wall's boundary layer).
+    #[serde(default)]
+    pub column_near: Vec<Crossing>,
+    /// Table 2 from the highest main-body particle within `Δp` of the wall (the film).
+    #[serde(default)]
+    pub column_wall: Vec<Crossing>,
+    /// Density noise at each snapshot time and at the end.
+    #[serde(default)]
+    pub density_noise: Vec<NoisePoint>,
     /// Relative change of the total mass.
     pub mass_drift: f64,
     /// Largest `ρ/ρ_0` seen at any diagnostic sample.
@@ -234,23 +274,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
     let mut error = None;
     let mut timing_samples = vec![];
     let record = |sim: &Simulation<T>, series: &mut Vec<Sample>| {
-        let (front, column, ke, rmax) = sample(
-            &sim.state,
-            &sim.nl,
-            params.dp,
-            params.column_width,
-            params.column_height,
-            params.rho0,
-        );
-        series.push(Sample {
-            t: sim.time,
-            step: sim.step,
-            dt: sim.last_dt,
-            front,
-            column,
-            kinetic_energy: ke,
-            max_density_ratio: rmax,
-        });
+        series.push(measure(&sim.state, &sim.nl, params).at(sim.time, sim.step, sim.last_dt));
     };
     // The list of step 0 gives the initial sample.
     if let Err(e) = sim.prepare() {
@@ -275,20 +299,16 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
                 break;
             }
         }
-        if sim.step % params.diag_every == 0 {
+        let snap_due = next_snap < snaps.len() && sim.time >= snaps[next_snap] - 1e-9;
+        if sim.step % params.diag_every == 0 || snap_due {
             record(&sim, &mut series);
             timing_samples.push((sim.time, sim.step, sim.timings));
         }
         while next_snap < snaps.len() && sim.time >= snaps[next_snap] - 1e-9 {
             if opts.snapshots {
-                let path = dir.join(format!("density_t{:.2}.png", snaps[next_snap]));
-                snapshot_png(
-                    &path,
-                    &sim.state,
-                    params,
-                    &format!("{} — t = {:.3} s", params.method.name(), sim.time),
-                )
-                .map_err(|e| io_err(&path, io::Error::other(e)))?;
+                let title = format!("{} — t = {:.3} s", params.method.name(), sim.time);
+                write_snapshots(&dir, snaps[next_snap], &sim.state, params, &title)
+                    .map_err(|(path, e)| io_err(&path, io::Error::other(e)))?;
             }
             next_snap += 1;
         }
@@ -387,16 +407,43 @@ pub fn summary_of(
         .map(|s| (s.t * (g / a).sqrt(), s.column))
         .collect();
     let rows = table_rows();
-    let crossings = |front: bool| -> Vec<Crossing> {
-        let series = if front { &front_series } else { &column_series };
+    let col_scale = (g / a).sqrt();
+    let column_of = |f: fn(&Sample) -> f64| -> Vec<(f64, f64)> {
+        series.iter().map(|s| (s.t * col_scale, f(s))).collect()
+    };
+    let (near_series, wall_series) = (column_of(|s| s.column_near), column_of(|s| s.column_wall));
+    let crossings = |front: bool, series: &[(f64, f64)]| -> Vec<Crossing> {
+        let scale = if front { (2.0 * g / a).sqrt() } else { col_scale };
         rows.iter()
             .filter(|r| r.front == front)
-            .map(|r| Crossing {
-                value: r.value,
-                t_nd: crossing_time(series, r.value, front),
+            .map(|r| {
+                let t_nd = crossing_time(series, r.value, front);
+                Crossing {
+                    value: r.value,
+                    t: t_nd.filter(|_| scale > 0.0).map(|t| t / scale),
+                    t_nd,
+                }
             })
             .collect()
     };
+    // The density noise at each snapshot time (the first sample at or after it) and at the end.
+    let mut density_noise: Vec<NoisePoint> = vec![];
+    let mut noise_at = |s: &Sample| {
+        if density_noise.last().is_none_or(|p| p.t < s.t) {
+            density_noise.push(NoisePoint {
+                t: s.t,
+                rms: s.density_noise,
+            });
+        }
+    };
+    for &ts in &params.snapshot_times {
+        if let Some(s) = series.iter().find(|s| s.t >= ts - 1e-9) {
+            noise_at(s);
+        }
+    }
+    if let Some(s) = series.last() {
+        noise_at(s);
+    }
     let Timings {
         neighbors,
         forces,
@@ -426,8 +473,11 @@ pub fn summary_of(
             forces,
             integrate,
         },
-        front: crossings(true),
-        column: crossings(false),
+        front: crossings(true, &front_series),
+        column: crossings(false, &column_series),
+        column_near: crossings(false, &near_series),
+        column_wall: crossings(false, &wall_series),
+        density_noise,
         mass_drift: (rec.mass - rec.mass0) / rec.mass0,
         max_density_ratio: series
             .iter()
@@ -479,12 +529,23 @@ pub fn write_outputs(dir: &Path, summary: &Summary, series: &[Sample]) -> Result
     let json = serde_json::to_string_pretty(summary).expect("summary serialises");
     let p = dir.join("summary.json");
     write_atomic(&p, json.as_bytes()).map_err(|e| io_err(&p, e))?;
-    let mut csv = String::from("t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio\n");
+    let mut csv = String::from(
+        "t,step,dt,front_z,column_h,column_near,column_wall,kinetic_energy,max_density_ratio,density_noise\n",
+    );
     for s in series {
         let _ = writeln!(
             csv,
-            "{:.6},{},{:.6e},{:.6},{:.6},{:.6e},{:.6}",
-            s.t, s.step, s.dt, s.front, s.column, s.kinetic_energy, s.max_density_ratio
+            "{:.6},{},{:.6e},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6},{:.6e}",
+            s.t,
+            s.step,
+            s.dt,
+            s.front,
+            s.column,
+            s.column_near,
+            s.column_wall,
+            s.kinetic_energy,
+            s.max_density_ratio,
+            s.density_noise
         );
     }
     let p = dir.join("series.csv");
@@ -516,6 +577,10 @@ pub fn tables_markdown(runs: &[&Summary]) -> String {
                 r.method, r.method
             );
             rule.push_str("---|---|---|");
+            if !front {
+                let _ = write!(head, " at 2h | at the wall |");
+                rule.push_str("---|---|");
+            }
         }
         let _ = writeln!(s, "{head}\n{rule}");
         for row in rows.iter().filter(|r| r.front == front) {
@@ -535,17 +600,105 @@ pub fn tables_markdown(runs: &[&Summary]) -> String {
                     fmt_t(ours),
                     delta.unwrap_or_else(|| "—".into())
                 );
+                if !front {
+                    let _ = write!(
+                        line,
+                        " {} | {} |",
+                        fmt_t(row.column_time_in(r, true)),
+                        fmt_t(row.column_time_in(r, false))
+                    );
+                }
             }
             let _ = writeln!(s, "{line}");
         }
         s.push('\n');
     }
-    s.push_str("Δ to range: how far our T lies outside the experimental range (0.00 inside it).\n");
+    s.push_str(
+        "Δ to range: how far our T lies outside the experimental range (0.00 inside it). Table 2 \
+         takes H from the free-surface gauge at x = 0.2 a; \"at 2h\" is the same gauge at x = 2h, \
+         inside the wall's boundary layer, and \"at the wall\" the highest particle within Δp of \
+         the wall (the film that clings to it).\n",
+    );
     s
 }
 
 /// The fixed density colour scale of all snapshots (kg/m³).
 pub const DENSITY_SCALE: (f64, f64) = (990.0, 1020.0);
+
+/// The fixed, symmetric colour scale of the `ρ − ρ_H` snapshots (kg/m³), chosen once for all
+/// methods.
+pub const DEVIATION_SCALE: f64 = 5.0;
+
+/// `ρ_i − ρ_H(x_i, y_i)` for every particle, with `ρ_H` the Tait density of the hydrostatic
+/// pressure `ρ_0 g (η(x) − y)` below the local free surface `η(x)`: the highest particle plus
+/// `Δp/2` in vertical strips of width `2h` (a particle above every other in its strip, a drop or
+/// the crest of a wave, has `ρ_H` of the depth `Δp/2`). At rest in a tank this is the density
+/// error; in the dam break it also holds the dynamic pressure of the flow, smooth on the scale of
+/// the column, while particle noise shows as a speckle.
+pub fn hydrostatic_deviation<T: Real>(state: &State<T>, p: &Params) -> Vec<f64> {
+    let w = 2.0 * p.h;
+    let nx = (p.box_width / w).ceil().max(1.0) as usize;
+    let strip = |x: f64| ((x / w).floor().max(0.0) as usize).min(nx - 1);
+    let mut eta = vec![f64::NEG_INFINITY; nx];
+    for x in &state.pos {
+        let k = strip(x[0].f64());
+        eta[k] = eta[k].max(x[1].f64() + 0.5 * p.dp);
+    }
+    let tait = Tait {
+        rho0: p.rho0,
+        c0: p.sound_speed(),
+        gamma: p.gamma,
+    };
+    state
+        .pos
+        .iter()
+        .zip(&state.rho)
+        .map(|(x, r)| {
+            let depth = (eta[strip(x[0].f64())] - x[1].f64()).max(0.0);
+            r.f64() - tait.density(p.rho0 * p.gravity * depth)
+        })
+        .collect()
+}
+
+/// Writes `density_t{ts}.png` and `density_dev_t{ts}.png` of `state` into `dir`; on failure
+/// returns the path and the error.
+pub fn write_snapshots<T: Real>(
+    dir: &Path,
+    ts: f64,
+    state: &State<T>,
+    params: &Params,
+    title: &str,
+) -> Result<(), (PathBuf, String)> {
+    let path = dir.join(format!("density_t{ts:.2}.png"));
+    snapshot_png(&path, state, params, title).map_err(|e| (path.clone(), e))?;
+    let path = dir.join(format!("density_dev_t{ts:.2}.png"));
+    let dev = hydrostatic_deviation(state, params);
+    let title = format!("{title}, ρ − ρ_H");
+    field_png(
+        &path,
+        state,
+        params,
+        &title,
+        &dev,
+        (-DEVIATION_SCALE, DEVIATION_SCALE),
+        "ρ − ρ_H (kg/m³)",
+        diverging,
+    )
+    .map_err(|e| (path.clone(), e))
+}
+
+/// A diverging blue–white–red ramp for a symmetric scale (0.5 is white).
+fn diverging(v: f64) -> plotters::style::RGBColor {
+    let v = v.clamp(0.0, 1.0);
+    let (lo, mid, hi) = ([33.0, 102.0, 172.0], [247.0, 247.0, 247.0], [178.0, 24.0, 43.0]);
+    let (a, b, s) = if v < 0.5 {
+        (lo, mid, v / 0.5)
+    } else {
+        (mid, hi, (v - 0.5) / 0.5)
+    };
+    let c = |k: usize| (a[k] + s * (b[k] - a[k])).round() as u8;
+    plotters::style::RGBColor(c(0), c(1), c(2))
+}
 
 fn colormap(v: f64) -> plotters::style::RGBColor {
     // A perceptually ordered blue–green–yellow ramp (viridis-like control points).
@@ -576,6 +729,31 @@ pub fn snapshot_png<T: Real>(
     p: &Params,
     title: &str,
 ) -> Result<(), String> {
+    let rho: Vec<f64> = state.rho.iter().map(|r| r.f64()).collect();
+    field_png(
+        path,
+        state,
+        p,
+        title,
+        &rho,
+        DENSITY_SCALE,
+        "ρ (kg/m³)",
+        colormap,
+    )
+}
+
+/// Draws the particles of `state` coloured by `values` on the scale `(lo, hi)` with `map`, the
+/// box outline, a colour bar labelled `label` and `title`, as a PNG at `path`.
+fn field_png<T: Real>(
+    path: &Path,
+    state: &State<T>,
+    p: &Params,
+    title: &str,
+    values: &[f64],
+    scale: (f64, f64),
+    label: &str,
+    map: fn(f64) -> plotters::style::RGBColor,
+) -> Result<(), String> {
     use plotters::prelude::*;
     let tmp = tmp_name(path);
     {
@@ -596,12 +774,12 @@ pub fn snapshot_png<T: Real>(
             .y_desc("y (m)")
             .draw()
             .map_err(|e| e.to_string())?;
-        let (lo, hi) = DENSITY_SCALE;
+        let (lo, hi) = scale;
         let px_per_m = 740.0 / p.box_width;
         let radius = ((0.5 * p.dp * px_per_m).round() as i32).max(1);
         chart
-            .draw_series(state.pos.iter().zip(&state.rho).map(|(x, r)| {
-                let c = colormap((r.f64() - lo) / (hi - lo));
+            .draw_series(state.pos.iter().zip(values).map(|(x, r)| {
+                let c = map((r - lo) / (hi - lo));
                 Circle::new((x[0].f64(), x[1].f64()), radius, c.filled())
             }))
             .map_err(|e| e.to_string())?;
@@ -625,7 +803,7 @@ pub fn snapshot_png<T: Real>(
             let y1 = bottom - k * (bottom - top) / steps;
             bar.draw(&Rectangle::new(
                 [(15, y0), (40, y1)],
-                colormap(k as f64 / (steps - 1) as f64).filled(),
+                map(k as f64 / (steps - 1) as f64).filled(),
             ))
             .map_err(|e| e.to_string())?;
         }
@@ -633,13 +811,17 @@ pub fn snapshot_png<T: Real>(
             let v = lo + (hi - lo) * k as f64 / 3.0;
             let y = bottom - k * (bottom - top) / 3;
             bar.draw(&Text::new(
-                format!("{v:.0}"),
+                if hi - lo < 20.0 {
+                    format!("{v:.1}")
+                } else {
+                    format!("{v:.0}")
+                },
                 (44, y - 7),
                 ("sans-serif", 14),
             ))
             .map_err(|e| e.to_string())?;
         }
-        bar.draw(&Text::new("ρ (kg/m³)", (5, 35), ("sans-serif", 14)))
+        bar.draw(&Text::new(label.to_string(), (5, 35), ("sans-serif", 14)))
             .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
     }

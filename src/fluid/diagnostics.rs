@@ -5,12 +5,40 @@
 //!   count for the front or the column.
 //! - **Surge front** `Z`: the largest `x` of the main body plus `Δp/2` (a particle stands for a
 //!   cell of width `Δp`, so `Z = a` at `t = 0`).
-//! - **Column height** `H`: the largest `y` of the main body among the particles within `Δp` of
-//!   the left wall, plus `Δp/2` (so `H = H_0` at `t = 0`).
+//! - **Column height** `H` (Table 2), a free-surface gauge on a vertical line `x = x_g`: the
+//!   fluid's kernel-weighted volume fraction
+//!
+//!   `s(y) = Σ_j V_j W(|(x_g, y) − x_j|, h)`, `V_j = m_j/ρ_j`,
+//!
+//!   over the fluid particles only (no ghosts) is evaluated upwards from `y = 0` in steps of
+//!   `Δp/4`; the surface is the first height where `s` falls below `1/2` after having been at
+//!   or above it, interpolated linearly between the two steps. `s = 1` inside the fluid and
+//!   `≈ 1/2` on a flat free surface (half the kernel's support is filled), so the gauge reads
+//!   the surface, not the highest particle, and a sheet or drop above a gap does not count.
+//!   - `column` places the line at `x_g = 0.2 a` from the left wall (the placement of
+//!     DualSPHysics's validation of this case): outside the numerical boundary layer that the
+//!     no-slip wall and the artificial viscosity grow, `δ ≈ √(ν_art t)` with
+//!     `ν_art ≈ α c h/8`, about 0.12 m at `t = 0.5 s` at the paper's resolution;
+//!   - `column_near`: the same gauge at `x_g = 2h`, inside that layer;
+//!   - `column_wall`: the raw measure of earlier versions, the largest `y` of the main body
+//!     among the particles within `Δp` of the left wall, plus `Δp/2`. It reads the film that
+//!     clings to the wall (the paper's "small peak adherent to the left boundary").
+//!
+//!   A film one particle thick standing on the gauge line has `s ≈ 0.47` at the line and does
+//!   not count; one two particles thick has `s ≈ 0.78` there and does (it is fluid over most of
+//!   the kernel's support; tests/fluid.rs).
+//! - **Density noise**: the RMS over the main body of `(ρ_i − ρ̄_i)/ρ_0`, with `ρ̄_i` the
+//!   Shepard-smoothed density `Σ_j m_j W_ij / Σ_j V_j W_ij` over the fluid neighbours within
+//!   `2h` (`i` included). It vanishes for a density field that is linear over a kernel support
+//!   (a hydrostatic column, to `O(h²)`), and measures the particle-to-particle noise the paper's
+//!   Figures 1–3 show.
 //! - Non-dimensional times: `T = t √(2g/a)` for the front, `T = t √(g/a)` for the column.
 
+use super::forces::FluidKernel;
+use super::params::Params;
 use super::state::State;
 use crate::Real;
+use crate::kernel::Kernel;
 use crate::neighbors::NeighborList;
 
 /// Front, column and global quantities at one instant.
@@ -24,12 +52,201 @@ pub struct Sample {
     pub dt: f64,
     /// `Z/a`.
     pub front: f64,
-    /// `H/H_0`.
+    /// `H/H_0` from the free-surface gauge at `0.2 a`.
     pub column: f64,
+    /// `H/H_0` from the free-surface gauge at `2h`.
+    pub column_near: f64,
+    /// `H/H_0` from the highest main-body particle within `Δp` of the wall.
+    pub column_wall: f64,
     /// Kinetic energy (J/m).
     pub kinetic_energy: f64,
     /// `max ρ / ρ_0`.
     pub max_density_ratio: f64,
+    /// RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body.
+    pub density_noise: f64,
+}
+
+/// The quantities [`measure`] takes at one instant (a [`Sample`] without time and step).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Measures {
+    /// `Z/a`.
+    pub front: f64,
+    /// `H/H_0`, gauge at `0.2 a`.
+    pub column: f64,
+    /// `H/H_0`, gauge at `2h`.
+    pub column_near: f64,
+    /// `H/H_0`, highest main-body particle within `Δp` of the wall.
+    pub column_wall: f64,
+    /// Kinetic energy (J/m).
+    pub kinetic_energy: f64,
+    /// `max ρ / ρ_0`.
+    pub max_density_ratio: f64,
+    /// RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body.
+    pub density_noise: f64,
+}
+
+impl Measures {
+    /// The sample at time `t`, step `step`, last step `dt`.
+    pub fn at(self, t: f64, step: usize, dt: f64) -> Sample {
+        Sample {
+            t,
+            step,
+            dt,
+            front: self.front,
+            column: self.column,
+            column_near: self.column_near,
+            column_wall: self.column_wall,
+            kinetic_energy: self.kinetic_energy,
+            max_density_ratio: self.max_density_ratio,
+            density_noise: self.density_noise,
+        }
+    }
+}
+
+/// The threshold of the free-surface gauge: half the kernel's support filled.
+pub const GAUGE_THRESHOLD: f64 = 0.5;
+
+/// Where the column gauge stands, as a fraction of the column width `a` from the left wall.
+pub const GAUGE_X_OVER_A: f64 = 0.2;
+
+/// The free-surface gauge on the vertical line `x = x_g` (see the module docs): the height (m)
+/// where `s(y) = Σ_j V_j W(|(x_g, y) − x_j|, h)` first falls below [`GAUGE_THRESHOLD`] after
+/// having been at or above it, scanning upwards from `y = 0` in steps of `Δp/4`; 0 when `s`
+/// never reaches the threshold (no fluid on the line).
+pub fn surface_gauge<T: Real>(state: &State<T>, x_g: f64, h: f64, dp: f64) -> f64 {
+    let r = FluidKernel::radius(h);
+    // The particles within the support of the line, binned by height (bins of one support).
+    let mut y_top = 0.0f64;
+    let mut band: Vec<(f64, f64, f64)> = vec![];
+    for k in 0..state.len() {
+        let (x, y) = (state.pos[k][0].f64(), state.pos[k][1].f64());
+        let dx = x - x_g;
+        if dx.abs() < r && y.is_finite() {
+            band.push((dx * dx, y, (state.mass[k] / state.rho[k]).f64()));
+            y_top = y_top.max(y);
+        }
+    }
+    if band.is_empty() {
+        return 0.0;
+    }
+    let nbins = (y_top / r).floor().max(0.0) as usize + 2;
+    let mut bins: Vec<Vec<(f64, f64, f64)>> = vec![vec![]; nbins];
+    for &(dx2, y, v) in &band {
+        let b = ((y.max(0.0) / r).floor() as usize).min(nbins - 1);
+        bins[b].push((dx2, y, v));
+    }
+    let s_at = |y: f64| -> f64 {
+        let b = (y / r).floor() as isize;
+        let mut s = 0.0;
+        for bb in (b - 1).max(0)..=(b + 1).min(nbins as isize - 1) {
+            for &(dx2, yj, v) in &bins[bb as usize] {
+                let d = (dx2 + (y - yj) * (y - yj)).sqrt();
+                if d < r {
+                    s += v * FluidKernel::value::<f64, 2>(d, h);
+                }
+            }
+        }
+        s
+    };
+    let step = 0.25 * dp;
+    let steps = ((y_top + r) / step).ceil() as usize + 1;
+    let mut armed = false;
+    let (mut y0, mut s0) = (0.0, s_at(0.0));
+    armed |= s0 >= GAUGE_THRESHOLD;
+    for k in 1..=steps {
+        let y1 = k as f64 * step;
+        let s1 = s_at(y1);
+        if armed && s1 < GAUGE_THRESHOLD {
+            let f = (s0 - GAUGE_THRESHOLD) / (s0 - s1);
+            return y0 + f.clamp(0.0, 1.0) * step;
+        }
+        armed |= s1 >= GAUGE_THRESHOLD;
+        (y0, s0) = (y1, s1);
+    }
+    0.0
+}
+
+/// RMS over the particles of `mask` of `(ρ_i − ρ̄_i)/ρ_0`, `ρ̄_i` the Shepard-smoothed density
+/// over the fluid neighbours within `2h` (rows of `nl` beyond `state.len()`, and neighbours
+/// `j ≥ state.len()`, i.e. ghosts, are ignored; the list must reach `2h`).
+pub fn density_noise<T: Real>(
+    state: &State<T>,
+    nl: &NeighborList,
+    mask: &[bool],
+    h: f64,
+    rho0: f64,
+) -> f64 {
+    let n = state.len();
+    let r2 = FluidKernel::radius(h).powi(2);
+    let (mut sum, mut count) = (0.0f64, 0usize);
+    for i in 0..n.min(nl.len()) {
+        if !mask[i] {
+            continue;
+        }
+        let xi = state.pos[i];
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        let mut self_seen = false;
+        for &j in nl.neighbors(i) {
+            let j = j as usize;
+            if j >= n {
+                continue;
+            }
+            self_seen |= j == i;
+            let xj = state.pos[j];
+            let d2 = (xi[0] - xj[0]).f64().powi(2) + (xi[1] - xj[1]).f64().powi(2);
+            if d2 < r2 {
+                let w = FluidKernel::value::<f64, 2>(d2.sqrt(), h);
+                num += state.mass[j].f64() * w;
+                den += (state.mass[j] / state.rho[j]).f64() * w;
+            }
+        }
+        if !self_seen {
+            let w = FluidKernel::value::<f64, 2>(0.0, h);
+            num += state.mass[i].f64() * w;
+            den += (state.mass[i] / state.rho[i]).f64() * w;
+        }
+        if den > 0.0 {
+            let dev = (state.rho[i].f64() - num / den) / rho0;
+            sum += dev * dev;
+            count += 1;
+        }
+    }
+    if count == 0 {
+        0.0
+    } else {
+        (sum / count as f64).sqrt()
+    }
+}
+
+/// Everything of a [`Sample`] at one instant: front, the three column measures, energy, largest
+/// density and density noise. `nl` lists, for the fluid particles (its first `state.len()`
+/// rows), every fluid neighbour within `2h` at least; ghosts after the fluid are ignored.
+pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Measures {
+    let dp = p.dp;
+    let body = main_body(state, nl, 1.5 * dp);
+    let mut front = 0.0f64;
+    let mut wall = 0.0f64;
+    for (k, x) in state.pos.iter().enumerate() {
+        if !body[k] {
+            continue;
+        }
+        let (px, py) = (x[0].f64(), x[1].f64());
+        front = front.max(px + 0.5 * dp);
+        if px < dp {
+            wall = wall.max(py + 0.5 * dp);
+        }
+    }
+    let (a, h0) = (p.column_width, p.column_height);
+    let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
+    Measures {
+        front: front / a,
+        column: surface_gauge(state, GAUGE_X_OVER_A * a, p.h, dp) / h0,
+        column_near: surface_gauge(state, 2.0 * p.h, p.h, dp) / h0,
+        column_wall: wall / h0,
+        kinetic_energy: state.kinetic_energy(),
+        max_density_ratio: max_rho / p.rho0,
+        density_noise: density_noise(state, nl, &body, p.h, p.rho0),
+    }
 }
 
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
@@ -77,7 +294,8 @@ pub fn main_body<T: Real>(state: &State<T>, nl: &NeighborList, link: f64) -> Vec
     roots.iter().map(|&r| r == best).collect()
 }
 
-/// Measures a sample (`a` = column width, `h0` = column height, `dp` = spacing).
+/// Front, wall column (`column_wall` of [`measure`]), kinetic energy and largest density ratio
+/// (`a` = column width, `h0` = column height, `dp` = spacing): the measures that need no `h`.
 pub fn sample<T: Real>(
     state: &State<T>,
     nl: &NeighborList,

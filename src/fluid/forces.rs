@@ -48,6 +48,27 @@
 //! the tank at rest (1 m × 0.5 m, Δp = 0.025): largest speed after 0.5 s 5·10⁻⁴ m/s (0.02 % of
 //! √(gH)), bottom pressure +0.05 %. `mls_pressure = "difference"` keeps the paper's formula.
 //!
+//! # Density diffusion (δ-SPH)
+//!
+//! With `density_diffusion` on, the continuity equation of every method gains
+//!
+//! `D_i = δ h c₀ Σ_j ψ_ij (x_ji · ∇_i W_ij)/r_ij² V_j = δ h c₀ Σ_j ψ_ij (−F_ij) V_j`,
+//!
+//! summed over the *fluid* neighbours within `2h` (the mirror ghosts take no part, so no
+//! diffusive flux crosses a wall), with the plain kernel gradient of `h` for all three methods.
+//! `δ = diffusion_delta = 0.1`.
+//!
+//! - `molteni` (Molteni & Colagrossi 2009): `ψ_ij = 2 (ρ_j − ρ_i)`. Under gravity the density
+//!   of a fluid at rest is not uniform, and this term diffuses it: the hydrostatic profile drifts.
+//! - `fourtakas` (the default for `mls`): `ψ_ij = 2 (ρ_j − ρ_i − Δρ^H_ij)`, the hydrostatic part
+//!   of the difference subtracted, after Fourtakas et al. (2019). We take
+//!   `Δρ^H_ij = ρ̄_ij g (y_i − y_j)/c̄_ij²` (`ρ̄`, `c̄` the pair means): from `dP = −ρ g dy` and
+//!   `dP = c² dρ`, so the term vanishes for a fluid at rest to second order in `y_ij`, whatever
+//!   the depth, needs no free-surface height, and stays antisymmetric (`Σ_i V_i D_i = 0`).
+//!   Fourtakas et al. write `Δρ^H` with the Tait law from the depth difference alone, which is
+//!   the same to first order. We chose this over Antuono et al. (2010)'s renormalised density
+//!   gradient because it needs no second pass over the particles (one loop, here and on the GPU).
+//!
 //! `sph` evaluates each fluid pair once and applies it to both particles (deterministically,
 //! whatever the thread count); the MLS methods loop per particle.
 //!
@@ -56,7 +77,7 @@
 //! ([`stencil_row_projected`]), inside the particle loop, so nothing per pair is stored.
 
 use super::eos::Tait;
-use super::params::Method;
+use super::params::{DensityDiffusion, Method};
 use super::walls::BoxWalls;
 use crate::Real;
 use crate::basis::Quadratic;
@@ -104,6 +125,10 @@ pub struct ForceParams<T> {
     pub surface: Option<(T, T)>,
     /// Direct MLS: the factor on `α c_s h` in `ν_i`.
     pub mls_visc_factor: T,
+    /// Density diffusion (resolved: never `Auto`).
+    pub diffusion: DensityDiffusion,
+    /// Its coefficient `δ`.
+    pub diffusion_delta: T,
 }
 
 /// Fluid particles followed by ghosts, with the per-particle quantities the pair loop reads.
@@ -226,13 +251,61 @@ pub fn evaluate<T: Real>(
 ) -> Result<(), ForceError> {
     if fp.method == Method::Sph {
         sph_pairs(fp, parts, nl, out);
-        return Ok(());
+    } else {
+        match fp.solver {
+            SolverKind::Ldlt => evaluate_with::<T, Ldlt>(fp, parts, nl, out)?,
+            SolverKind::Jacobi => evaluate_with::<T, Jacobi>(fp, parts, nl, out)?,
+            SolverKind::Auto => evaluate_with::<T, Auto>(fp, parts, nl, out)?,
+        }
     }
-    match fp.solver {
-        SolverKind::Ldlt => evaluate_with::<T, Ldlt>(fp, parts, nl, out),
-        SolverKind::Jacobi => evaluate_with::<T, Jacobi>(fp, parts, nl, out),
-        SolverKind::Auto => evaluate_with::<T, Auto>(fp, parts, nl, out),
+    if fp.diffusion != DensityDiffusion::None && fp.diffusion_delta > T::zero() {
+        add_density_diffusion(fp, parts, nl, &mut out.drho);
     }
+    Ok(())
+}
+
+/// Adds the density-diffusion term to `dρ_i/dt` of every fluid particle (see the module docs):
+/// `D_i = δ h c₀ Σ_j ψ_ij (−F_ij) V_j` over the fluid neighbours within `2h` (ghosts take no
+/// part: no diffusive flux through a wall), with `ψ_ij = 2 (ρ_j − ρ_i)` (Molteni) or
+/// `ψ_ij = 2 (ρ_j − ρ_i − ρ̄_ij g (y_i − y_j)/c̄_ij²)` (hydrostatic part subtracted). `ψ` is
+/// antisymmetric in the pair, so `Σ_i V_i D_i = 0`. Each particle sums its own neighbours
+/// serially: the result does not depend on the thread count.
+fn add_density_diffusion<T: Real>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T>,
+    nl: &NeighborList,
+    drho: &mut [T],
+) {
+    let n = parts.n_fluid;
+    let c = SphConsts::new(fp);
+    let coef = fp.diffusion_delta * fp.h * fp.tait.c0 * T::c(2.0);
+    let hydro = fp.diffusion == DensityDiffusion::Fourtakas;
+    let (g, half) = (fp.gravity, T::c(0.5));
+    drho[..n].par_iter_mut().enumerate().for_each(|(i, d)| {
+        let (xi, ri, ci) = (parts.pos[i], parts.rho[i], parts.sound[i]);
+        let mut sum = T::zero();
+        for &j in nl.neighbors(i) {
+            let j = j as usize;
+            if j >= n || j == i {
+                continue;
+            }
+            let xj = parts.pos[j];
+            let x = [xi[0] - xj[0], xi[1] - xj[1]];
+            let r2 = x[0] * x[0] + x[1] * x[1];
+            if !(r2 < c.r2max) {
+                continue;
+            }
+            let f = c.fnorm * FluidKernel::f(r2.sqrt() * c.inv_h);
+            let rj = parts.rho[j];
+            let mut psi = rj - ri;
+            if hydro {
+                let cm = half * (ci + parts.sound[j]);
+                psi -= half * (ri + rj) * g * x[1] / (cm * cm);
+            }
+            sum -= psi * f * parts.vol[j];
+        }
+        *d += coef * sum;
+    });
 }
 
 fn evaluate_with<T: Real, S: SymSolver>(

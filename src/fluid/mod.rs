@@ -22,6 +22,6 @@ pub mod sim;
 pub mod state;
 pub mod walls;
 
-pub use params::{Method, MlsPressure, Params, WallSlip};
+pub use params::{DensityDiffusion, Method, MlsPressure, Params, WallSlip};
 pub use sim::{FluidError, Simulation};
 pub use state::State;

@@ -68,6 +68,48 @@ pub enum MlsPressure {
     Difference,
 }
 
+/// A density-diffusion term added to the continuity equation (δ-SPH), see
+/// [`crate::fluid::forces`] for the formulas.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DensityDiffusion {
+    /// The method's default: [`Fourtakas`](Self::Fourtakas) for direct MLS (`mls`), none for
+    /// `sph` and `mls-corr`, which run as the paper ran them.
+    #[default]
+    Auto,
+    /// No diffusion (the paper).
+    None,
+    /// Molteni & Colagrossi (2009): `δ h c₀ Σ_j 2 (ρ_j − ρ_i) (−F_ij) V_j`; drifts under gravity.
+    Molteni,
+    /// Molteni & Colagrossi with the hydrostatic part of `ρ_j − ρ_i` subtracted (after Fourtakas
+    /// et al. 2019): exactly zero for a fluid at rest in hydrostatic balance.
+    Fourtakas,
+}
+
+impl DensityDiffusion {
+    /// The name used in configs (`auto`, `none`, `molteni`, `fourtakas`).
+    pub fn name(self) -> &'static str {
+        match self {
+            DensityDiffusion::Auto => "auto",
+            DensityDiffusion::None => "none",
+            DensityDiffusion::Molteni => "molteni",
+            DensityDiffusion::Fourtakas => "fourtakas",
+        }
+    }
+    /// Parses a config name.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        [
+            DensityDiffusion::Auto,
+            DensityDiffusion::None,
+            DensityDiffusion::Molteni,
+            DensityDiffusion::Fourtakas,
+        ]
+        .into_iter()
+        .find(|d| d.name() == s)
+        .ok_or_else(|| format!("unknown density diffusion '{s}': use auto, none, molteni or fourtakas"))
+    }
+}
+
 /// Parameters of a weakly compressible SPH run in a closed 2D box.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -125,8 +167,15 @@ pub struct Params {
     pub surface_lo: f64,
     /// Direct MLS: the indicator at and above which a particle is on the free surface (sum form).
     pub surface_hi: f64,
-    /// Direct MLS: `ν_i = ν + mls_visc_factor · α c_s h` where `(∇·v)_i < 0` (1: the paper).
+    /// Direct MLS: `ν_i = ν + mls_visc_factor · α c_s h` where `(∇·v)_i < 0`. Default 1/8, the
+    /// effective kinematic viscosity of Monaghan's artificial term in 2D, `α c_s h/(2(d + 2))`
+    /// (our reading of the paper's formula; 1 is the literal reading, eight times as viscous).
     pub mls_visc_factor: f64,
+    /// Density diffusion in the continuity equation (`auto`: on, hydrostatically consistent,
+    /// for `mls`; off for `sph` and `mls-corr`).
+    pub density_diffusion: DensityDiffusion,
+    /// The coefficient `δ` of the density diffusion (0.1, Molteni & Colagrossi's value).
+    pub diffusion_delta: f64,
     /// Zero threshold of the solvers; when absent, the paper's `d_M ε_M`.
     pub epsilon: Option<f64>,
     /// Neighbour-list skin as a multiple of `h`: the list is built with radius `2h (1 + skin)`
@@ -170,7 +219,9 @@ impl Default for Params {
             mls_pressure: MlsPressure::SurfaceSwitch,
             surface_lo: 0.05,
             surface_hi: 0.2,
-            mls_visc_factor: 1.0,
+            mls_visc_factor: 0.125,
+            density_diffusion: DensityDiffusion::Auto,
+            diffusion_delta: 0.1,
             epsilon: None,
             skin: 0.2,
             sort_every: 20,
@@ -222,6 +273,15 @@ impl Params {
     /// The Tait stiffness `B = c_s² ρ_0 / γ`.
     pub fn stiffness(&self) -> f64 {
         self.sound_speed().powi(2) * self.rho0 / self.gamma
+    }
+
+    /// The density diffusion this run uses (`auto` resolved for the method: never `Auto`).
+    pub fn diffusion(&self) -> DensityDiffusion {
+        match (self.density_diffusion, self.method) {
+            (DensityDiffusion::Auto, Method::Mls) => DensityDiffusion::Fourtakas,
+            (DensityDiffusion::Auto, _) => DensityDiffusion::None,
+            (d, _) => d,
+        }
     }
 
     /// The MLS support length `h_mls`.
@@ -276,6 +336,16 @@ impl Params {
         }
         nonneg("surface_lo", self.surface_lo)?;
         nonneg("mls_visc_factor", self.mls_visc_factor)?;
+        nonneg("diffusion_delta", self.diffusion_delta)?;
+        if self.diffusion_delta > 1.0 {
+            return Err(bad(
+                "diffusion_delta",
+                format!(
+                    "{} is over 1 (the usual value is 0.1); a larger δ smears the density field",
+                    self.diffusion_delta
+                ),
+            ));
+        }
         if !(self.surface_hi.is_finite() && self.surface_hi > self.surface_lo) {
             return Err(bad(
                 "surface_hi",

@@ -150,6 +150,8 @@ impl<T: Real> Simulation<T> {
                 MlsPressure::Difference => None,
             },
             mls_visc_factor: T::c(params.mls_visc_factor),
+            diffusion: params.diffusion(),
+            diffusion_delta: T::c(params.diffusion_delta),
         };
         Ok(Simulation {
             params,

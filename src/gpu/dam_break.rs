@@ -12,10 +12,10 @@
 use super::device::{GpuContext, GpuError};
 use super::sim::{GpuSimulation, GpuTimings};
 use crate::fluid::dam_break::{
-    RunOptions, RunRecord, RunResult, Summary, snapshot_png, summary_of, write_atomic,
+    RunOptions, RunRecord, RunResult, Summary, summary_of, write_atomic, write_snapshots,
     write_outputs, write_pvd, write_vtu_state,
 };
-use crate::fluid::diagnostics::{Sample, sample};
+use crate::fluid::diagnostics::{Sample, measure};
 use crate::fluid::eos::Tait;
 use crate::fluid::params::Params;
 use crate::fluid::sim::{FluidError, Timings};
@@ -47,19 +47,12 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> GpuError {
     }))
 }
 
-fn measure(state: &State<f32>, p: &Params, t: f64, step: usize, dt: f64) -> Sample {
-    let nl = cell_list(&state.pos, 1.5 * p.dp as f32).unwrap_or_default();
-    let (front, column, ke, rmax) =
-        sample(state, &nl, p.dp, p.column_width, p.column_height, p.rho0);
-    Sample {
-        t,
-        step,
-        dt,
-        front,
-        column,
-        kinetic_energy: ke,
-        max_density_ratio: rmax,
-    }
+/// The CPU's diagnostics of a state read back from the device (a fluid-only list reaching
+/// `2h`, as [`measure`] needs for the density noise).
+fn sample_of(state: &State<f32>, p: &Params, t: f64, step: usize, dt: f64) -> Sample {
+    let r = (2.0 * p.h).max(1.5 * p.dp) as f32;
+    let nl = cell_list(&state.pos, r).unwrap_or_default();
+    measure(state, &nl, p).at(t, step, dt)
 }
 
 /// Runs the dam break of `params` on the device of `ctx` and writes its outputs under
@@ -119,7 +112,7 @@ pub fn run(
         frame(&state0, 0.0)?;
         next_vtk = params.vtk_interval;
     }
-    let mut series = vec![measure(&state0, params, 0.0, 0, 0.0)];
+    let mut series = vec![sample_of(&state0, params, 0.0, 0, 0.0)];
     let mut state = state0;
     let mut error = None;
     let t_start = Instant::now();
@@ -144,7 +137,7 @@ pub fn run(
             None => gpu.read_state()?,
         };
         if taken > 0 || error.is_some() {
-            series.push(measure(&state, params, gpu.time, gpu.step, gpu.last_dt));
+            series.push(sample_of(&state, params, gpu.time, gpu.step, gpu.last_dt));
         }
         if error.is_some() {
             break;
@@ -152,14 +145,9 @@ pub fn run(
         let mut took_snap = false;
         while next_snap < snaps.len() && (reached(gpu.time, snaps[next_snap]) || taken == 0) {
             if opts.snapshots {
-                let path = dir.join(format!("density_t{:.2}.png", snaps[next_snap]));
-                snapshot_png(
-                    &path,
-                    &state,
-                    params,
-                    &format!("{} (gpu) — t = {:.3} s", params.method.name(), gpu.time),
-                )
-                .map_err(|e| io_err(&path, e))?;
+                let title = format!("{} (gpu) — t = {:.3} s", params.method.name(), gpu.time);
+                write_snapshots(&dir, snaps[next_snap], &state, params, &title)
+                    .map_err(|(path, e)| io_err(&path, e))?;
             }
             next_snap += 1;
             took_snap = true;
