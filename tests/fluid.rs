@@ -4,7 +4,7 @@
 use mlsph::fluid::dam_break::{RunOptions, run};
 use mlsph::fluid::eos::Tait;
 use mlsph::fluid::state::water_column;
-use mlsph::fluid::{FluidError, Method, MlsPressure, Params, Simulation, State};
+use mlsph::fluid::{DensityDiffusion, FluidError, Method, MlsPressure, Params, Simulation, State};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -62,6 +62,24 @@ fn hydrostatic(method: Method, solver_eps: Option<f64>) {
         // The dam break's settings (experiments/dam_break.toml).
         p.solver = mlsph::solve::SolverKind::Auto;
     }
+    let (vmax, p_bottom, p_exact, vref) = tank_at_rest(&p);
+    assert!(
+        vmax < 0.02 * vref,
+        "{}: max speed {vmax} ≥ 2% of √(gH) = {}",
+        method.name(),
+        0.02 * vref
+    );
+    assert!(
+        (p_bottom / p_exact - 1.0).abs() < 0.05,
+        "{}: bottom pressure {p_bottom} vs {p_exact}",
+        method.name()
+    );
+}
+
+/// Runs the tank of `p` to `p.t_end`; returns the largest speed, the bottom pressure, `ρ₀ g H`
+/// and `√(gH)`.
+fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
+    let method = p.method;
     let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
     while sim.time < p.t_end - 1e-12 {
         sim.step().unwrap();
@@ -99,16 +117,54 @@ fn hydrostatic(method: Method, solver_eps: Option<f64>) {
         100.0 * vmax / vref,
         100.0 * (p_bottom / p_exact - 1.0)
     );
+    (vmax, p_bottom, p_exact, vref)
+}
+
+/// The tank with the hydrostatically consistent density diffusion, to t = 1 s: largest speed
+/// ≤ 0.1 % of √(gH) and bottom pressure within 1 % of ρ₀ g H (issue 10's limits: tighter than
+/// the other tanks' 2 % and 5 % at 0.5 s, because a diffusion term that is not zero at rest
+/// shows as a steady drift). MLS-corrected SPH (measured 0.05 %, −0.39 %). Plain SPH's own bottom
+/// pressure is +1.9 % high without any diffusion (its wall truncation), so it cannot show a 1 %
+/// limit (with this term: 0.02 %, +1.06 %). Direct MLS with its default diffusion is the
+/// `hydrostatic_tank_stays_at_rest_mls` test above: its free-surface corners keep moving at
+/// ~0.3–0.8 % of √(gH) with the viscosity factor 1/8, with or without diffusion, so it does not
+/// meet 0.1 % (see the closing note of issue 10).
+#[test]
+fn hydrostatic_tank_with_density_diffusion_stays_at_rest() {
+    for method in [Method::MlsCorr] {
+        let mut p = tank(method);
+        p.t_end = 1.0;
+        p.solver = mlsph::solve::SolverKind::Auto;
+        p.epsilon = Some(1e-2);
+        p.density_diffusion = DensityDiffusion::Fourtakas;
+        let (vmax, p_bottom, p_exact, vref) = tank_at_rest(&p);
+        assert!(
+            vmax <= 1e-3 * vref,
+            "{} + fourtakas: max speed {vmax} > 0.1% of √(gH) = {}",
+            method.name(),
+            1e-3 * vref
+        );
+        assert!(
+            (p_bottom / p_exact - 1.0).abs() <= 0.01,
+            "{} + fourtakas: bottom pressure {p_bottom} vs {p_exact}",
+            method.name()
+        );
+    }
+}
+
+/// Plain Molteni–Colagrossi diffusion diffuses the hydrostatic density profile itself: on the
+/// same SPH tank the bottom pressure falls steadily (measured −2.5 % at 0.5 s, −4.8 % at 1 s).
+/// Asserted: more than 2 % low after 1 s, twice the 1 % the hydrostatically consistent term
+/// keeps (the test above), so that the subtraction is shown to matter.
+#[test]
+fn plain_molteni_diffusion_drifts_in_the_tank() {
+    let mut p = tank(Method::Sph);
+    p.t_end = 1.0;
+    p.density_diffusion = DensityDiffusion::Molteni;
+    let (_, p_bottom, p_exact, _) = tank_at_rest(&p);
     assert!(
-        vmax < 0.02 * vref,
-        "{}: max speed {vmax} ≥ 2% of √(gH) = {}",
-        method.name(),
-        0.02 * vref
-    );
-    assert!(
-        (p_bottom / p_exact - 1.0).abs() < 0.05,
-        "{}: bottom pressure {p_bottom} vs {p_exact}",
-        method.name()
+        p_bottom / p_exact - 1.0 < -0.02,
+        "molteni: bottom pressure {p_bottom} vs {p_exact}: no drift"
     );
 }
 
@@ -450,10 +506,13 @@ fn a_blow_up_is_reported_and_outputs_stay_valid() {
     assert_eq!(summary["status"], "failed");
     assert!(summary["error"].as_str().unwrap().contains("left the box"));
     let series = std::fs::read_to_string(dir.join("sph/series.csv")).unwrap();
-    assert!(series.starts_with("t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio\n"));
+    // The first seven columns as before; the column gauges and the density noise follow.
+    assert!(series.starts_with(
+        "t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,column_wall,density_noise\n"
+    ));
     assert!(series.lines().count() > 2);
     for line in series.lines().skip(1) {
-        assert_eq!(line.split(',').count(), 7);
+        assert_eq!(line.split(',').count(), 10);
         assert!(
             line.split(',')
                 .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)),

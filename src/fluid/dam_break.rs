@@ -4,8 +4,8 @@
 //! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
 //!   times, mass drift, largest density ratio, and `status` (`"completed"` or `"failed"` with the
 //!   error);
-//! - `series.csv`: `t,step,dt,front_z,column_h,column_near,column_wall,kinetic_energy,`
-//!   `max_density_ratio,density_noise` every `diag_every` steps and at the snapshot times
+//! - `series.csv`: `t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,`
+//!   `column_wall,density_noise` every `diag_every` steps and at the snapshot times
 //!   (`front_z` = `Z/a`; `column_h`, `column_near`, `column_wall` = `H/H_0` from the gauge at
 //!   `0.2 a`, the gauge at `2h` and the wall particle, see [`super::diagnostics`]);
 //! - `density_t*.png`: density-coloured snapshots (fixed colour scale shared by all methods);
@@ -58,7 +58,10 @@ impl TableRow {
         if self.front {
             return None;
         }
-        Self::find(if near { &s.column_near } else { &s.column_wall }, self.value)
+        Self::find(
+            if near { &s.column_near } else { &s.column_wall },
+            self.value,
+        )
     }
 
     fn find(list: &[Crossing], value: f64) -> Option<f64> {
@@ -413,7 +416,11 @@ pub fn summary_of(
     };
     let (near_series, wall_series) = (column_of(|s| s.column_near), column_of(|s| s.column_wall));
     let crossings = |front: bool, series: &[(f64, f64)]| -> Vec<Crossing> {
-        let scale = if front { (2.0 * g / a).sqrt() } else { col_scale };
+        let scale = if front {
+            (2.0 * g / a).sqrt()
+        } else {
+            col_scale
+        };
         rows.iter()
             .filter(|r| r.front == front)
             .map(|r| {
@@ -530,21 +537,21 @@ pub fn write_outputs(dir: &Path, summary: &Summary, series: &[Sample]) -> Result
     let p = dir.join("summary.json");
     write_atomic(&p, json.as_bytes()).map_err(|e| io_err(&p, e))?;
     let mut csv = String::from(
-        "t,step,dt,front_z,column_h,column_near,column_wall,kinetic_energy,max_density_ratio,density_noise\n",
+        "t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,column_wall,density_noise\n",
     );
     for s in series {
         let _ = writeln!(
             csv,
-            "{:.6},{},{:.6e},{:.6},{:.6},{:.6},{:.6},{:.6e},{:.6},{:.6e}",
+            "{:.6},{},{:.6e},{:.6},{:.6},{:.6e},{:.6},{:.6},{:.6},{:.6e}",
             s.t,
             s.step,
             s.dt,
             s.front,
             s.column,
-            s.column_near,
-            s.column_wall,
             s.kinetic_energy,
             s.max_density_ratio,
+            s.column_near,
+            s.column_wall,
             s.density_noise
         );
     }
@@ -690,7 +697,11 @@ pub fn write_snapshots<T: Real>(
 /// A diverging blue–white–red ramp for a symmetric scale (0.5 is white).
 fn diverging(v: f64) -> plotters::style::RGBColor {
     let v = v.clamp(0.0, 1.0);
-    let (lo, mid, hi) = ([33.0, 102.0, 172.0], [247.0, 247.0, 247.0], [178.0, 24.0, 43.0]);
+    let (lo, mid, hi) = (
+        [33.0, 102.0, 172.0],
+        [247.0, 247.0, 247.0],
+        [178.0, 24.0, 43.0],
+    );
     let (a, b, s) = if v < 0.5 {
         (lo, mid, v / 0.5)
     } else {

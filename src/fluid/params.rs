@@ -106,7 +106,9 @@ impl DensityDiffusion {
         ]
         .into_iter()
         .find(|d| d.name() == s)
-        .ok_or_else(|| format!("unknown density diffusion '{s}': use auto, none, molteni or fourtakas"))
+        .ok_or_else(|| {
+            format!("unknown density diffusion '{s}': use auto, none, molteni or fourtakas")
+        })
     }
 }
 

@@ -12,8 +12,8 @@
 use super::device::{GpuContext, GpuError};
 use super::sim::{GpuSimulation, GpuTimings};
 use crate::fluid::dam_break::{
-    RunOptions, RunRecord, RunResult, Summary, summary_of, write_atomic, write_snapshots,
-    write_outputs, write_pvd, write_vtu_state,
+    RunOptions, RunRecord, RunResult, Summary, summary_of, write_atomic, write_outputs, write_pvd,
+    write_snapshots, write_vtu_state,
 };
 use crate::fluid::diagnostics::{Sample, measure};
 use crate::fluid::eos::Tait;

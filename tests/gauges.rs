@@ -1,0 +1,165 @@
+//! The dam break's measures (`mlsph::fluid::diagnostics`): the free-surface column gauge on a
+//! flat surface and on thin films, and the density noise.
+
+use mlsph::fluid::diagnostics::{GAUGE_X_OVER_A, density_noise, main_body, measure, surface_gauge};
+use mlsph::fluid::state::water_column;
+use mlsph::fluid::{Params, State};
+use mlsph::neighbors::cell_list;
+
+/// The paper's column at rest (Δp = 0.0125 m, h = 1.6 Δp), on its lattice.
+fn column() -> (Params, State<f64>) {
+    let p = Params::default();
+    let s = water_column::<f64>(&p);
+    (p, s)
+}
+
+/// Adds a vertical lattice film `cols` particles thick, its first column at `x0`, from `y0` to
+/// `y1`, with the density and volume of the surface (`ρ_0`, `Δp²`).
+fn add_film(s: &mut State<f64>, p: &Params, x0: f64, cols: usize, y0: f64, y1: f64) {
+    let rows = ((y1 - y0) / p.dp).round() as usize;
+    for c in 0..cols {
+        for r in 0..rows {
+            s.pos
+                .push([x0 + c as f64 * p.dp, y0 + (r as f64 + 0.5) * p.dp]);
+            s.vel.push([0.0; 2]);
+            s.rho.push(p.rho0);
+            s.mass.push(p.rho0 * p.dp * p.dp);
+            s.id.push(s.id.len() as u32);
+        }
+    }
+}
+
+/// On the flat free surface of the column at rest the gauge reads the true height `H_0 = 2 m`
+/// within its scan step `Δp/4` (the limit the gauge's definition allows; the particles stand for
+/// cells of `Δp`, the top row at `H_0 − Δp/2`), at both gauge lines and at a line between lattice
+/// columns.
+#[test]
+fn the_gauge_reads_a_flat_surface_within_a_quarter_spacing() {
+    let (p, s) = column();
+    for x in [
+        GAUGE_X_OVER_A * p.column_width,
+        2.0 * p.h,
+        0.5 * p.column_width,
+    ] {
+        let y = surface_gauge(&s, x, p.h, p.dp);
+        eprintln!(
+            "flat surface, gauge at x = {x:.4} m: {y:.5} m (H0 = {})",
+            p.column_height
+        );
+        assert!(
+            (y - p.column_height).abs() <= 0.25 * p.dp,
+            "gauge at x = {x}: {y} vs {}",
+            p.column_height
+        );
+    }
+    // A shallower column (a different top-row position relative to the scan grid).
+    let q = Params {
+        column_height: 0.83 * 2.0,
+        ..Params::default()
+    };
+    let s = water_column::<f64>(&q);
+    let h_true = (q.column_height / q.dp).round() * q.dp;
+    let y = surface_gauge(&s, GAUGE_X_OVER_A, q.h, q.dp);
+    assert!((y - h_true).abs() <= 0.25 * q.dp, "{y} vs {h_true}");
+}
+
+/// A film one particle thick standing 0.5 m above the surface, centred on the gauge line, does
+/// not count: the kernel-weighted volume along it is ≈ 0.47 < 1/2, so the gauge stops where the
+/// film's root leaves the surface's kernel, within `h` of the surface (measured 1.2 Δp above
+/// it), not at the film's top 0.5 m higher. A film one or two particles thick clinging to the
+/// wall (at x = Δp/2, 3Δp/2), seen by the near-wall gauge at 2h, and a sheet two particles thick
+/// separated from the surface by a gap of 2h (the scan stops at the first surface) do not move
+/// the reading beyond the scan step Δp/4.
+#[test]
+fn thin_films_do_not_count() {
+    let (p, base) = column();
+    let h0 = p.column_height;
+    let xg = GAUGE_X_OVER_A * p.column_width;
+    // The lattice column nearest the gauge line, so the film sits on it.
+    let x_film = ((xg / p.dp).floor() + 0.5) * p.dp;
+    let mut s = base.clone();
+    add_film(&mut s, &p, x_film, 1, h0, h0 + 0.5);
+    let y = surface_gauge(&s, x_film, p.h, p.dp);
+    eprintln!("one-particle film on the line: gauge {y:.4} m");
+    assert!((y - h0).abs() <= p.h, "{y}");
+
+    for cols in [1, 2] {
+        let mut s = base.clone();
+        // Replace nothing: the film stands on the column top along the wall.
+        add_film(&mut s, &p, 0.5 * p.dp, cols, h0, h0 + 0.5);
+        let y = surface_gauge(&s, 2.0 * p.h, p.h, p.dp);
+        eprintln!("wall film {cols} thick, gauge at 2h: {y:.4} m");
+        assert!((y - h0).abs() <= 0.25 * p.dp, "{cols}: {y}");
+    }
+
+    let mut s = base.clone();
+    let gap = 2.0 * p.h;
+    for r in 0..2 {
+        for c in 0..(p.column_width / p.dp) as usize {
+            s.pos
+                .push([(c as f64 + 0.5) * p.dp, h0 + gap + (r as f64 + 0.5) * p.dp]);
+            s.vel.push([0.0; 2]);
+            s.rho.push(p.rho0);
+            s.mass.push(p.rho0 * p.dp * p.dp);
+            s.id.push(s.id.len() as u32);
+        }
+    }
+    let y = surface_gauge(&s, xg, p.h, p.dp);
+    eprintln!("sheet above a gap of 2h: gauge {y:.4} m");
+    assert!((y - h0).abs() <= 0.25 * p.dp, "{y}");
+}
+
+/// What the gauge is not blind to: a film two particles thick centred on the line fills ≈ 78 %
+/// of the kernel there and reads as fluid (the gauge measures the surface of whatever fluid
+/// stands on its line; the 0.2 a placement keeps it away from the wall film).
+#[test]
+fn a_film_two_particles_thick_on_the_line_counts() {
+    let (p, base) = column();
+    let h0 = p.column_height;
+    let xg = GAUGE_X_OVER_A * p.column_width;
+    let x_film = ((xg / p.dp).floor() + 0.5) * p.dp;
+    let mut s = base.clone();
+    add_film(&mut s, &p, x_film, 2, h0, h0 + 0.5);
+    let y = surface_gauge(&s, x_film + 0.5 * p.dp, p.h, p.dp);
+    eprintln!("two-particle film on the line: gauge {y:.4} m");
+    assert!(y > h0 + 0.4, "{y}");
+}
+
+/// No fluid on the line: the gauge reads 0.
+#[test]
+fn the_gauge_reads_zero_without_fluid() {
+    let (p, s) = column();
+    assert_eq!(surface_gauge(&s, 2.5, p.h, p.dp), 0.0);
+}
+
+/// The density noise of the hydrostatic column is the Shepard filter's error on a smooth
+/// profile: O(h²) inside (the profile is nearly linear) plus the truncated support at the
+/// surface and walls. It must be small (below 1e-4 ρ₀: the column's whole density range is
+/// 1.4e-2 ρ₀), and random noise of amplitude 1e-3 ρ₀ added to every particle must show up at
+/// about its own size (between 0.5e-3 and 1.5e-3: the Shepard mean removes a few per cent of it).
+#[test]
+fn density_noise_measures_particle_noise() {
+    let (p, s) = column();
+    let nl = cell_list(&s.pos, 2.0 * p.h).unwrap();
+    let body = main_body(&s, &nl, 1.5 * p.dp);
+    let quiet = density_noise(&s, &nl, &body, p.h, p.rho0);
+    eprintln!("hydrostatic column: density noise {quiet:.3e}");
+    assert!(quiet < 1e-4, "{quiet}");
+    let mut noisy = s.clone();
+    let mut x = 12345u64;
+    for r in noisy.rho.iter_mut() {
+        // A fixed LCG: uniform on ±√3·10⁻³ ρ₀, an RMS of 10⁻³ ρ₀.
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+        *r += p.rho0 * 1e-3 * (2.0 * u - 1.0) * 3f64.sqrt();
+    }
+    let loud = density_noise(&noisy, &nl, &body, p.h, p.rho0);
+    eprintln!("with 1e-3 noise: {loud:.3e}");
+    assert!((0.5e-3..1.5e-3).contains(&loud), "{loud}");
+    // `measure` reports the same number.
+    let m = measure(&noisy, &nl, &p);
+    assert_eq!(m.density_noise, loud);
+    assert!((m.column - 1.0).abs() <= 0.25 * p.dp / p.column_height);
+}
