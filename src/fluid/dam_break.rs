@@ -12,6 +12,9 @@
 //! - `density_dev_t*.png`: the same snapshots coloured by `ρ − ρ_H`, the departure from the
 //!   hydrostatic density below the local free surface ([`hydrostatic_deviation`]), on a
 //!   symmetric scale shared by all methods ([`DEVIATION_SCALE`]);
+//! - `wall_profile.csv`: `t,x,v_y,count`, the vertical velocity next to the left wall at the
+//!   snapshot times ([`super::diagnostics::wall_profile`]); its layer thickness is
+//!   `summary.json`'s `wall_layer`;
 //! - `tables.md`: Tables 1 and 2 with the experiment's range, the paper's value and ours;
 //! - with VTK on, `vtk/frame_*.vtu` and `dam_break.pvd` (ParaView).
 //!
@@ -124,6 +127,56 @@ pub struct Crossing {
     pub t_nd: Option<f64>,
 }
 
+/// The wall's held-back layer at one snapshot (`summary.json`'s `wall_layer`).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
+pub struct LayerPoint {
+    /// Time (s).
+    pub t: f64,
+    /// Where `|v_y|` reaches 90 % of its value at `0.2 a` (m); None without a profile.
+    pub thickness: Option<f64>,
+    /// `|v_y|` at `0.2 a` (m/s).
+    pub v_ref: f64,
+}
+
+/// Wall profiles `(t, x, v_y, count)` taken at the snapshot times, and their layer thickness.
+#[derive(Clone, Debug, Default)]
+pub struct WallProfiles {
+    /// The rows of `wall_profile.csv`.
+    pub rows: Vec<(f64, f64, f64, usize)>,
+    /// One point per snapshot.
+    pub layers: Vec<LayerPoint>,
+}
+
+impl WallProfiles {
+    /// Takes the profile of `state` at time `t` (the column height from the gauge).
+    pub fn take<T: Real>(&mut self, state: &State<T>, p: &Params, t: f64) {
+        use super::diagnostics::{GAUGE_X_OVER_A, layer_thickness, surface_gauge, wall_profile};
+        let x_ref = GAUGE_X_OVER_A * p.column_width;
+        let height = surface_gauge(state, x_ref, p.h, p.dp);
+        let prof = wall_profile(state, p, height);
+        let v_ref = prof
+            .iter()
+            .min_by(|a, b| (a.0 - x_ref).abs().total_cmp(&(b.0 - x_ref).abs()))
+            .map_or(0.0, |q| q.1.abs());
+        self.layers.push(LayerPoint {
+            t,
+            thickness: layer_thickness(&prof, x_ref),
+            v_ref,
+        });
+        self.rows
+            .extend(prof.into_iter().map(|(x, v, n)| (t, x, v, n)));
+    }
+
+    /// `wall_profile.csv`: `t,x,v_y,count`.
+    pub fn csv(&self) -> String {
+        let mut s = String::from("t,x,v_y,count\n");
+        for (t, x, v, n) in &self.rows {
+            let _ = writeln!(s, "{t:.6},{x:.6},{v:.6e},{n}");
+        }
+        s
+    }
+}
+
 /// The density noise at one instant (`summary.json`'s `density_noise`).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct NoisePoint {
@@ -189,6 +242,9 @@ pub struct Summary {
     /// Density noise at each snapshot time and at the end.
     #[serde(default)]
     pub density_noise: Vec<NoisePoint>,
+    /// The thickness of the layer the left wall holds back, at each snapshot time.
+    #[serde(default)]
+    pub wall_layer: Vec<LayerPoint>,
     /// Relative change of the total mass.
     pub mass_drift: f64,
     /// Largest `ρ/ρ_0` seen at any diagnostic sample.
@@ -276,6 +332,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
     let t_start = Instant::now();
     let mut error = None;
     let mut timing_samples = vec![];
+    let mut profiles = WallProfiles::default();
     let record = |sim: &Simulation<T>, series: &mut Vec<Sample>| {
         series.push(measure(&sim.state, &sim.nl, params).at(sim.time, sim.step, sim.last_dt));
     };
@@ -308,6 +365,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
             timing_samples.push((sim.time, sim.step, sim.timings));
         }
         while next_snap < snaps.len() && sim.time >= snaps[next_snap] - 1e-9 {
+            profiles.take(&sim.state, params, sim.time);
             if opts.snapshots {
                 let title = format!("{} — t = {:.3} s", params.method.name(), sim.time);
                 write_snapshots(&dir, snaps[next_snap], &sim.state, params, &title)
@@ -340,8 +398,10 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
         write_pvd(&dir.join("dam_break.pvd"), &vtk_frames).map_err(|e| io_err(&dir, e))?;
     }
 
-    let summary = summarize(params, &sim, &series, wall, mass0, T::NAME, error.as_ref());
+    let mut summary = summarize(params, &sim, &series, wall, mass0, T::NAME, error.as_ref());
+    summary.wall_layer.clone_from(&profiles.layers);
     write_outputs(&dir, &summary, &series)?;
+    write_wall_profile(&dir, &profiles)?;
     Ok(RunResult {
         summary,
         series,
@@ -485,6 +545,7 @@ pub fn summary_of(
         column_near: crossings(false, &near_series),
         column_wall: crossings(false, &wall_series),
         density_noise,
+        wall_layer: vec![],
         mass_drift: (rec.mass - rec.mass0) / rec.mass0,
         max_density_ratio: series
             .iter()
@@ -560,6 +621,12 @@ pub fn write_outputs(dir: &Path, summary: &Summary, series: &[Sample]) -> Result
     let p = dir.join("tables.md");
     write_atomic(&p, tables_markdown(&[summary]).as_bytes()).map_err(|e| io_err(&p, e))?;
     Ok(())
+}
+
+/// Writes `wall_profile.csv` into `dir`.
+pub fn write_wall_profile(dir: &Path, profiles: &WallProfiles) -> Result<(), FluidError> {
+    let p = dir.join("wall_profile.csv");
+    write_atomic(&p, profiles.csv().as_bytes()).map_err(|e| io_err(&p, e))
 }
 
 fn fmt_t(t: Option<f64>) -> String {

@@ -32,6 +32,11 @@
 //!   `2h` (`i` included). It vanishes for a density field that is linear over a kernel support
 //!   (a hydrostatic column, to `O(h²)`), and measures the particle-to-particle noise the paper's
 //!   Figures 1–3 show.
+//! - **Wall layer**: the profile `v_y(x)` next to the left wall, the mean vertical velocity of
+//!   the main body's particles in strips of width `Δp` from the wall out to `0.3 a`, over the
+//!   middle of the column (`0.3 H < y < 0.7 H`, `H` the gauge's height). The wall holds the fluid
+//!   back (no-slip ghosts and viscosity); its thickness is where `|v_y|` first reaches 90 % of
+//!   its value at the gauge line `0.2 a` ([`layer_thickness`]).
 //! - Non-dimensional times: `T = t √(2g/a)` for the front, `T = t √(g/a)` for the column.
 
 use super::forces::FluidKernel;
@@ -345,4 +350,50 @@ pub fn crossing_time(series: &[(f64, f64)], value: f64, rising: bool) -> Option<
         Some(&(t, v)) if hit(v) => Some(t),
         _ => None,
     }
+}
+
+/// The profile `v_y(x)` next to the left wall (see the module docs): `(x, mean v_y, count)` for
+/// strips of width `Δp` from `x = 0` to `0.3 a`, over `0.3 H < y < 0.7 H` with `H` the column
+/// height (m) the gauge reads; strips without particles are left out.
+pub fn wall_profile<T: Real>(state: &State<T>, p: &Params, height: f64) -> Vec<(f64, f64, usize)> {
+    let nl = crate::neighbors::cell_list(&state.pos, T::c(1.5 * p.dp)).unwrap_or_default();
+    let body = main_body(state, &nl, 1.5 * p.dp);
+    let nb = ((0.3 * p.column_width) / p.dp).ceil().max(1.0) as usize;
+    let mut sum = vec![(0.0f64, 0usize); nb];
+    for k in 0..state.len() {
+        let (x, y) = (state.pos[k][0].f64(), state.pos[k][1].f64());
+        if !body[k] || !(0.3 * height < y && y < 0.7 * height) || !(x >= 0.0) {
+            continue;
+        }
+        let b = (x / p.dp).floor() as usize;
+        if b < nb {
+            sum[b].0 += state.vel[k][1].f64();
+            sum[b].1 += 1;
+        }
+    }
+    sum.iter()
+        .enumerate()
+        .filter(|(_, s)| s.1 > 0)
+        .map(|(b, s)| ((b as f64 + 0.5) * p.dp, s.0 / s.1 as f64, s.1))
+        .collect()
+}
+
+/// The thickness (m) of the layer the wall holds back: the first strip centre of `profile`
+/// (from [`wall_profile`]) where `|v_y|` reaches 90 % of `|v_y|` at the strip nearest `x_ref`;
+/// `None` when the profile is empty or the reference speed is zero.
+pub fn layer_thickness(profile: &[(f64, f64, usize)], x_ref: f64) -> Option<f64> {
+    let r = profile.iter().min_by(|a, b| {
+        (a.0 - x_ref)
+            .abs()
+            .partial_cmp(&(b.0 - x_ref).abs())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    })?;
+    let v_ref = r.1.abs();
+    if !(v_ref > 0.0) {
+        return None;
+    }
+    profile
+        .iter()
+        .find(|q| q.1.abs() >= 0.9 * v_ref)
+        .map(|q| q.0)
 }

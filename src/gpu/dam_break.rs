@@ -12,8 +12,8 @@
 use super::device::{GpuContext, GpuError};
 use super::sim::{GpuSimulation, GpuTimings};
 use crate::fluid::dam_break::{
-    RunOptions, RunRecord, RunResult, Summary, summary_of, write_atomic, write_outputs, write_pvd,
-    write_snapshots, write_vtu_state,
+    RunOptions, RunRecord, RunResult, Summary, WallProfiles, summary_of, write_atomic,
+    write_outputs, write_pvd, write_snapshots, write_vtu_state, write_wall_profile,
 };
 use crate::fluid::diagnostics::{Sample, measure};
 use crate::fluid::eos::Tait;
@@ -114,6 +114,7 @@ pub fn run(
     }
     let mut series = vec![sample_of(&state0, params, 0.0, 0, 0.0)];
     let mut state = state0;
+    let mut profiles = WallProfiles::default();
     let mut error = None;
     let t_start = Instant::now();
     while !reached(gpu.time, params.t_end) {
@@ -144,6 +145,7 @@ pub fn run(
         }
         let mut took_snap = false;
         while next_snap < snaps.len() && (reached(gpu.time, snaps[next_snap]) || taken == 0) {
+            profiles.take(&state, params, gpu.time);
             if opts.snapshots {
                 let title = format!("{} (gpu) — t = {:.3} s", params.method.name(), gpu.time);
                 write_snapshots(&dir, snaps[next_snap], &state, params, &title)
@@ -182,8 +184,10 @@ pub fn run(
         }
         write_pvd(&dir.join("dam_break.pvd"), &vtk_frames).map_err(|e| io_err(&dir, e))?;
     }
-    let summary = summarize(params, &gpu, &state, &series, wall, mass0, error.as_ref());
+    let mut summary = summarize(params, &gpu, &state, &series, wall, mass0, error.as_ref());
+    summary.wall_layer.clone_from(&profiles.layers);
     write_outputs(&dir, &summary, &series).map_err(GpuError::Fluid)?;
+    write_wall_profile(&dir, &profiles).map_err(GpuError::Fluid)?;
     let device = format!("{} (GPU, f32)", gpu.adapter_name());
     write_timings(&dir, &[(params.method.name(), &gpu.batches)], &device)?;
     let p = dir.join("gpu.json");
