@@ -37,7 +37,11 @@ struct SimParams {
     surface_hi: f32,
     mls_visc: f32,
     min_mls: u32,
+    diffusion: u32,    // density diffusion: 0 none, 1 molteni, 2 fourtakas
+    delta: f32,        // its coefficient δ
     pad1: u32,
+    pad2: u32,
+    pad3: u32,
 }
 
 // A fluid particle in the state buffers (original order, index = id).

@@ -76,8 +76,17 @@ pub struct SimParams {
     pub mls_visc: f32,
     /// MLS methods: fewer MLS neighbours than this, plain SPH for the particle.
     pub min_mls: u32,
-    /// Padding.
+    /// Density diffusion: 0 none, 1 Molteni, 2 Molteni with the hydrostatic part subtracted
+    /// (Fourtakas).
+    pub diffusion: u32,
+    /// The density-diffusion coefficient `δ`.
+    pub delta: f32,
+    /// Padding (the struct is 160 bytes, a multiple of 16).
     pub pad1: u32,
+    /// Padding.
+    pub pad2: u32,
+    /// Padding.
+    pub pad3: u32,
 }
 
 /// A fluid particle in the state buffers (`Particle` in WGSL).
@@ -200,7 +209,11 @@ pub fn host_layouts() -> Vec<StructLayout> {
                 ("surface_hi", offset_of!(SimParams, surface_hi)),
                 ("mls_visc", offset_of!(SimParams, mls_visc)),
                 ("min_mls", offset_of!(SimParams, min_mls)),
+                ("diffusion", offset_of!(SimParams, diffusion)),
+                ("delta", offset_of!(SimParams, delta)),
                 ("pad1", offset_of!(SimParams, pad1)),
+                ("pad2", offset_of!(SimParams, pad2)),
+                ("pad3", offset_of!(SimParams, pad3)),
             ],
         ),
         (

@@ -4,7 +4,7 @@ use super::device::{GpuContext, GpuError};
 use super::layout::{Control, GpuParticle, GpuSorted, ScanLevel, SimParams};
 use super::shaders::{Shader, WORKGROUP_SIZE, source};
 use crate::fluid::forces::ForceError;
-use crate::fluid::params::{Method, MlsPressure, Params, WallSlip};
+use crate::fluid::params::{DensityDiffusion, Method, MlsPressure, Params, WallSlip};
 use crate::fluid::sim::{FluidError, Timings};
 use crate::fluid::state::State;
 use crate::solve::{SolveError, SolverKind};
@@ -326,7 +326,17 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
         },
         mls_visc: p.mls_visc_factor as f32,
         min_mls: p.min_mls_neighbors.min(u32::MAX as usize) as u32,
+        // As the CPU's `forces::evaluate`: off unless a diffusion is chosen and δ > 0.
+        diffusion: match p.diffusion() {
+            _ if !(p.diffusion_delta > 0.0) => 0,
+            DensityDiffusion::None | DensityDiffusion::Auto => 0,
+            DensityDiffusion::Molteni => 1,
+            DensityDiffusion::Fourtakas => 2,
+        },
+        delta: p.diffusion_delta as f32,
         pad1: 0,
+        pad2: 0,
+        pad3: 0,
     })
 }
 
