@@ -1,6 +1,7 @@
 // Density and momentum rates of every fluid particle for the method METHOD (0 sph, 1 mls-corr,
-// 2 mls), as src/fluid/forces.rs, plus gravity and Lennard-Jones walls, and the maxima the CFL
-// step needs (workgroup reduction, then one atomicMax on the f32 bits per workgroup).
+// 2 mls), as src/fluid/forces.rs, plus gravity, Lennard-Jones walls and the density diffusion
+// (every method, where params.diffusion != 0), and the maxima the CFL step needs (workgroup
+// reduction, then one atomicMax on the f32 bits per workgroup).
 // Threads run over the particles in cell order; results go to the original index.
 
 @group(0) @binding(1) var<storage, read> control: Control;
@@ -72,6 +73,45 @@ fn sph_particle(ks: u32) -> One {
         }
     }
     return one;
+}
+
+// The density diffusion of the continuity equation (δ-SPH), as fluid::forces::
+// add_density_diffusion: D_i = 2 δ h c₀ Σ_j ψ_ij (−F_ij) V_j over the fluid neighbours j ≠ i
+// within 2h (image 0 only: the mirror ghosts take no part, no diffusive flux through a wall),
+// ψ_ij = ρ_j − ρ_i (Molteni), minus ρ̄ g (y_i − y_j)/c̄² with the pair means ρ̄, c̄ (Fourtakas,
+// params.diffusion == 2).
+fn density_diffusion(ks: u32) -> f32 {
+    let ci = sorted[ks];
+    let h = params.h;
+    let r2max = (2.0 * h) * (2.0 * h);
+    let fnorm = SIGMA2 / (h * h * h * h);
+    let inv_h = 1.0 / h;
+    let hydro = params.diffusion == 2u;
+    let g = params.gravity;
+    let xi = ci.pos;
+    let rhoi = ci.rho;
+    var sum = 0.0;
+    let cc = cell_coords(xi);
+    for (var dy = -1; dy <= 1; dy++) {
+        for (var dx = -1; dx <= 1; dx++) {
+            let rg = cell_range(cc + vec2<i32>(dx, dy));
+            for (var k = rg.x; k < rg.y; k++) {
+                if (k == ks) { continue; }
+                let nb = sorted[k];
+                let x = xi - nb.pos;
+                let r2 = x.x * x.x + x.y * x.y;
+                if (!(r2 < r2max)) { continue; }
+                let f = fnorm * wendland_f(sqrt(r2) * inv_h);
+                var psi = nb.rho - rhoi;
+                if (hydro) {
+                    let cm = 0.5 * (ci.sound + nb.sound);
+                    psi -= 0.5 * (rhoi + nb.rho) * g * x.y / (cm * cm);
+                }
+                sum -= psi * f * (nb.mass / nb.rho);
+            }
+        }
+    }
+    return 2.0 * params.delta * h * params.c0 * sum;
 }
 
 fn raise_singular(ks: u32, r: MlsRows) {
@@ -190,6 +230,7 @@ fn forces(
     if (control.idle == 0u && ks < params.n_fluid) {
         var one: One;
         if (METHOD == 0u) { one = sph_particle(ks); } else { one = mls_particle(ks); }
+        if (params.diffusion != 0u) { one.drho += density_diffusion(ks); }
         let ci = sorted[ks];
         one.acc.y -= params.gravity;
         one.acc += lennard_jones(ci.pos);
