@@ -1,12 +1,17 @@
 #!/usr/bin/env bash
 # Sensitivity runs of the dam break, one setting changed at a time, for the reproduction report
 # (paper_report reads results/variants/<run>/<method>/summary.json):
-#   coarse-no-slip       the three methods at dp = 0.025 (--quick), the paper's walls
-#   coarse-free-slip     the same with free-slip ghosts
-#   coarse-mls-visc-K    direct MLS with K times the paper's MLS viscosity alpha c_s h
-#   paper-free-slip      (with --full) direct MLS at the paper's resolution, free-slip, to 1.6 s
-# Each run's configuration is written beside it as config.toml. About 5 minutes on 2 cores
-# (--full: add about 13).
+#   coarse-defaults          the three methods at dp = 0.025 (--quick) with the shipped settings
+#   coarse-diffusion-toggled the same with the density diffusion toggled: on (fourtakas) for sph
+#                            and mls-corr, off for mls
+#   coarse-molteni           direct MLS with plain Molteni-Colagrossi diffusion
+#   coarse-free-slip         the three methods with free-slip ghosts
+#   coarse-mls-visc-K        direct MLS with K times the paper's MLS viscosity alpha c_s h
+#                            (K = 1: the literal reading of the paper; the default is 1/8)
+#   paper-mls-visc-1         (with --full) direct MLS at the paper's resolution with K = 1
+#   paper-free-slip          (with --full) direct MLS at the paper's resolution, free-slip, to 1.6 s
+# Each run's configuration is written beside it as config.toml. About 8 minutes on 2 cores
+# (--full: add about 25).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --bin dam_break
@@ -22,6 +27,7 @@ run() {
   cp experiments/dam_break.toml "$cfg"
   for kv in "$@"; do
     local k=${kv%%=*}
+    k=${k%% *}
     sed -i "/^$k *=/d" "$cfg"
     echo "$kv" >> "$cfg"
   done
@@ -32,10 +38,15 @@ run() {
 }
 
 QUICK=--quick
-for m in sph mls-corr mls; do run coarse-no-slip "$m"; done
+for m in sph mls-corr mls; do run coarse-defaults "$m"; done
+run coarse-diffusion-toggled sph 'density_diffusion = "fourtakas"'
+run coarse-diffusion-toggled mls-corr 'density_diffusion = "fourtakas"'
+run coarse-diffusion-toggled mls 'density_diffusion = "none"'
+run coarse-molteni mls 'density_diffusion = "molteni"'
 for m in sph mls-corr mls; do run coarse-free-slip "$m" 'wall_slip = "free-slip"'; done
-for k in 0.5 0.25 0.125; do run "coarse-mls-visc-$k" mls "mls_visc_factor = $k"; done
+for k in 1 0.5 0.25; do run "coarse-mls-visc-$k" mls "mls_visc_factor = $k"; done
 if [[ "${1:-}" == "--full" ]]; then
   QUICK=
+  run paper-mls-visc-1 mls 'mls_visc_factor = 1'
   run paper-free-slip mls 'wall_slip = "free-slip"'
 fi

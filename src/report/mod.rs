@@ -5,6 +5,7 @@
 //! as `(x, y)` pairs) so that any study — the convergence study, the dam break — can use them.
 
 pub mod csv;
+pub mod fidelity;
 pub mod markdown;
 pub mod paper;
 pub mod plot;

@@ -228,27 +228,9 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         );
     }
     let _ = writeln!(md);
-    let misses: Vec<String> = runs
-        .iter()
-        .flat_map(|r| {
-            let rows = table_rows();
-            let mut v = vec![];
-            for row in rows {
-                if let Some(t) = row.time_in(r) {
-                    let d = row.outside(t).abs();
-                    if d > 0.1 {
-                        v.push(format!(
-                            "{} {} {:.2} (T = {t:.2}, {d:.2} outside)",
-                            r.method,
-                            if row.front { "Z/a" } else { "H/H₀" },
-                            row.value
-                        ));
-                    }
-                }
-            }
-            v
-        })
-        .collect();
+    md.push_str(&super::fidelity::distance_section(&runs));
+    md.push_str(&super::fidelity::wall_layer_section(&runs));
+    let misses = super::fidelity::misses(&runs, 0.1);
     if misses.is_empty() {
         let _ = writeln!(
             md,
@@ -257,11 +239,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
     } else {
         let _ = writeln!(
             md,
-            "Times more than 0.1 outside the experimental range: {}. The column lags in all our no-slip runs; the paper \
-             saw the same (\"a small peak adherent to the left boundary … exerting excessive drag\"). With mirror ghosts \
-             carrying −v, the artificial viscosity acts on every particle–ghost pair at twice the relative velocity, \
-             which holds the fluid at the left wall; `wall_slip = \"free-slip\"` in the configuration removes most of \
-             the lag.\n",
+            "Times more than 0.1 outside the experimental range: {}.\n",
             misses.join("; ")
         );
     }
@@ -273,9 +251,18 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         md,
         "## Claim 3 — MLS gives smoother density fields (the paper's Figures 1–3)\n"
     );
+    let (noise_md, noise_fig) = super::fidelity::noise_section(&runs, &inp.dam_break, &figs)?;
+    md.push_str(&noise_md);
+    if let Some(f) = noise_fig {
+        let _ = writeln!(md, "![density noise against time]({f})\n");
+        rep.figures.push(f);
+    }
     let _ = writeln!(
         md,
-        "Density on one fixed colour scale (990–1020 kg/m³) for every method and time.\n"
+        "Density on one fixed colour scale (990–1020 kg/m³) for every method and time, then the departure from \
+         the hydrostatic density below the local free surface, ρ − ρ_H, on one symmetric scale (±{} kg/m³), where \
+         the noise shows as speckle.\n",
+        crate::fluid::dam_break::DEVIATION_SCALE
     );
     let mut times: Vec<f64> = runs
         .iter()
@@ -283,35 +270,37 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         .collect();
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     times.dedup();
-    let mut header = String::from("| t (s) |");
-    let mut rule = String::from("|---|");
-    for r in &runs {
-        let _ = write!(header, " {} |", r.method);
-        rule.push_str("---|");
-    }
-    let _ = writeln!(md, "{header}\n{rule}");
-    for t in &times {
-        let mut line = format!("| {t:.2} |");
+    for prefix in ["density", "density_dev"] {
+        let mut header = String::from("| t (s) |");
+        let mut rule = String::from("|---|");
         for r in &runs {
-            let name = format!("density_t{t:.2}.png");
-            let src = inp.dam_break.join(&r.method).join(&name);
-            if src.exists() {
-                let dst = format!("{}_{name}", r.method);
-                copy(&src, &figs.join(&dst))?;
-                let rel = format!("figures/{dst}");
-                let _ = write!(line, " ![{} t = {t:.2}]({rel}) |", r.method);
-                rep.figures.push(rel);
-            } else {
-                let _ = write!(
-                    line,
-                    " not reached (run ended at t = {:.3} s) |",
-                    r.t_reached
-                );
-            }
+            let _ = write!(header, " {} |", r.method);
+            rule.push_str("---|");
         }
-        let _ = writeln!(md, "{line}");
+        let _ = writeln!(md, "{header}\n{rule}");
+        for t in &times {
+            let mut line = format!("| {t:.2} |");
+            for r in &runs {
+                let name = format!("{prefix}_t{t:.2}.png");
+                let src = inp.dam_break.join(&r.method).join(&name);
+                if src.exists() {
+                    let dst = format!("{}_{name}", r.method);
+                    copy(&src, &figs.join(&dst))?;
+                    let rel = format!("figures/{dst}");
+                    let _ = write!(line, " ![{} t = {t:.2}]({rel}) |", r.method);
+                    rep.figures.push(rel);
+                } else {
+                    let _ = write!(
+                        line,
+                        " not reached (run ended at t = {:.3} s) |",
+                        r.t_reached
+                    );
+                }
+            }
+            let _ = writeln!(md, "{line}");
+        }
+        let _ = writeln!(md);
     }
-    let _ = writeln!(md);
     md.push_str(&prov(&backend_desc, &inp.dam_break_command));
     md.push('\n');
 
@@ -422,18 +411,26 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          (`mls_pressure = \"surface-switch\"`; Sun et al. 2017 use the same switch in δ⁺-SPH), which turns the saddle \
          into an oscillation and is consistent where the free-surface condition `P = 0` holds; the tank at rest then \
          stays within 0.02 % of √(gH) and its bottom pressure within 0.05 %. The direct-MLS run above used {}.\n\
-         - **Direct MLS: the viscosity.** The paper's direct MLS adds `α c_s h` to `ν` where `∇·v < 0`{}, about eight times the viscosity that SPH's artificial term implies (`α c h / 8` in 2D), and the flow is \
-         visibly more viscous than SPH's (a rounded front, a slower column). `mls_visc_factor` scales that term. On the \
-         coarse case (the sensitivity runs) a quarter of it brings the front within 0.1 of the experiment but makes \
-         the free surface noisy (see the largest ρ/ρ₀), and an eighth breaks the front up into spray. We think the \
-         difference form, which is exact for a constant pressure whatever the particle positions, exerts no force \
-         that keeps the particles evenly spaced, and the paper's large viscosity is what holds direct MLS together.\n\
-         - **Walls.** With the paper's no-slip ghosts the column lags in every method (Claim 2), for the reason the \
-         paper gives. With free-slip ghosts (the sensitivity runs) the column times of all three methods come within \
-         about 0.1 of the experiment and the front runs early instead (nothing holds it back at the floor): the \
-         experiment lies between the two wall models. Direct MLS lags most with no-slip walls: its viscosity grows a \
-         boundary layer `√(ν t)` tens of centimetres thick on the left wall, a film that keeps the column height up \
-         (its snapshots at 0.8 and 1.6 s).\n",
+         - **Direct MLS: the viscosity.** The paper's direct MLS adds `α c_s h` to `ν` where `∇·v < 0`. Read \
+         literally that is{} — about eight times the effective viscosity of SPH's artificial term, \
+         `α c h / (2(d + 2))` = `α c h / 8` in 2D (Monaghan 2005) — and the flow is visibly too viscous (a rounded, \
+         late front; a thick layer held at the wall). We read the formula as that effective viscosity and use \
+         `mls_visc_factor = 1/8`{}; the literal reading (factor 1) is a sensitivity run.\n\
+         - **Direct MLS: density diffusion.** At the factor 1/8 nothing damps direct MLS's density noise and the \
+         coarse dam break breaks up (about t = 0.55 s). The continuity equation of `mls` therefore gains a δ-SPH \
+         diffusion term, `δ h c₀ Σ_j ψ_ij (−F_ij) V_j` with δ = 0.1 over the fluid neighbours, with the hydrostatic \
+         part of `ρ_j − ρ_i` subtracted (after Fourtakas et al. 2019; `density_diffusion = \"fourtakas\"`), so that \
+         it vanishes for a fluid at rest; plain Molteni–Colagrossi diffusion drains a tank's bottom pressure by \
+         about 5 % in 1 s (tests/fluid.rs). `sph` and `mls-corr` run without it, as the paper ran them; the \
+         sensitivity runs toggle it for every method. This is our addition, not the paper's.\n\
+         - **The column gauge.** The paper does not say how it measured `H`. The old measure, the highest particle \
+         within Δp of the left wall, reads the film that the no-slip wall holds up (the paper's \"small peak \
+         adherent to the left boundary\"); Table 2 now uses a free-surface gauge at x = 0.2 a (the placement of \
+         DualSPHysics's validation of this case), outside the wall's numerical boundary layer, with the gauge at 2h \
+         and the wall particle beside it. The gauge's line, threshold (1/2) and step (Δp/4) are fixed, not fitted \
+         to the experiment.\n\
+         - **Walls.** With free-slip ghosts (the sensitivity runs) nothing holds the fluid back at the floor and the \
+         front runs early; the paper's no-slip ghosts give the front within about 0.1 of the experiment.\n",
         runs.iter()
             .find_map(|r| r.params.epsilon)
             .map(|e| format!("{e:e}"))
@@ -449,10 +446,16 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             })
             .unwrap_or_else(|| "(no direct-MLS run)".into()),
         runs.iter()
+            .map(|r| &r.params)
+            .next()
+            .map(|p| format!(" {:.2} m²/s here", p.alpha * p.sound_speed() * p.h))
+            .unwrap_or_default(),
+        runs.iter()
             .find(|r| r.method == "mls")
             .map(|r| &r.params)
             .map(|p| format!(
-                ": {:.2} m²/s here",
+                " (the run above: k = {}, {:.3} m²/s)",
+                p.mls_visc_factor,
                 p.mls_visc_factor * p.alpha * p.sound_speed() * p.h
             ))
             .unwrap_or_default()
@@ -493,7 +496,10 @@ fn variants_section(root: &Path) -> Result<String, String> {
         return Ok(md);
     }
     let rows = table_rows();
-    let _ = writeln!(md, "## Sensitivity runs: walls, viscosity, resolution\n");
+    let _ = writeln!(
+        md,
+        "## Sensitivity runs: walls, viscosity, density diffusion, resolution\n"
+    );
     let _ = writeln!(
         md,
         "`experiments/variants.sh` reruns the dam break with one setting changed at a time; each run's \
@@ -501,9 +507,9 @@ fn variants_section(root: &Path) -> Result<String, String> {
          experimental range; —: not reached.\n",
         root.display()
     );
-    let mut head = String::from("| run | method | Δp (m) | walls | k_ν | status |");
-    let mut rule = String::from("|---|---|---|---|---|---|");
-    let mut exp = String::from("| experiment | | | | | |");
+    let mut head = String::from("| run | method | Δp (m) | walls | k_ν | diffusion | status |");
+    let mut rule = String::from("|---|---|---|---|---|---|---|");
+    let mut exp = String::from("| experiment | | | | | | |");
     for r in &rows {
         let q = if r.front { "Z/a" } else { "H/H₀" };
         let _ = write!(head, " {q} {:.2} |", r.value);
@@ -519,7 +525,7 @@ fn variants_section(root: &Path) -> Result<String, String> {
             format!("failed at t = {:.3} s", s.t_reached)
         };
         let mut line = format!(
-            "| {name} | {} | {} | {} | {} | {status} |",
+            "| {name} | {} | {} | {} | {} | {} | {status} |",
             s.method,
             s.dp,
             match p.wall_slip {
@@ -530,7 +536,8 @@ fn variants_section(root: &Path) -> Result<String, String> {
                 format!("{}", p.mls_visc_factor)
             } else {
                 "".into()
-            }
+            },
+            p.diffusion().name()
         );
         for r in &rows {
             match r.time_in(s) {
@@ -545,7 +552,9 @@ fn variants_section(root: &Path) -> Result<String, String> {
     }
     let _ = writeln!(
         md,
-        "\nk_ν: direct MLS's factor on the paper's `α c_s h` (`mls_visc_factor`). Largest ρ/ρ₀ per run: {}.\n",
+        "\nk_ν: direct MLS's factor on the paper's `α c_s h` (`mls_visc_factor`; 1 is the literal reading, 1/8 our \
+         default); diffusion: the density-diffusion term (`fourtakas`: hydrostatically consistent). Table 2 from the \
+         gauge at 0.2 a. Largest ρ/ρ₀ per run: {}.\n",
         found
             .iter()
             .map(|(n, s)| format!("{n}/{} {:.3}", s.method, s.max_density_ratio))
