@@ -362,7 +362,8 @@ pub fn wall_profile<T: Real>(state: &State<T>, p: &Params, height: f64) -> Vec<(
     let mut sum = vec![(0.0f64, 0usize); nb];
     for k in 0..state.len() {
         let (x, y) = (state.pos[k][0].f64(), state.pos[k][1].f64());
-        if !body[k] || !(0.3 * height < y && y < 0.7 * height) || !(x >= 0.0) {
+        let inside = body[k] && 0.3 * height < y && y < 0.7 * height && x >= 0.0;
+        if !inside {
             continue;
         }
         let b = (x / p.dp).floor() as usize;
