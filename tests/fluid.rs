@@ -80,7 +80,7 @@ fn hydrostatic(method: Method, solver_eps: Option<f64>) {
 /// and `√(gH)`.
 fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
     let method = p.method;
-    let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+    let mut sim = Simulation::new(p.clone(), water_column::<f64>(p)).unwrap();
     while sim.time < p.t_end - 1e-12 {
         sim.step().unwrap();
     }
@@ -131,25 +131,21 @@ fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
 /// meet 0.1 % (see the closing note of issue 10).
 #[test]
 fn hydrostatic_tank_with_density_diffusion_stays_at_rest() {
-    for method in [Method::MlsCorr] {
-        let mut p = tank(method);
-        p.t_end = 1.0;
-        p.solver = mlsph::solve::SolverKind::Auto;
-        p.epsilon = Some(1e-2);
-        p.density_diffusion = DensityDiffusion::Fourtakas;
-        let (vmax, p_bottom, p_exact, vref) = tank_at_rest(&p);
-        assert!(
-            vmax <= 1e-3 * vref,
-            "{} + fourtakas: max speed {vmax} > 0.1% of √(gH) = {}",
-            method.name(),
-            1e-3 * vref
-        );
-        assert!(
-            (p_bottom / p_exact - 1.0).abs() <= 0.01,
-            "{} + fourtakas: bottom pressure {p_bottom} vs {p_exact}",
-            method.name()
-        );
-    }
+    let mut p = tank(Method::MlsCorr);
+    p.t_end = 1.0;
+    p.solver = mlsph::solve::SolverKind::Auto;
+    p.epsilon = Some(1e-2);
+    p.density_diffusion = DensityDiffusion::Fourtakas;
+    let (vmax, p_bottom, p_exact, vref) = tank_at_rest(&p);
+    assert!(
+        vmax <= 1e-3 * vref,
+        "mls-corr + fourtakas: max speed {vmax} > 0.1% of √(gH) = {}",
+        1e-3 * vref
+    );
+    assert!(
+        (p_bottom / p_exact - 1.0).abs() <= 0.01,
+        "mls-corr + fourtakas: bottom pressure {p_bottom} vs {p_exact}"
+    );
 }
 
 /// Plain Molteni–Colagrossi diffusion diffuses the hydrostatic density profile itself: on the
