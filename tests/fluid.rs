@@ -8,8 +8,10 @@ use mlsph::fluid::{DensityDiffusion, FluidError, Method, MlsPressure, Params, Si
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Direct MLS with the free-surface switch of the pressure gradient (the default): measured
-/// 0.02 % of √(gH) and +0.05 % at the bottom after 0.5 s.
+/// Direct MLS with its defaults (the free-surface switch of the pressure gradient, the viscosity
+/// factor 1/8 and the hydrostatically consistent density diffusion): measured 0.36 % of √(gH)
+/// and +0.16 % at the bottom after 0.5 s (with the paper's viscosity factor 1 and no diffusion it
+/// was 0.02 % and +0.05 %: the surface corners move more with less viscosity).
 #[test]
 fn hydrostatic_tank_stays_at_rest_mls() {
     hydrostatic(Method::Mls, Some(1e-2));
@@ -313,9 +315,10 @@ fn sph_conserves_momentum_and_mass() {
 
 /// Direct MLS on the coarse dam break to t = 0.45 s (T = 2.0): it runs (the paper's formula
 /// without the free-surface switch blows up at t ≈ 0.03 s here), conserves mass exactly, stays
-/// weakly compressible (measured peak ρ/ρ₀ 1.04; limit 1.1, the Tait model's few per cent plus
-/// impact transients) and the front passes Z/a = 1.89 (measured T = 1.89: late against the
-/// experiment's 1.56–1.67, from the paper's large MLS viscosity α c_s h, see the docs).
+/// weakly compressible (measured peak ρ/ρ₀ 1.08 with the defaults, 1.04 with the paper's
+/// viscosity factor 1; limit 1.1, the Tait model's few per cent plus impact transients) and the
+/// front passes Z/a = 1.89 (measured T = 1.54 with the defaults, against the experiment's
+/// 1.56–1.67; 1.89 with the factor 1, whose viscosity slows the front).
 #[test]
 fn coarse_dam_break_with_direct_mls_runs() {
     let p = Params {
