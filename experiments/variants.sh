@@ -9,9 +9,11 @@
 #   coarse-mls-visc-K        direct MLS with K times the paper's MLS viscosity alpha c_s h
 #                            (K = 1: the literal reading of the paper; the default is 1/8)
 #   paper-mls-visc-1         (with --full) direct MLS at the paper's resolution with K = 1
+#   paper-mls-corr-fourtakas (with --full) MLS-corrected SPH at the paper's resolution with the
+#                            hydrostatically consistent density diffusion
 #   paper-free-slip          (with --full) direct MLS at the paper's resolution, free-slip, to 1.6 s
 # Each run's configuration is written beside it as config.toml. About 8 minutes on 2 cores
-# (--full: add about 25).
+# (--full: add about 40).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --bin dam_break
@@ -48,5 +50,6 @@ for k in 1 0.5 0.25; do run "coarse-mls-visc-$k" mls "mls_visc_factor = $k"; don
 if [[ "${1:-}" == "--full" ]]; then
   QUICK=
   run paper-mls-visc-1 mls 'mls_visc_factor = 1'
+  run paper-mls-corr-fourtakas mls-corr 'density_diffusion = "fourtakas"'
   run paper-free-slip mls 'wall_slip = "free-slip"'
 fi
