@@ -59,6 +59,11 @@ struct Cli {
     /// GPU: steps per submission (and per diagnostic sample), at most 256.
     #[arg(long, default_value_t = mlsph::gpu::dam_break::DEFAULT_BATCH)]
     gpu_batch: u32,
+    /// Print the adapter --gpu would use (`key: value` lines: adapter, backend, device_type,
+    /// driver, shader_f64, timestamp_query, limits, software yes/no) and exit: 0 with an
+    /// adapter, 1 without.
+    #[arg(long)]
+    gpu_info: bool,
 }
 
 fn params_of(cli: &Cli) -> Result<Params, String> {
@@ -97,6 +102,18 @@ fn params_of(cli: &Cli) -> Result<Params, String> {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    if cli.gpu_info {
+        return match mlsph::gpu::device::AdapterReport::probe() {
+            Ok(r) => {
+                print!("{}", r.to_text());
+                ExitCode::SUCCESS
+            }
+            Err(e) => {
+                eprintln!("error: {e}");
+                ExitCode::FAILURE
+            }
+        };
+    }
     let base = match params_of(&cli) {
         Ok(p) => p,
         Err(e) => {

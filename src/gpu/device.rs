@@ -53,16 +53,7 @@ impl GpuContext {
     }
 
     async fn new_async() -> Result<Self, GpuError> {
-        let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
-        let adapter = instance
-            .request_adapter(&wgpu::RequestAdapterOptions {
-                power_preference: wgpu::PowerPreference::HighPerformance,
-                force_fallback_adapter: false,
-                compatible_surface: None,
-                apply_limit_buckets: false,
-            })
-            .await
-            .map_err(|_| GpuError::NoAdapter)?;
+        let adapter = request_adapter().await?;
         let info = adapter.get_info();
         let timestamps = adapter.features().contains(wgpu::Features::TIMESTAMP_QUERY);
         let features = if timestamps {
@@ -103,6 +94,83 @@ impl GpuContext {
             panic!("wgpu error: {e}");
         }));
         Ok(ctx)
+    }
+}
+
+/// The adapter wgpu picks for `--gpu` (high performance, no fallback adapter).
+async fn request_adapter() -> Result<wgpu::Adapter, GpuError> {
+    let instance = wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle());
+    instance
+        .request_adapter(&wgpu::RequestAdapterOptions {
+            power_preference: wgpu::PowerPreference::HighPerformance,
+            force_fallback_adapter: false,
+            compatible_surface: None,
+            apply_limit_buckets: false,
+        })
+        .await
+        .map_err(|_| GpuError::NoAdapter)
+}
+
+/// A software rasteriser (Mesa's llvmpipe/lavapipe, SwiftShader, or any adapter of type `Cpu`):
+/// it runs the shaders, but its timings are not a GPU's.
+pub fn is_software(name: &str, device_type: wgpu::DeviceType) -> bool {
+    let n = name.to_lowercase();
+    device_type == wgpu::DeviceType::Cpu
+        || ["llvmpipe", "lavapipe", "swiftshader"]
+            .iter()
+            .any(|k| n.contains(k))
+}
+
+/// The adapter `--gpu` would use, as `dam_break --gpu-info` prints it.
+#[derive(Clone, Debug)]
+pub struct AdapterReport {
+    /// Name, backend, device type, driver.
+    pub info: wgpu::AdapterInfo,
+    /// Everything the adapter offers (the device asks only for `TIMESTAMP_QUERY`).
+    pub features: wgpu::Features,
+    /// The adapter's limits.
+    pub limits: wgpu::Limits,
+}
+
+impl AdapterReport {
+    /// Asks wgpu for the adapter (no device is created).
+    pub fn probe() -> Result<Self, GpuError> {
+        let adapter = pollster::block_on(request_adapter())?;
+        Ok(AdapterReport {
+            info: adapter.get_info(),
+            features: adapter.features(),
+            limits: adapter.limits(),
+        })
+    }
+
+    /// See [`is_software`].
+    pub fn is_software(&self) -> bool {
+        is_software(&self.info.name, self.info.device_type)
+    }
+
+    /// `key: value` lines (stable keys, for scripts): `adapter`, `backend`, `device_type`,
+    /// `vendor`, `device`, `driver`, `driver_info`, `shader_f64`, `timestamp_query`,
+    /// `max_storage_buffer_binding_size`, `max_buffer_size`, `software` (`yes`/`no`).
+    pub fn to_text(&self) -> String {
+        let yes = |b: bool| if b { "yes" } else { "no" };
+        let i = &self.info;
+        format!(
+            "adapter: {}\nbackend: {:?}\ndevice_type: {:?}\nvendor: {:#x}\ndevice: {:#x}\ndriver: {}\n\
+             driver_info: {}\nshader_f64: {}\ntimestamp_query: {}\n\
+             max_storage_buffer_binding_size: {}\nmax_buffer_size: {}\nsoftware: {}\n",
+            i.name,
+            i.backend,
+            i.device_type,
+            i.vendor,
+            i.device,
+            i.driver,
+            i.driver_info,
+            yes(self.features.contains(wgpu::Features::SHADER_F64)),
+            yes(self.features.contains(wgpu::Features::TIMESTAMP_QUERY)),
+            self.limits.max_storage_buffer_binding_size,
+            self.limits.max_buffer_size,
+            yes(self.is_software()),
+        )
     }
 }
 

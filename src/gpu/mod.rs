@@ -21,6 +21,7 @@
 //!    evaluation, corrector and the blow-up checks, a compensated f32 clock.
 //!
 //! - [`device`]: adapter and device (functions take `&Device, &Queue` through [`GpuContext`]),
+//!   the adapter report of `dam_break --gpu-info` ([`device::AdapterReport`], software or not),
 //!   the no-adapter error, the `MLSPH_REQUIRE_GPU` rule of the tests;
 //! - [`layout`]: `#[repr(C)]` host mirrors of the WGSL structs;
 //! - [`shaders`]: the WGSL sources, with the workgroup size injected;
