@@ -82,6 +82,8 @@ deadline=$(awk -v t="$t_check" -v b="$budget" 'BEGIN { printf "%d", t + b }')
 # ---- binaries ----
 if [[ $no_carry == 0 && -z "$carry" && -z "$bin_dir" && -d target/gpu-carry ]]; then carry=target/gpu-carry; fi
 if [[ -z "$bin_dir" && -n "$carry" ]]; then bin_dir=$carry/bin; fi
+# A carry that lost its executable bits on the way.
+[[ -n "$carry" && -d "$carry/bin" ]] && chmod u+x "$carry"/bin/* 2>/dev/null
 find_bin() { # variable value, name
   if [[ -n "$1" ]]; then echo "$1"; return; fi
   [[ -n "$bin_dir" && -x "$bin_dir/$2" ]] && echo "$bin_dir/$2"
@@ -146,9 +148,9 @@ env_txt=$out/environment.txt
 } >"$env_txt"
 [[ -n "$carry" && -f "$carry/MANIFEST" ]] && cp "$carry/MANIFEST" "$out/MANIFEST"
 have_loader() {
-  ldconfig -p 2>/dev/null | grep -q 'libvulkan\.so\.1' && return 0
-  local d
-  for d in ${LD_LIBRARY_PATH//:/ } /usr/lib/x86_64-linux-gnu /usr/lib64 /usr/lib /usr/local/lib; do
+  ldconfig -p 2>/dev/null | grep 'libvulkan\.so\.1' >/dev/null && return 0
+  local d lp=${LD_LIBRARY_PATH:-}
+  for d in ${lp//:/ } /usr/lib/x86_64-linux-gnu /usr/lib64 /usr/lib /usr/local/lib; do
     [[ -e "$d/libvulkan.so.1" ]] && return 0
   done
   return 1
@@ -186,7 +188,7 @@ echo "vulkan ICD files: ${icds:-none}" >>"$env_txt"
   echo "set: VK_DRIVER_FILES=${VK_DRIVER_FILES:-} VK_ICD_FILENAMES=${VK_ICD_FILENAMES:-}" >>"$env_txt"
 if [[ -z "${VK_DRIVER_FILES:-}${VK_ICD_FILENAMES:-}" && "$icds" != *nvidia* ]] &&
   { [[ -e /proc/driver/nvidia/version ]] || command -v nvidia-smi >/dev/null; } &&
-  { ldconfig -p 2>/dev/null | grep -q 'libGLX_nvidia\.so\.0' || ls /usr/lib*/libGLX_nvidia.so.0 /usr/lib/*/libGLX_nvidia.so.0 >/dev/null 2>&1; }; then
+  { ldconfig -p 2>/dev/null | grep 'libGLX_nvidia\.so\.0' >/dev/null || ls /usr/lib*/libGLX_nvidia.so.0 /usr/lib/*/libGLX_nvidia.so.0 >/dev/null 2>&1; }; then
   printf '{"file_format_version": "1.0.0", "ICD": {"library_path": "libGLX_nvidia.so.0", "api_version": "1.3.0"}}\n' \
     >"$scratch/nvidia_icd.json"
   export VK_DRIVER_FILES=$scratch/nvidia_icd.json VK_ICD_FILENAMES=$scratch/nvidia_icd.json
