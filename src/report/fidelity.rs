@@ -112,10 +112,11 @@ pub fn distance_section(runs: &[Summary]) -> String {
     let by = |m: &str| runs.iter().find(|r| r.method == m).map(distances);
     if let (Some(s), Some(c)) = (by("sph"), by("mls-corr")) {
         let holds = c.total() < s.total();
+        let margin = (c.total() - s.total()).abs();
         let _ = writeln!(
             md,
             "**Claim 2 for our runs:** `mls-corr`'s summed distance ({:.2}) is {} `sph`'s ({:.2}), so the claim that \
-             MLS-corrected SPH is closer to the experiment than SPH {} here.{}\n",
+             MLS-corrected SPH is closer to the experiment than SPH {} here{}.{}\n",
             c.total(),
             if holds {
                 "smaller than"
@@ -124,6 +125,14 @@ pub fn distance_section(runs: &[Summary]) -> String {
             },
             s.total(),
             if holds { "holds" } else { "does not hold" },
+            if margin < 0.05 {
+                format!(
+                    ", but only by a margin of {margin:.2}: smaller than the changes one setting makes in the \
+                     sensitivity runs, so it does not separate the two methods"
+                )
+            } else {
+                String::new()
+            },
             match by("mls") {
                 Some(m) => format!(
                     " Direct MLS: {:.2} ({} than `sph`).",
