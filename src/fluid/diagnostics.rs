@@ -181,40 +181,46 @@ pub fn density_noise<T: Real>(
     h: f64,
     rho0: f64,
 ) -> f64 {
+    use rayon::prelude::*;
     let n = state.len();
     let r2 = FluidKernel::radius(h).powi(2);
+    // Per particle in parallel, summed serially in index order: the same bits for any thread
+    // count.
+    let devs: Vec<Option<f64>> = (0..n.min(nl.len()))
+        .into_par_iter()
+        .map(|i| {
+            if !mask[i] {
+                return None;
+            }
+            let xi = state.pos[i];
+            let (mut num, mut den) = (0.0f64, 0.0f64);
+            let mut self_seen = false;
+            for &j in nl.neighbors(i) {
+                let j = j as usize;
+                if j >= n {
+                    continue;
+                }
+                self_seen |= j == i;
+                let xj = state.pos[j];
+                let d2 = (xi[0] - xj[0]).f64().powi(2) + (xi[1] - xj[1]).f64().powi(2);
+                if d2 < r2 {
+                    let w = FluidKernel::value::<f64, 2>(d2.sqrt(), h);
+                    num += state.mass[j].f64() * w;
+                    den += (state.mass[j] / state.rho[j]).f64() * w;
+                }
+            }
+            if !self_seen {
+                let w = FluidKernel::value::<f64, 2>(0.0, h);
+                num += state.mass[i].f64() * w;
+                den += (state.mass[i] / state.rho[i]).f64() * w;
+            }
+            (den > 0.0).then(|| (state.rho[i].f64() - num / den) / rho0)
+        })
+        .collect();
     let (mut sum, mut count) = (0.0f64, 0usize);
-    for i in 0..n.min(nl.len()) {
-        if !mask[i] {
-            continue;
-        }
-        let xi = state.pos[i];
-        let (mut num, mut den) = (0.0f64, 0.0f64);
-        let mut self_seen = false;
-        for &j in nl.neighbors(i) {
-            let j = j as usize;
-            if j >= n {
-                continue;
-            }
-            self_seen |= j == i;
-            let xj = state.pos[j];
-            let d2 = (xi[0] - xj[0]).f64().powi(2) + (xi[1] - xj[1]).f64().powi(2);
-            if d2 < r2 {
-                let w = FluidKernel::value::<f64, 2>(d2.sqrt(), h);
-                num += state.mass[j].f64() * w;
-                den += (state.mass[j] / state.rho[j]).f64() * w;
-            }
-        }
-        if !self_seen {
-            let w = FluidKernel::value::<f64, 2>(0.0, h);
-            num += state.mass[i].f64() * w;
-            den += (state.mass[i] / state.rho[i]).f64() * w;
-        }
-        if den > 0.0 {
-            let dev = (state.rho[i].f64() - num / den) / rho0;
-            sum += dev * dev;
-            count += 1;
-        }
+    for d in devs.into_iter().flatten() {
+        sum += d * d;
+        count += 1;
     }
     if count == 0 {
         0.0

@@ -252,6 +252,43 @@ pub fn noise_section(
         let _ = writeln!(md, "{line}");
     }
     let _ = writeln!(md);
+    // Claim 3 as a number: is each MLS method below SPH at every snapshot time both reached?
+    if let Some(sph) = runs.iter().find(|r| r.method == "sph") {
+        for r in runs.iter().filter(|r| r.method != "sph") {
+            let pairs: Vec<(f64, f64)> = sph
+                .density_noise
+                .iter()
+                .filter(|p| p.t > 0.05)
+                .filter_map(|p| {
+                    r.density_noise
+                        .iter()
+                        .find(|q| (q.t - p.t).abs() < 1e-3)
+                        .map(|q| (q.rms, p.rms))
+                })
+                .collect();
+            if pairs.is_empty() {
+                continue;
+            }
+            let below = pairs.iter().filter(|(m, s)| m < s).count();
+            let mean_ratio = pairs.iter().map(|(m, s)| m / s).sum::<f64>() / pairs.len() as f64;
+            let _ = writeln!(
+                md,
+                "- `{}` against `sph`: below it at {below} of {} snapshot times (t > 0.05 s), {mean_ratio:.2}× on \
+                 average{}.",
+                r.method,
+                pairs.len(),
+                if r.params.diffusion() != crate::fluid::DensityDiffusion::None {
+                    format!(
+                        " — with density diffusion (`{}`), which damps the noise itself",
+                        r.params.diffusion().name()
+                    )
+                } else {
+                    String::new()
+                }
+            );
+        }
+        let _ = writeln!(md);
+    }
     let mut plot = LinePlot::new("density noise of the dam break", "t (s)", "RMS (ρ − ρ̄)/ρ₀");
     plot.log_y = true;
     for r in runs {
