@@ -18,7 +18,7 @@
 //! The corrected kernel gradient of Eqs. 11 and 18 is `∇̃_i W_ij = [M_i⁻¹ p(x_ji)]_{1..D} W_ij`
 //! (= the gradient rows of `α_ij` divided by `V_j`); it satisfies `Σ_j V_j x_ji ⊗ ∇̃_i W_ij = I`.
 //!
-//! **Scaling** (a choice, see `EQUATIONS.md`): offsets are divided by `h_mls` before assembly so
+//! **Scaling** (our choice, not the paper's): offsets are divided by `h_mls` before assembly so
 //! that the entries of `M` are O(1), which makes the solvers' absolute `ε` meaningful; the
 //! components are rescaled by `h^{-|α|}` afterwards. The support length `h_mls` is independent of
 //! the SPH smoothing length.

@@ -14,7 +14,7 @@
 //! paper's single-precision finding is that `d_M ε_M / 2 ≤ ε ≤ 2 d_M ε_M` works best, with
 //! `ε_M` the machine epsilon; [`Epsilon::Paper`] is `d_M ε_M`, the window's geometric centre.
 //! Because the test is absolute, the MLS code scales offsets by `h` before assembling `M` so that
-//! its entries are O(1) whatever `h` is (see `EQUATIONS.md`).
+//! its entries are O(1) whatever `h` is (see "Scaling" in [`crate::mls`]).
 
 use crate::Real;
 

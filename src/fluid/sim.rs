@@ -1,6 +1,6 @@
 //! The time loop: ghosts, neighbour list, two force evaluations and the predictor/corrector.
 //!
-//! **Integrator** (the paper's explicit predictor/corrector, as restated in `EQUATIONS.md`):
+//! **Integrator** (the paper's explicit predictor/corrector, Section 4):
 //! from `X^n, V^n, ρ^n` compute `F^n` and `Δt*`; predict `X̃ = X^n + Δt* V^n`,
 //! `Ṽ = V^n + Δt* F^n`, `ρ̃ = ρ^n + Δt* Dρ^n`; evaluate `F̃` and `Δt**`; take
 //! `Δt = min(Δt*, Δt**)`, `F^{n+1} = (F^n + F̃)/2`, `V^{n+1} = V^n + Δt F^{n+1}`,
