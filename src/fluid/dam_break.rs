@@ -150,14 +150,13 @@ pub struct WallProfiles {
 impl WallProfiles {
     /// Takes the profile of `state` at time `t` (the column height from the gauge).
     pub fn take<T: Real>(&mut self, state: &State<T>, p: &Params, t: f64) {
-        use super::diagnostics::{GAUGE_X_OVER_A, layer_thickness, surface_gauge, wall_profile};
+        use super::diagnostics::{
+            GAUGE_X_OVER_A, layer_thickness, reference_speed, surface_gauge, wall_profile,
+        };
         let x_ref = GAUGE_X_OVER_A * p.column_width;
         let height = surface_gauge(state, x_ref, p.h, p.dp);
         let prof = wall_profile(state, p, height);
-        let v_ref = prof
-            .iter()
-            .min_by(|a, b| (a.0 - x_ref).abs().total_cmp(&(b.0 - x_ref).abs()))
-            .map_or(0.0, |q| q.1.abs());
+        let v_ref = reference_speed(&prof, x_ref).unwrap_or(0.0);
         self.layers.push(LayerPoint {
             t,
             thickness: layer_thickness(&prof, x_ref),
@@ -465,16 +464,16 @@ pub fn summary_of(
         .iter()
         .map(|s| (s.t * (2.0 * g / a).sqrt(), s.front))
         .collect();
-    let column_series: Vec<(f64, f64)> = series
-        .iter()
-        .map(|s| (s.t * (g / a).sqrt(), s.column))
-        .collect();
     let rows = table_rows();
     let col_scale = (g / a).sqrt();
     let column_of = |f: fn(&Sample) -> f64| -> Vec<(f64, f64)> {
         series.iter().map(|s| (s.t * col_scale, f(s))).collect()
     };
-    let (near_series, wall_series) = (column_of(|s| s.column_near), column_of(|s| s.column_wall));
+    let (column_series, near_series, wall_series) = (
+        column_of(|s| s.column),
+        column_of(|s| s.column_near),
+        column_of(|s| s.column_wall),
+    );
     let crossings = |front: bool, series: &[(f64, f64)]| -> Vec<Crossing> {
         let scale = if front {
             (2.0 * g / a).sqrt()

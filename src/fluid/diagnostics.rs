@@ -71,39 +71,14 @@ pub struct Sample {
     pub density_noise: f64,
 }
 
-/// The quantities [`measure`] takes at one instant (a [`Sample`] without time and step).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Measures {
-    /// `Z/a`.
-    pub front: f64,
-    /// `H/H_0`, gauge at `0.2 a`.
-    pub column: f64,
-    /// `H/H_0`, gauge at `2h`.
-    pub column_near: f64,
-    /// `H/H_0`, highest main-body particle within `Δp` of the wall.
-    pub column_wall: f64,
-    /// Kinetic energy (J/m).
-    pub kinetic_energy: f64,
-    /// `max ρ / ρ_0`.
-    pub max_density_ratio: f64,
-    /// RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body.
-    pub density_noise: f64,
-}
-
-impl Measures {
-    /// The sample at time `t`, step `step`, last step `dt`.
+impl Sample {
+    /// The same measures stamped with time `t`, step `step` and last step `dt`.
     pub fn at(self, t: f64, step: usize, dt: f64) -> Sample {
         Sample {
             t,
             step,
             dt,
-            front: self.front,
-            column: self.column,
-            column_near: self.column_near,
-            column_wall: self.column_wall,
-            kinetic_energy: self.kinetic_energy,
-            max_density_ratio: self.max_density_ratio,
-            density_noise: self.density_noise,
+            ..self
         }
     }
 }
@@ -229,10 +204,10 @@ pub fn density_noise<T: Real>(
     }
 }
 
-/// Everything of a [`Sample`] at one instant: front, the three column measures, energy, largest
-/// density and density noise. `nl` lists, for the fluid particles (its first `state.len()`
+/// Everything of a [`Sample`] at one instant but its time stamp (zero; see [`Sample::at`]):
+/// front, the three column measures, energy, largest density and density noise. `nl` lists, for the fluid particles (its first `state.len()`
 /// rows), every fluid neighbour within `2h` at least; ghosts after the fluid are ignored.
-pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Measures {
+pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Sample {
     let dp = p.dp;
     let body = main_body(state, nl, 1.5 * dp);
     let mut front = 0.0f64;
@@ -249,7 +224,7 @@ pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Meas
     }
     let (a, h0) = (p.column_width, p.column_height);
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
-    Measures {
+    Sample {
         front: front / a,
         column: surface_gauge(state, GAUGE_X_OVER_A * a, p.h, dp) / h0,
         column_near: surface_gauge(state, 2.0 * p.h, p.h, dp) / h0,
@@ -257,6 +232,7 @@ pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Meas
         kinetic_energy: state.kinetic_energy(),
         max_density_ratio: max_rho / p.rho0,
         density_noise: density_noise(state, nl, &body, p.h, p.rho0),
+        ..Sample::default()
     }
 }
 
@@ -385,17 +361,20 @@ pub fn wall_profile<T: Real>(state: &State<T>, p: &Params, height: f64) -> Vec<(
         .collect()
 }
 
+/// `|v_y|` of the strip of `profile` (from [`wall_profile`]) nearest `x_ref`; `None` for an
+/// empty profile.
+pub fn reference_speed(profile: &[(f64, f64, usize)], x_ref: f64) -> Option<f64> {
+    profile
+        .iter()
+        .min_by(|a, b| (a.0 - x_ref).abs().total_cmp(&(b.0 - x_ref).abs()))
+        .map(|q| q.1.abs())
+}
+
 /// The thickness (m) of the layer the wall holds back: the first strip centre of `profile`
-/// (from [`wall_profile`]) where `|v_y|` reaches 90 % of `|v_y|` at the strip nearest `x_ref`;
+/// (from [`wall_profile`]) where `|v_y|` reaches 90 % of [`reference_speed`] at `x_ref`;
 /// `None` when the profile is empty or the reference speed is zero.
 pub fn layer_thickness(profile: &[(f64, f64, usize)], x_ref: f64) -> Option<f64> {
-    let r = profile.iter().min_by(|a, b| {
-        (a.0 - x_ref)
-            .abs()
-            .partial_cmp(&(b.0 - x_ref).abs())
-            .unwrap_or(std::cmp::Ordering::Equal)
-    })?;
-    let v_ref = r.1.abs();
+    let v_ref = reference_speed(profile, x_ref)?;
     if !(v_ref > 0.0) {
         return None;
     }
