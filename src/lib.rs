@@ -13,8 +13,15 @@
 //! - [`sph`]: the classic SPH operators they replace (Eqs. 3–6, 13–15);
 //! - [`neighbors`]: CSR neighbour lists from a cell grid or a kd-tree;
 //! - [`cloud`]: seeded scattered clouds and analytic fields with exact derivatives;
-//! - [`fluid`]: a weakly compressible SPH model and the paper's dam break with the three force
-//!   evaluations (`sph`, `mls-corr`, `mls`).
+//! - [`fluid`]: a weakly compressible SPH model with the three force evaluations (`sph`,
+//!   `mls-corr`, `mls`) and the [`fluid::Backend`] trait drivers run it through;
+//! - [`cases`]: the paper's dam break (geometry, Martin & Moyce's data, gauges, outputs, the
+//!   driver); [`io`]: atomic writes, VTU/PVD, PNG snapshots; [`report`]: tables, plots, the
+//!   reproduction report; [`gpu`]: the whole time step in wgpu compute shaders.
+//!
+//! Layers, each importing only from those before it: numerics core (`kernel`, `basis`,
+//! `solve`, `mls`, `sph`, `neighbors`, `cloud`) → `fluid` → `io`, `cases`, `gpu`, `report`,
+//! `convergence` → the binaries.
 //!
 //! All numerics are generic over the dimension `D ∈ {1, 2, 3}` and the scalar (`f32`, `f64`).
 //!
@@ -36,10 +43,12 @@
 #![warn(missing_docs)]
 
 pub mod basis;
+pub mod cases;
 pub mod cloud;
 pub mod convergence;
 pub mod fluid;
 pub mod gpu;
+pub mod io;
 pub mod kernel;
 pub mod mls;
 pub mod neighbors;

@@ -1,7 +1,7 @@
 //! The weakly compressible model: hydrostatics, conservation, the coarse dam break, determinism
 //! and failure handling.
 
-use mlsph::fluid::dam_break::{RunOptions, run};
+use mlsph::cases::dam_break::{RunOptions, run};
 use mlsph::fluid::eos::Tait;
 use mlsph::fluid::state::water_column;
 use mlsph::fluid::{DensityDiffusion, FluidError, Method, MlsPressure, Params, Simulation, State};

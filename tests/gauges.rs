@@ -1,7 +1,8 @@
 //! The dam break's measures (`mlsph::fluid::diagnostics`): the free-surface column gauge on a
 //! flat surface and on thin films, and the density noise.
 
-use mlsph::fluid::diagnostics::{GAUGE_X_OVER_A, density_noise, main_body, measure, surface_gauge};
+use mlsph::cases::dam_break::{GAUGE_X_OVER_A, measure};
+use mlsph::fluid::diagnostics::{density_noise, main_body, surface_gauge};
 use mlsph::fluid::state::water_column;
 use mlsph::fluid::{Params, State};
 use mlsph::neighbors::cell_list;

@@ -556,7 +556,7 @@ fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
     p.snapshot_times = vec![0.002];
     p.vtk_interval = 0.0015;
     let dir = std::env::temp_dir().join(format!("mlsph_gpu_driver_{}", std::process::id()));
-    let opts = mlsph::fluid::dam_break::RunOptions {
+    let opts = mlsph::cases::dam_break::RunOptions {
         out_dir: dir.clone(),
         vtk: true,
         snapshots: true,

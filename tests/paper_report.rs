@@ -1,9 +1,9 @@
 //! The report generator on a tiny study: every table and figure it names exists, and no number
 //! in it is missing or NaN.
 
+use mlsph::cases::dam_break::{RunOptions, run};
 use mlsph::cloud::{CloudKind, Field};
 use mlsph::convergence::{self, Config, Precision};
-use mlsph::fluid::dam_break::{RunOptions, run};
 use mlsph::fluid::{Method, Params};
 use mlsph::report::paper::{PaperInputs, generate};
 use mlsph::solve::SolverKind;

@@ -2,8 +2,10 @@
 //! direct MLS. Defaults come from `experiments/dam_break.toml` (the paper's case).
 
 use clap::Parser;
-use mlsph::fluid::dam_break::{RunOptions, methods_of, run, tables_markdown, write_atomic};
+use mlsph::cases::dam_break::{RunOptions, methods_of, run, tables_markdown};
 use mlsph::fluid::{FluidError, Params};
+use mlsph::io::write_atomic;
+use mlsph::report::timing::{batches_from_samples, write_timings};
 use mlsph::solve::SolverKind;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -191,12 +193,10 @@ fn main() -> ExitCode {
             Ok(r) => {
                 if gpu.is_none() {
                     // The CPU's Figure 4 (the GPU driver writes its own).
-                    let b = mlsph::gpu::dam_break::batches_from_samples(&r.timing_samples, 50);
+                    let b = batches_from_samples(&r.timing_samples, 50);
                     let dir = cli.out.join(m.name());
                     let dev = format!("CPU ({})", cli.precision);
-                    if let Err(e) =
-                        mlsph::gpu::dam_break::write_timings(&dir, &[(m.name(), &b)], &dev)
-                    {
+                    if let Err(e) = write_timings(&dir, &[(m.name(), &b)], &dev) {
                         eprintln!("error: {e}");
                         return ExitCode::FAILURE;
                     }
@@ -253,7 +253,7 @@ fn main() -> ExitCode {
             .iter()
             .map(|(m, b)| (*m, b.as_slice()))
             .collect();
-        if let Err(e) = mlsph::gpu::dam_break::write_timings(&cli.out, &runs, &device) {
+        if let Err(e) = write_timings(&cli.out, &runs, &device) {
             eprintln!("error: {e}");
             return ExitCode::FAILURE;
         }

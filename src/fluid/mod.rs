@@ -8,12 +8,15 @@
 //!   particles at the particle's projection on the wall;
 //! - [`forces`]: the three force evaluations, artificial and Morris viscosity;
 //! - [`sim`]: the CFL time step and the predictor/corrector, rayon-parallel;
-//! - [`diagnostics`]: surge front, column height, energies;
-//! - [`dam_break`]: the driver that runs a case and writes its outputs.
+//! - [`diagnostics`]: measures any case can use (main body, free-surface gauge, density noise);
+//! - [`backend`]: the [`Backend`] trait a case's driver runs a simulation through (the CPU
+//!   [`Simulation`] here, the GPU's in `crate::gpu`).
+//!
+//! Cases (geometry, validation data, outputs) are in `crate::cases`; file output in `crate::io`.
 //!
 //! The model is two-dimensional (the paper's case); the MLS operators it uses are generic.
 
-pub mod dam_break;
+pub mod backend;
 pub mod diagnostics;
 pub mod eos;
 pub mod forces;
@@ -22,6 +25,7 @@ pub mod sim;
 pub mod state;
 pub mod walls;
 
+pub use backend::Backend;
 pub use params::{DensityDiffusion, Method, MlsPressure, Params, WallSlip};
 pub use sim::{FluidError, Simulation};
 pub use state::State;

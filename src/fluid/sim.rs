@@ -53,6 +53,20 @@ pub enum FluidError {
         /// The failure.
         source: ForceError,
     },
+    /// An output file could not be written (not a configuration error: exit code 1).
+    #[error(transparent)]
+    Io(#[from] crate::io::IoFailure),
+    /// The backend itself failed (a lost device, a failed read-back); what was computed up to
+    /// then is kept.
+    #[error("step {step}, t = {time:.5} s: the backend failed: {message}")]
+    Backend {
+        /// Step number.
+        step: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// The backend's error.
+        message: String,
+    },
     /// The neighbour search failed (non-finite positions).
     #[error("step {step}, t = {time:.5} s: neighbour search failed: {source}")]
     Neighbors {

@@ -2,7 +2,7 @@
 //! Tables 1–2 to the Martin & Moyce ranges (the verdict on the paper's Claim 2), the layer the
 //! left wall holds back, and the density noise (the paper's Figures 1–3 as a number).
 
-use crate::fluid::dam_break::{Summary, TableRow, table_rows};
+use crate::cases::dam_break::{Summary, TableRow, table_rows};
 use crate::report::plot::{LinePlot, Series};
 use std::fmt::Write as _;
 use std::path::Path;

@@ -11,30 +11,7 @@ pub mod paper;
 pub mod plot;
 pub mod timing;
 
-use std::io;
-use std::path::{Path, PathBuf};
-
-/// Writes `bytes` to `path` atomically: first to `path` + `.tmp`, then renamed over `path`, so
-/// that a reader never sees a half-written file. The parent folder must exist.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
-    let tmp = tmp_path(path, "");
-    std::fs::write(&tmp, bytes)?;
-    std::fs::rename(&tmp, path).inspect_err(|_| {
-        let _ = std::fs::remove_file(&tmp);
-    })
-}
-
-/// The temporary name used for an atomic write of `path`: `name.tmp` followed by `ext`
-/// (an extension some writers need to pick the format, e.g. `".png"`).
-pub(crate) fn tmp_path(path: &Path, ext: &str) -> PathBuf {
-    let mut name = path
-        .file_name()
-        .map(|n| n.to_os_string())
-        .unwrap_or_default();
-    name.push(".tmp");
-    name.push(ext);
-    path.with_file_name(name)
-}
+pub use crate::io::{tmp_path, write_atomic};
 
 /// Formats a number for machine-readable output: shortest round-trip scientific notation
 /// (`1.25e-3`), `NaN` for a missing value.
@@ -81,17 +58,5 @@ mod tests {
         assert_eq!(sig(1.2345e-7, 3), "1.23e-7");
         assert_eq!(sig(12.0, 3), "12.0");
         assert_eq!(sig(f64::NAN, 3), "—");
-    }
-
-    #[test]
-    fn atomic_write_replaces() {
-        let dir = std::env::temp_dir().join(format!("mlsph-atomic-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let p = dir.join("a.txt");
-        write_atomic(&p, b"one").unwrap();
-        write_atomic(&p, b"two").unwrap();
-        assert_eq!(std::fs::read_to_string(&p).unwrap(), "two");
-        assert!(!tmp_path(&p, "").exists());
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

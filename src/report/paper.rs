@@ -7,8 +7,8 @@
 //! backend, and writes `<out>/README.md`. Every figure is followed by the machine, backend,
 //! commit and command behind it.
 
+use crate::cases::dam_break::{Summary, table_rows, tables_markdown};
 use crate::fluid::MlsPressure;
-use crate::fluid::dam_break::{Summary, table_rows, tables_markdown};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -262,7 +262,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         "Density on one fixed colour scale (990–1020 kg/m³) for every method and time, then the departure from \
          the hydrostatic density below the local free surface, ρ − ρ_H, on one symmetric scale (±{} kg/m³), where \
          the noise shows as speckle.\n",
-        crate::fluid::dam_break::DEVIATION_SCALE
+        crate::cases::dam_break::DEVIATION_SCALE
     );
     let mut times: Vec<f64> = runs
         .iter()

@@ -1,8 +1,14 @@
-//! The per-step timing chart of the dam-break runs (the paper's Figure 4 in bar form): for each
-//! method, the average wall time per step of the neighbour list, the forces and the integration.
+//! Timing figures of the dam-break runs: the paper's Figure 4 (time per iteration of the
+//! neighbour list, the forces and the integration against simulated time, from per-batch
+//! timings of either backend: `timings.csv`, `timings.png`) and its bar form (average time per
+//! step per method).
 
-use crate::fluid::dam_break::Summary;
+use crate::cases::dam_break::Summary;
+use crate::fluid::sim::Timings;
+use crate::gpu::GpuTimings;
+use crate::io::{IoFailure, write_atomic};
 use plotters::prelude::*;
+use std::fmt::Write as _;
 use std::path::Path;
 
 /// Draws stacked bars (ms per step: neighbours, forces, integration) for `runs` into a PNG.
@@ -84,6 +90,221 @@ pub fn timing_bars(path: &Path, runs: &[Summary], title: &str) -> Result<(), Str
             .border_style(BLACK)
             .draw()
             .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+}
+
+/// Per-interval timings from cumulative CPU samples `(t, step, timings)` (as
+/// `cases::dam_break::RunResult::timing_samples`), merging samples until an interval has at
+/// least `every` steps, so that the CPU's Figure 4 has the GPU's shape.
+pub fn batches_from_samples(samples: &[(f64, usize, Timings)], every: usize) -> Vec<GpuTimings> {
+    let mut out = vec![];
+    let Some(&(_, mut s0, mut c0)) = samples.first() else {
+        return out;
+    };
+    for (k, &(t, step, c)) in samples.iter().enumerate().skip(1) {
+        if step - s0 >= every.max(1) || k + 1 == samples.len() {
+            if step > s0 {
+                let d = |a: f64, b: f64| (a - b).max(0.0);
+                out.push(GpuTimings {
+                    t,
+                    steps: step - s0,
+                    neighbors: d(c.neighbors, c0.neighbors),
+                    forces: d(c.forces, c0.forces),
+                    integrate: d(c.integrate, c0.integrate),
+                    wall: d(
+                        c.neighbors + c.forces + c.integrate,
+                        c0.neighbors + c0.forces + c0.integrate,
+                    ),
+                });
+            }
+            s0 = step;
+            c0 = c;
+        }
+    }
+    out
+}
+
+/// Writes `timings.csv` and `timings.png` (Figure 4) of one or more runs into `dir`.
+pub fn write_timings(
+    dir: &Path,
+    runs: &[(&str, &[GpuTimings])],
+    device: &str,
+) -> Result<(), IoFailure> {
+    let p = dir.join("timings.csv");
+    write_atomic(&p, timings_csv(runs).as_bytes()).map_err(|e| IoFailure::other(&p, e))?;
+    let p = dir.join("timings.png");
+    timings_png(&p, runs, device).map_err(|e| IoFailure::other(&p, e))
+}
+
+/// Bins of simulated time for Figure 4: `(t_mid, steps, neighbours, forces, integration)` with
+/// the times per iteration (s) averaged over the bin, and the cumulative step count at its end.
+pub fn binned(batches: &[GpuTimings], bins: usize) -> Vec<(f64, usize, f64, f64, f64)> {
+    let t_max = batches.last().map(|b| b.t).unwrap_or(0.0);
+    if t_max <= 0.0 || bins == 0 {
+        return vec![];
+    }
+    let mut acc = vec![(0usize, 0.0, 0.0, 0.0); bins];
+    let mut cumulative = vec![0usize; bins];
+    let mut total = 0;
+    for b in batches {
+        let k = (((b.t / t_max) * bins as f64).ceil() as usize).clamp(1, bins) - 1;
+        acc[k].0 += b.steps;
+        acc[k].1 += b.neighbors;
+        acc[k].2 += b.forces;
+        acc[k].3 += b.integrate;
+        total += b.steps;
+        cumulative[k] = total;
+    }
+    let mut out = vec![];
+    let mut last = 0;
+    for k in 0..bins {
+        let (s, n, f, i) = acc[k];
+        if cumulative[k] > 0 {
+            last = cumulative[k];
+        }
+        if s > 0 {
+            let d = s as f64;
+            out.push((
+                (k as f64 + 0.5) * t_max / bins as f64,
+                last,
+                n / d,
+                f / d,
+                i / d,
+            ));
+        }
+    }
+    out
+}
+
+/// `timings.csv`: per batch, the simulated time, steps, cumulative steps and the time per
+/// iteration of each phase (s), for one or more runs.
+pub fn timings_csv(runs: &[(&str, &[GpuTimings])]) -> String {
+    let mut s = String::from(
+        "method,t,steps,cumulative_steps,neighbors_per_step_s,forces_per_step_s,integrate_per_step_s,wall_per_step_s\n",
+    );
+    for (m, batches) in runs {
+        let mut total = 0;
+        for b in batches.iter() {
+            if b.steps == 0 {
+                continue;
+            }
+            total += b.steps;
+            let d = b.steps as f64;
+            let _ = writeln!(
+                s,
+                "{m},{:.6},{},{},{:.6e},{:.6e},{:.6e},{:.6e}",
+                b.t,
+                b.steps,
+                total,
+                b.neighbors / d,
+                b.forces / d,
+                b.integrate / d,
+                b.wall / d
+            );
+        }
+    }
+    s
+}
+
+/// The paper's Figure 4: for each run (side by side), the average time per iteration of the
+/// neighbour list, forces and integration against simulated time (top), and the iteration
+/// count (bottom).
+pub fn timings_png(
+    path: &Path,
+    runs: &[(&str, &[GpuTimings])],
+    device: &str,
+) -> Result<(), String> {
+    use plotters::prelude::*;
+    let cols = runs.len().max(1);
+    let tmp = crate::io::tmp_keeping_extension(path);
+    {
+        let root = BitMapBackend::new(&tmp, (520 * cols as u32, 700)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let (title, body) = root.split_vertically(52);
+        for (k, line) in [
+            "Figure 4: time per iteration and iterations against simulated time".to_string(),
+            device.to_string(),
+        ]
+        .iter()
+        .enumerate()
+        {
+            title
+                .draw(&Text::new(
+                    line.clone(),
+                    (10, 6 + 22 * k as i32),
+                    ("sans-serif", 17),
+                ))
+                .map_err(|e| e.to_string())?;
+        }
+        let panels = body.split_evenly((2, cols));
+        for (c, (name, batches)) in runs.iter().enumerate() {
+            let bins = binned(batches, 40);
+            let t_max = batches.last().map(|b| b.t).unwrap_or(1.0).max(1e-9);
+            let y_max = bins
+                .iter()
+                .map(|b| b.2.max(b.3).max(b.4))
+                .fold(0.0f64, f64::max)
+                .max(1e-9)
+                * 1e3
+                * 1.15;
+            let mut ch = ChartBuilder::on(&panels[c])
+                .caption(format!("{name}: time per iteration"), ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..t_max, 0.0..y_max)
+                .map_err(|e| e.to_string())?;
+            ch.configure_mesh()
+                .x_desc("t (s)")
+                .y_desc("ms / iteration")
+                .draw()
+                .map_err(|e| e.to_string())?;
+            for (k, (label, color)) in [
+                ("neighbour list", BLUE),
+                ("forces", RED),
+                ("integration", GREEN),
+            ]
+            .into_iter()
+            .enumerate()
+            {
+                let pts: Vec<(f64, f64)> = bins
+                    .iter()
+                    .map(|b| (b.0, 1e3 * [b.2, b.3, b.4][k]))
+                    .collect();
+                ch.draw_series(LineSeries::new(pts, color.stroke_width(2)))
+                    .map_err(|e| e.to_string())?
+                    .label(label)
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], color));
+            }
+            ch.configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()
+                .map_err(|e| e.to_string())?;
+            let total = bins.last().map(|b| b.1).unwrap_or(0).max(1) as f64;
+            let mut ch = ChartBuilder::on(&panels[cols + c])
+                .caption(format!("{name}: iterations"), ("sans-serif", 18))
+                .margin(10)
+                .x_label_area_size(35)
+                .y_label_area_size(55)
+                .build_cartesian_2d(0.0..t_max, 0.0..total * 1.1)
+                .map_err(|e| e.to_string())?;
+            ch.configure_mesh()
+                .x_desc("t (s)")
+                .y_desc("iterations")
+                .draw()
+                .map_err(|e| e.to_string())?;
+            let mut pts = vec![(0.0, 0.0)];
+            let mut cum = 0usize;
+            for b in batches.iter() {
+                cum += b.steps;
+                pts.push((b.t, cum as f64));
+            }
+            ch.draw_series(LineSeries::new(pts, BLACK.stroke_width(2)))
+                .map_err(|e| e.to_string())?;
+        }
         root.present().map_err(|e| e.to_string())?;
     }
     std::fs::rename(&tmp, path).map_err(|e| e.to_string())

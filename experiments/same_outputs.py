@@ -1,0 +1,78 @@
+#!/usr/bin/env python3
+"""Compares two output folders of `dam_break` or `convergence` file by file, bit for bit,
+except for what measures the machine rather than the numerics: wall-clock fields of
+summary.json (wall_s, particle_steps_per_s, step_s, timings_s), the timing files
+(timings.csv/png, gpu.json) and timing columns of the convergence CSVs (names ending in _ns,
+_ns_per_point, _s). Keys present only in the second folder's JSON are listed as new fields, not
+differences.
+
+    python3 experiments/same_outputs.py BEFORE AFTER      # exit 0: identical
+
+Used for refactors that must not change results (issue 11)."""
+import csv, io, json, os, sys
+
+TIMING_KEYS = {"wall_s", "particle_steps_per_s", "step_s", "timings_s"}
+TIMING_FILES = {"timings.csv", "timings.png", "gpu.json"}
+
+
+def timing_col(name):
+    return name.endswith(("_ns", "_ns_per_point", "_s", "_ms"))
+
+
+def cmp_json(a, b, path, out):
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in a:
+            if k in TIMING_KEYS:
+                continue
+            if k not in b:
+                out.append(f"{path}.{k}: missing in AFTER")
+            else:
+                cmp_json(a[k], b[k], f"{path}.{k}", out)
+        for k in b:
+            if k not in a:
+                print(f"  new field {path}.{k}")
+    elif a != b:
+        out.append(f"{path}: {str(a)[:80]} != {str(b)[:80]}")
+
+
+def cmp_csv(pa, pb, out, rel):
+    ra = list(csv.reader(open(pa)))
+    rb = list(csv.reader(open(pb)))
+    if not ra or not rb or ra[0] != rb[0] or len(ra) != len(rb):
+        out.append(f"{rel}: header or row count differs")
+        return
+    keep = [i for i, n in enumerate(ra[0]) if not timing_col(n)]
+    for k, (x, y) in enumerate(zip(ra, rb)):
+        if [x[i] for i in keep if i < len(x)] != [y[i] for i in keep if i < len(y)]:
+            out.append(f"{rel}: row {k} differs")
+            return
+
+
+def main(a, b):
+    diffs = []
+    for root, _, files in os.walk(a):
+        for f in sorted(files):
+            pa = os.path.join(root, f)
+            rel = os.path.relpath(pa, a)
+            pb = os.path.join(b, rel)
+            if f in TIMING_FILES:
+                continue
+            if not os.path.exists(pb):
+                diffs.append(f"{rel}: missing in AFTER")
+                continue
+            if open(pa, "rb").read() == open(pb, "rb").read():
+                continue
+            if f.endswith(".json"):
+                cmp_json(json.load(open(pa)), json.load(open(pb)), rel, diffs)
+            elif f.endswith(".csv"):
+                cmp_csv(pa, pb, diffs, rel)
+            else:
+                diffs.append(f"{rel}: bytes differ")
+    for d in diffs:
+        print("DIFF", d)
+    print("identical (timings excepted)" if not diffs else f"{len(diffs)} differences")
+    return 1 if diffs else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1], sys.argv[2]))

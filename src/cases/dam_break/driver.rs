@@ -1,0 +1,266 @@
+//! The dam-break driver: one loop over any [`Backend`], with its progress bar, diagnostic
+//! samples, snapshots and VTU frames.
+
+use super::gauges::{Sample, measure};
+use super::snapshots::{write_snapshots, write_vtu_state};
+use super::summary::{
+    RunRecord, Summary, WallProfiles, summary_of, write_outputs, write_wall_profile,
+};
+use crate::Real;
+use crate::fluid::backend::Backend;
+use crate::fluid::eos::Tait;
+use crate::fluid::params::{Method, Params};
+use crate::fluid::sim::{FluidError, Simulation, Timings};
+use crate::fluid::state::{State, water_column};
+use crate::io::vtk::write_pvd;
+use crate::io::{IoFailure, create_dir};
+use crate::neighbors::cell_list;
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Where and how to write a run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Root output folder (the method's folder is created under it).
+    pub out_dir: PathBuf,
+    /// Write the VTU series.
+    pub vtk: bool,
+    /// Draw the density snapshots.
+    pub snapshots: bool,
+    /// Show a progress bar.
+    pub progress: bool,
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub struct RunResult {
+    /// The summary (also written as `summary.json`).
+    pub summary: Summary,
+    /// The diagnostic series.
+    pub series: Vec<Sample>,
+    /// The final state.
+    pub state: State<f64>,
+    /// The error that stopped the run early, if any (outputs are written all the same).
+    pub error: Option<FluidError>,
+    /// `(t, step, cumulative timings)` at every diagnostic sample (the CPU's Figure 4).
+    pub timing_samples: Vec<(f64, usize, Timings)>,
+}
+
+/// Runs the dam break of `params` on the CPU in precision `T` and writes its outputs under
+/// `opts.out_dir/<method>/`. Errors in the parameters are returned before anything is written;
+/// a run that fails later writes its outputs and returns them with the error.
+pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, FluidError> {
+    params.validate()?;
+    let state = water_column::<T>(params);
+    let mut sim = Simulation::new(params.clone(), state)?;
+    drive(&mut sim, params, opts)
+}
+
+fn progress_bar(params: &Params, backend: &str) -> indicatif::ProgressBar {
+    let b = indicatif::ProgressBar::new((params.t_end * 1e4).round() as u64);
+    b.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{prefix} [{bar:30}] t = {msg} ({elapsed} elapsed, ETA {eta})",
+        )
+        .unwrap()
+        .progress_chars("=> "),
+    );
+    let suffix = if backend == "cpu" { "" } else { " gpu" };
+    b.set_prefix(format!("{:>8}{suffix}", params.method.name()));
+    b
+}
+
+/// The diagnostics of the backend's current state (the backend's own neighbour list when it
+/// has one, else a fluid-only list reaching `2h`, as [`measure`] needs).
+fn sample_of<B: Backend>(b: &B, p: &Params) -> Sample {
+    let s = b.state();
+    let own;
+    let nl = match b.neighbor_list() {
+        Some(nl) => nl,
+        None => {
+            let r = <B::Scalar as Real>::c((2.0 * p.h).max(1.5 * p.dp));
+            own = cell_list(&s.pos, r).unwrap_or_default();
+            &own
+        }
+    };
+    measure(s, nl, p).at(b.time(), b.steps(), b.last_dt())
+}
+
+/// Runs the dam break of `params` on `backend` (built from the same parameters, at `t = 0`) to
+/// `t_end` and writes its outputs under `opts.out_dir/<method>/`: the one driver loop of every
+/// backend.
+///
+/// A one-step backend is sampled every `diag_every` steps, a batched one after every batch;
+/// both are sampled at each snapshot time (the first state at or past it) and at the end. A run
+/// that fails on the way (blow-up, singular matrix, a device error) writes its outputs up to
+/// the failure and returns them with the error; a file that cannot be written stops the run
+/// with [`FluidError::Io`].
+pub fn drive<B: Backend>(
+    backend: &mut B,
+    params: &Params,
+    opts: &RunOptions,
+) -> Result<RunResult, FluidError> {
+    let dir = opts.out_dir.join(params.method.name());
+    create_dir(&dir)?;
+    let mass0 = backend.state().total_mass();
+    let batched = backend.batch() > 1;
+    let bar = opts.progress.then(|| progress_bar(params, backend.name()));
+    let mut series: Vec<Sample> = vec![];
+    let mut snaps: Vec<f64> = params
+        .snapshot_times
+        .iter()
+        .cloned()
+        .filter(|&t| t <= params.t_end + 1e-12)
+        .collect();
+    snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let mut next_snap = 0;
+    let tait = Tait {
+        rho0: <B::Scalar as Real>::c(params.rho0),
+        c0: <B::Scalar as Real>::c(params.sound_speed()),
+        gamma: <B::Scalar as Real>::c(params.gamma),
+    };
+    let mut vtk_frames: Vec<(f64, String)> = vec![];
+    let vdir = dir.join("vtk");
+    let mut frame = |b: &B| -> Result<(), FluidError> {
+        let name = format!("frame_{:05}.vtu", vtk_frames.len());
+        create_dir(&vdir)?;
+        let path = vdir.join(&name);
+        write_vtu_state(&path, b.state(), &tait).map_err(|e| IoFailure::new(&path, e))?;
+        vtk_frames.push((b.time(), format!("vtk/{name}")));
+        Ok(())
+    };
+    let mut next_vtk = 0.0;
+    let t_start = Instant::now();
+    let mut error = None;
+    let mut timing_samples = vec![];
+    let mut profiles = WallProfiles::default();
+    let record = |b: &B, series: &mut Vec<Sample>, timing: &mut Vec<_>| {
+        series.push(sample_of(b, params));
+        timing.push((b.time(), b.steps(), b.counters().timings));
+    };
+    let tag = if backend.name() == "cpu" {
+        String::new()
+    } else {
+        format!(" ({})", backend.name())
+    };
+    // The state of step 0 gives the initial sample.
+    if let Err(e) = backend.start() {
+        error = Some(e);
+    } else {
+        record(backend, &mut series, &mut timing_samples);
+    }
+    let end_tol = backend.tolerance(params.t_end);
+    while error.is_none() && backend.time() < params.t_end - end_tol {
+        if opts.vtk && backend.time() >= next_vtk - backend.tolerance(next_vtk) {
+            frame(backend)?;
+            next_vtk += params.vtk_interval;
+        }
+        let mut stop = params.t_end;
+        if let Some(&t) = snaps.get(next_snap) {
+            stop = stop.min(t);
+        }
+        if opts.vtk {
+            stop = stop.min(next_vtk);
+        }
+        let taken = match backend.advance(stop, backend.batch()) {
+            Ok(k) => k,
+            Err(e) => {
+                error = Some(e);
+                if batched {
+                    record(backend, &mut series, &mut timing_samples);
+                }
+                break;
+            }
+        };
+        let snap_tol = |t: f64| backend.tolerance(t).max(1e-9);
+        let time = backend.time();
+        let snap_due =
+            next_snap < snaps.len() && time >= snaps[next_snap] - snap_tol(snaps[next_snap]);
+        let sample_due = if batched {
+            taken > 0
+        } else {
+            backend.steps() % params.diag_every == 0
+        };
+        if sample_due || snap_due {
+            record(backend, &mut series, &mut timing_samples);
+        }
+        let mut took_snap = false;
+        // A batched backend whose clock cannot advance to a snapshot time takes it where it is.
+        while next_snap < snaps.len()
+            && (time >= snaps[next_snap] - snap_tol(snaps[next_snap]) || (batched && taken == 0))
+        {
+            profiles.take(backend.state(), params, time);
+            if opts.snapshots {
+                let title = format!("{}{tag} — t = {time:.3} s", params.method.name());
+                write_snapshots(&dir, snaps[next_snap], backend.state(), params, &title)
+                    .map_err(|(path, e)| IoFailure::other(&path, e))?;
+            }
+            next_snap += 1;
+            took_snap = true;
+        }
+        if taken == 0 && !took_snap {
+            if opts.vtk && stop == next_vtk {
+                // The clock stopped just short of a frame time: write the frame here.
+                frame(backend)?;
+                next_vtk += params.vtk_interval;
+                continue;
+            }
+            // The backend's clock says t_end is reached.
+            break;
+        }
+        if let Some(b) = &bar {
+            b.set_position((time * 1e4).round() as u64);
+            b.set_message(format!(
+                "{time:.4} s, step {}, Δt = {:.2e} s",
+                backend.steps(),
+                backend.last_dt()
+            ));
+        }
+    }
+    if error.is_none() && series.last().map(|s| s.step) != Some(backend.steps()) {
+        record(backend, &mut series, &mut timing_samples);
+    }
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let wall = t_start.elapsed().as_secs_f64();
+    if opts.vtk {
+        if error.is_none() {
+            frame(backend)?;
+        }
+        let path = dir.join("dam_break.pvd");
+        write_pvd(&path, &vtk_frames).map_err(|e| IoFailure::new(&path, e))?;
+    }
+    let rec = RunRecord {
+        backend: backend.name(),
+        adapter: backend.adapter(),
+        precision: backend.precision(),
+        n_fluid: backend.state().len(),
+        time: backend.time(),
+        steps: backend.steps(),
+        counters: backend.counters(),
+        mass: backend.state().total_mass(),
+        mass0,
+        wall,
+    };
+    let mut summary = summary_of(params, rec, &series, error.as_ref());
+    summary.wall_layer.clone_from(&profiles.layers);
+    write_outputs(&dir, &summary, &series)?;
+    write_wall_profile(&dir, &profiles)?;
+    Ok(RunResult {
+        summary,
+        series,
+        state: backend.state().cast::<f64>(),
+        error,
+        timing_samples,
+    })
+}
+
+/// The methods a `--method` value selects (`all` for the three).
+pub fn methods_of(arg: &str) -> Result<Vec<Method>, String> {
+    if arg == "all" {
+        Ok(Method::ALL.to_vec())
+    } else {
+        Method::parse(arg).map(|m| vec![m])
+    }
+}

@@ -1,0 +1,47 @@
+//! The paper's dam break (Section 4): a water column collapsing in a closed box, checked
+//! against Martin & Moyce (1952), Tables 1–2.
+//!
+//! - [`validation`]: the experiment's and the paper's tables, and ours beside them;
+//! - [`gauges`]: front, column and wall-layer measures;
+//! - [`summary`]: `summary.json`, `series.csv`, `wall_profile.csv`;
+//! - [`snapshots`]: density snapshots and VTU frames;
+//! - [`driver`]: the one loop that runs it on any backend ([`run`] on the CPU, [`drive`] on
+//!   any [`crate::fluid::backend::Backend`]).
+//!
+//! A run writes, under `<out>/<method>/`:
+//! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
+//!   times, mass drift, largest density ratio, and `status` (`"completed"` or `"failed"` with the
+//!   error);
+//! - `series.csv`: `t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,`
+//!   `column_wall,density_noise` every `diag_every` steps and at the snapshot times
+//!   (`front_z` = `Z/a`; `column_h`, `column_near`, `column_wall` = `H/H_0` from the gauge at
+//!   `0.2 a`, the gauge at `2h` and the wall particle, see [`gauges`]);
+//! - `density_t*.png`: density-coloured snapshots (fixed colour scale shared by all methods);
+//! - `density_dev_t*.png`: the same snapshots coloured by `ρ − ρ_H`, the departure from the
+//!   hydrostatic density below the local free surface ([`hydrostatic_deviation`]), on a
+//!   symmetric scale shared by all methods ([`DEVIATION_SCALE`]);
+//! - `wall_profile.csv`: `t,x,v_y,count`, the vertical velocity next to the left wall at the
+//!   snapshot times ([`gauges::wall_profile`]); its layer thickness is
+//!   `summary.json`'s `wall_layer`;
+//! - `tables.md`: Tables 1 and 2 with the experiment's range, the paper's value and ours;
+//! - with VTK on, `vtk/frame_*.vtu` and `dam_break.pvd` (ParaView).
+//!
+//! Every file is written to a temporary name and renamed, so a failed run leaves valid files.
+
+pub mod driver;
+pub mod gauges;
+pub mod snapshots;
+pub mod summary;
+pub mod validation;
+
+pub use driver::{RunOptions, RunResult, drive, methods_of, run};
+pub use gauges::{GAUGE_X_OVER_A, Sample, layer_thickness, measure, reference_speed, wall_profile};
+pub use snapshots::{
+    DENSITY_SCALE, DEVIATION_SCALE, hydrostatic_deviation, snapshot_png, write_snapshots,
+    write_vtu_state,
+};
+pub use summary::{
+    Crossing, LayerPoint, NoisePoint, RunRecord, Summary, TimingsJson, WallProfiles, summary_of,
+    write_outputs, write_wall_profile,
+};
+pub use validation::{TABLES_CSV, TableRow, table_rows, tables_markdown};
