@@ -16,11 +16,12 @@ fn fluid(c: &mut Criterion) {
         (Method::MlsCorr, SolverKind::Auto),
         (Method::Mls, SolverKind::Auto),
     ] {
-        let p = Params {
-            method,
-            solver,
-            epsilon: Some(1e-2),
-            ..Params::default()
+        let p = {
+            let mut p = Params::default();
+            p.numerics.method = method;
+            p.mls.solver = solver;
+            p.mls.epsilon = Some(1e-2);
+            p
         };
         let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
         sim.prepare().unwrap();

@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
 """Compares two output folders of `dam_break` or `convergence` file by file, bit for bit,
-except for what measures the machine rather than the numerics: wall-clock fields of
+except for what measures the machine (and the nesting of `params` in summary.json: its
+leaves are compared by name) rather than the numerics: wall-clock fields of
 summary.json (wall_s, particle_steps_per_s, step_s, timings_s), the timing files
 (timings.csv/png, gpu.json) and timing columns of the convergence CSVs (names ending in _ns,
 _ns_per_point, _s). Keys present only in the second folder's JSON are listed as new fields, not
@@ -19,7 +20,20 @@ def timing_col(name):
     return name.endswith(("_ns", "_ns_per_point", "_s", "_ms"))
 
 
+def leaves(d):
+    """The leaf values of a nested dict by key name (the run parameters moved into tables)."""
+    out = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(leaves(v))
+        else:
+            out[k] = v
+    return out
+
+
 def cmp_json(a, b, path, out):
+    if path.endswith(".params") and isinstance(a, dict) and isinstance(b, dict):
+        a, b = leaves(a), leaves(b)
     if isinstance(a, dict) and isinstance(b, dict):
         for k in a:
             if k in TIMING_KEYS:

@@ -20,7 +20,8 @@ cargo build --release --bin dam_break
 root=results/variants
 mkdir -p "$root"
 
-# run NAME METHOD [KEY=VALUE ...]: the default config with the keys replaced.
+# run NAME METHOD [KEY=VALUE ...]: the default config with the keys replaced in place (every key
+# appears once in experiments/dam_break.toml, under its table).
 run() {
   local name=$1 method=$2; shift 2
   local dir="$root/$name" cfg
@@ -30,8 +31,8 @@ run() {
   for kv in "$@"; do
     local k=${kv%%=*}
     k=${k%% *}
-    sed -i "/^$k *=/d" "$cfg"
-    echo "$kv" >> "$cfg"
+    grep -q "^$k *=" "$cfg" || { echo "variants: no key $k in experiments/dam_break.toml" >&2; exit 2; }
+    sed -i "s|^$k *=.*|$kv|" "$cfg"
   done
   echo "variants: $name / $method"
   # A run that blows up still writes its outputs (status "failed"); keep going.

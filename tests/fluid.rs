@@ -24,9 +24,9 @@ fn hydrostatic_tank_stays_at_rest_mls() {
 #[test]
 fn the_difference_form_of_direct_mls_blows_up_at_the_free_surface() {
     let mut p = tank(Method::Mls);
-    p.solver = mlsph::solve::SolverKind::Auto;
-    p.epsilon = Some(1e-2);
-    p.mls_pressure = MlsPressure::Difference;
+    p.mls.solver = mlsph::solve::SolverKind::Auto;
+    p.mls.epsilon = Some(1e-2);
+    p.mls.mls_pressure = MlsPressure::Difference;
     let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
     let err = loop {
         match sim.step() {
@@ -40,29 +40,34 @@ fn the_difference_form_of_direct_mls_blows_up_at_the_free_surface() {
 
 /// A 1 m wide, 0.5 m deep tank at rest, coarse (Δp = 0.025 m, 800 particles).
 fn tank(method: Method) -> Params {
-    Params {
-        method,
-        dp: 0.025,
-        h: 0.04,
-        box_width: 1.0,
-        box_height: 1.0,
-        column_width: 1.0,
-        column_height: 0.5,
-        t_end: 0.5,
-        snapshot_times: vec![],
-        ..Params::default()
+    {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.numerics.method = method;
+        p.numerics.dp = 0.025;
+        p.numerics.h = 0.04;
+        p.case.box_width = 1.0;
+        p.case.box_height = 1.0;
+        p.case.column_width = 1.0;
+        p.case.column_height = 0.5;
+        p.case.t_end = 0.5;
+        p.output.snapshot_times = vec![];
+        p
     }
 }
 
 fn hydrostatic(method: Method, solver_eps: Option<f64>) {
     let mut p = tank(method);
     if let Some(e) = solver_eps {
-        p.solver = mlsph::solve::SolverKind::Jacobi;
-        p.epsilon = Some(e);
+        p.mls.solver = mlsph::solve::SolverKind::Jacobi;
+        p.mls.epsilon = Some(e);
     }
     if method == Method::Mls {
         // The dam break's settings (experiments/dam_break.toml).
-        p.solver = mlsph::solve::SolverKind::Auto;
+        p.mls.solver = mlsph::solve::SolverKind::Auto;
     }
     let (vmax, p_bottom, p_exact, vref) = tank_at_rest(&p);
     assert!(
@@ -78,16 +83,16 @@ fn hydrostatic(method: Method, solver_eps: Option<f64>) {
     );
 }
 
-/// Runs the tank of `p` to `p.t_end`; returns the largest speed, the bottom pressure, `ρ₀ g H`
+/// Runs the tank of `p` to `p.case.t_end`; returns the largest speed, the bottom pressure, `ρ₀ g H`
 /// and `√(gH)`.
 fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
-    let method = p.method;
+    let method = p.numerics.method;
     let mut sim = Simulation::new(p.clone(), water_column::<f64>(p)).unwrap();
-    while sim.time < p.t_end - 1e-12 {
+    while sim.time < p.case.t_end - 1e-12 {
         sim.step().unwrap();
     }
-    let g = p.gravity;
-    let depth = p.column_height;
+    let g = p.physics.gravity;
+    let depth = p.case.column_height;
     let vmax = sim
         .state
         .vel
@@ -95,22 +100,22 @@ fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
         .map(|v| v[0].hypot(v[1]))
         .fold(0.0, f64::max);
     let tait = Tait {
-        rho0: p.rho0,
+        rho0: p.physics.rho0,
         c0: p.sound_speed(),
-        gamma: p.gamma,
+        gamma: p.physics.gamma,
     };
     // Bottom pressure: the bottom layer's mean pressure, extrapolated to y = 0 with the
     // hydrostatic gradient over the layer's mean height (≈ Δp/2).
     let (mut ps, mut ys, mut n) = (0.0, 0.0, 0.0);
     for (x, r) in sim.state.pos.iter().zip(&sim.state.rho) {
-        if x[1] < p.dp {
+        if x[1] < p.numerics.dp {
             ps += tait.pressure(*r);
             ys += x[1];
             n += 1.0;
         }
     }
-    let p_bottom = ps / n + p.rho0 * g * ys / n;
-    let p_exact = p.rho0 * g * depth;
+    let p_bottom = ps / n + p.physics.rho0 * g * ys / n;
+    let p_exact = p.physics.rho0 * g * depth;
     let vref = (g * depth).sqrt();
     eprintln!(
         "{}: after {} steps, max speed {vmax:.4} m/s ({:.2}% of √(gH)), bottom pressure {p_bottom:.0} Pa vs ρ₀gH = {p_exact:.0} Pa ({:+.2}%)",
@@ -134,10 +139,10 @@ fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
 #[test]
 fn hydrostatic_tank_with_density_diffusion_stays_at_rest() {
     let mut p = tank(Method::MlsCorr);
-    p.t_end = 1.0;
-    p.solver = mlsph::solve::SolverKind::Auto;
-    p.epsilon = Some(1e-2);
-    p.density_diffusion = DensityDiffusion::Fourtakas;
+    p.case.t_end = 1.0;
+    p.mls.solver = mlsph::solve::SolverKind::Auto;
+    p.mls.epsilon = Some(1e-2);
+    p.numerics.density_diffusion = DensityDiffusion::Fourtakas;
     let (vmax, p_bottom, p_exact, vref) = tank_at_rest(&p);
     assert!(
         vmax <= 1e-3 * vref,
@@ -157,8 +162,8 @@ fn hydrostatic_tank_with_density_diffusion_stays_at_rest() {
 #[test]
 fn plain_molteni_diffusion_drifts_in_the_tank() {
     let mut p = tank(Method::Sph);
-    p.t_end = 1.0;
-    p.density_diffusion = DensityDiffusion::Molteni;
+    p.case.t_end = 1.0;
+    p.numerics.density_diffusion = DensityDiffusion::Molteni;
     let (_, p_bottom, p_exact, _) = tank_at_rest(&p);
     assert!(
         p_bottom / p_exact - 1.0 < -0.02,
@@ -178,25 +183,30 @@ fn hydrostatic_tank_stays_at_rest_mls_corr() {
 
 /// A jittered blob with random velocities in free space (no walls, no gravity).
 fn blob(seed: u64) -> (Params, State<f64>) {
-    let p = Params {
-        walls: false,
-        gravity: 0.0,
-        sound_speed: Some(20.0),
-        nu: 1e-3,
-        column_width: 0.5,
-        column_height: 0.5,
-        dp: 0.025,
-        h: 0.04,
-        snapshot_times: vec![],
-        ..Params::default()
+    let p = {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.boundary.walls = false;
+        p.physics.gravity = 0.0;
+        p.physics.sound_speed = Some(20.0);
+        p.physics.nu = 1e-3;
+        p.case.column_width = 0.5;
+        p.case.column_height = 0.5;
+        p.numerics.dp = 0.025;
+        p.numerics.h = 0.04;
+        p.output.snapshot_times = vec![];
+        p
     };
     let mut s = water_column::<f64>(&p);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for k in 0..s.len() {
-        s.pos[k][0] += rng.random_range(-0.2..0.2) * p.dp + 1.0;
-        s.pos[k][1] += rng.random_range(-0.2..0.2) * p.dp + 1.0;
+        s.pos[k][0] += rng.random_range(-0.2..0.2) * p.numerics.dp + 1.0;
+        s.pos[k][1] += rng.random_range(-0.2..0.2) * p.numerics.dp + 1.0;
         s.vel[k] = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
-        s.rho[k] = p.rho0 * (1.0 + rng.random_range(-0.01..0.01));
+        s.rho[k] = p.physics.rho0 * (1.0 + rng.random_range(-0.01..0.01));
     }
     (p, s)
 }
@@ -211,16 +221,16 @@ fn blob(seed: u64) -> (Params, State<f64>) {
 #[test]
 fn pair_once_sph_equals_the_per_particle_loop() {
     let (mut p, mut s) = blob(7);
-    p.walls = true;
-    p.gravity = 9.81;
+    p.boundary.walls = true;
+    p.physics.gravity = 9.81;
     for x in &mut s.pos {
         x[0] -= 0.99;
         x[1] -= 0.99;
     }
     let mut q = p.clone();
-    q.method = Method::MlsCorr;
-    q.min_mls_neighbors = usize::MAX;
-    q.solver = mlsph::solve::SolverKind::Auto;
+    q.numerics.method = Method::MlsCorr;
+    q.mls.min_mls_neighbors = usize::MAX;
+    q.mls.solver = mlsph::solve::SolverKind::Auto;
     let eval = |p: &Params| {
         let mut sim = Simulation::new(p.clone(), s.clone()).unwrap();
         sim.prepare().unwrap();
@@ -321,15 +331,20 @@ fn sph_conserves_momentum_and_mass() {
 /// 1.56–1.67; 1.89 with the factor 1, whose viscosity slows the front).
 #[test]
 fn coarse_dam_break_with_direct_mls_runs() {
-    let p = Params {
-        method: Method::Mls,
-        dp: 0.025,
-        h: 0.04,
-        t_end: 0.45,
-        solver: mlsph::solve::SolverKind::Auto,
-        epsilon: Some(1e-2),
-        snapshot_times: vec![],
-        ..Params::default()
+    let p = {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.numerics.method = Method::Mls;
+        p.numerics.dp = 0.025;
+        p.numerics.h = 0.04;
+        p.case.t_end = 0.45;
+        p.mls.solver = mlsph::solve::SolverKind::Auto;
+        p.mls.epsilon = Some(1e-2);
+        p.output.snapshot_times = vec![];
+        p
     };
     let dir = tempdir("mls-front");
     let opts = quiet(&dir);
@@ -356,12 +371,17 @@ fn coarse_dam_break_with_direct_mls_runs() {
 /// SPH 1.46; we accept [1.40, 1.80].
 #[test]
 fn coarse_dam_break_front() {
-    let p = Params {
-        dp: 0.025,
-        h: 0.04,
-        t_end: 0.45,
-        snapshot_times: vec![],
-        ..Params::default()
+    let p = {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.numerics.dp = 0.025;
+        p.numerics.h = 0.04;
+        p.case.t_end = 0.45;
+        p.output.snapshot_times = vec![];
+        p
     };
     let dir = tempdir("front");
     let opts = quiet(&dir);
@@ -408,15 +428,20 @@ fn without_timings(v: &mut serde_json::Value) {
 fn identical_runs_give_identical_summaries() {
     // The second run of each pair on one thread: the sums must not depend on the scheduling.
     for method in [Method::MlsCorr, Method::Sph] {
-        let p = Params {
-            method,
-            dp: 0.05,
-            h: 0.08,
-            t_end: 0.05,
-            epsilon: Some(1e-2),
-            solver: mlsph::solve::SolverKind::Jacobi,
-            snapshot_times: vec![],
-            ..Params::default()
+        let p = {
+            let mut p = Params::default();
+            // The solver settings this test was written with (the default before it became the
+            // shipped experiments/dam_break.toml).
+            p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+            p.mls.epsilon = None;
+            p.numerics.method = method;
+            p.numerics.dp = 0.05;
+            p.numerics.h = 0.08;
+            p.case.t_end = 0.05;
+            p.mls.epsilon = Some(1e-2);
+            p.mls.solver = mlsph::solve::SolverKind::Jacobi;
+            p.output.snapshot_times = vec![];
+            p
         };
         let mut out = vec![];
         for k in 0..2 {
@@ -447,9 +472,14 @@ fn identical_runs_give_identical_summaries() {
 
 #[test]
 fn negative_dp_is_rejected_naming_the_key() {
-    let p = Params {
-        dp: -0.01,
-        ..Params::default()
+    let p = {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.numerics.dp = -0.01;
+        p
     };
     let err = p.validate().unwrap_err();
     let msg = err.to_string();
@@ -458,12 +488,12 @@ fn negative_dp_is_rejected_naming_the_key() {
     let opts = quiet(&dir);
     assert!(matches!(run::<f64>(&p, &opts), Err(FluidError::Config(_))));
     assert!(!dir.exists(), "nothing is written for a bad config");
-    let err = Params::from_toml("dp = 0.01\nbogus_key = 3\n").unwrap_err();
+    let err = Params::from_toml("[numerics]\ndp = 0.01\nbogus_key = 3\n").unwrap_err();
     assert!(err.to_string().contains("bogus_key"), "{err}");
-    let q = Params::from_toml("surface_lo = 0.3\nsurface_hi = 0.2\n").unwrap();
+    let q = Params::from_toml("[mls]\nsurface_lo = 0.3\nsurface_hi = 0.2\n").unwrap();
     let err = q.validate().unwrap_err();
     assert!(err.to_string().contains("`surface_hi`"), "{err}");
-    let err = Params::from_toml("mls_pressure = \"sum\"\n").unwrap_err();
+    let err = Params::from_toml("[mls]\nmls_pressure = \"sum\"\n").unwrap_err();
     assert!(err.to_string().contains("surface-switch"), "{err}");
 }
 
@@ -472,14 +502,19 @@ fn negative_dp_is_rejected_naming_the_key() {
 /// written so far are complete.
 #[test]
 fn a_blow_up_is_reported_and_outputs_stay_valid() {
-    let p = Params {
-        dp: 0.05,
-        h: 0.08,
-        t_end: 2.0,
-        sound_speed: Some(0.01),
-        lj_strength: 0.0,
-        snapshot_times: vec![],
-        ..Params::default()
+    let p = {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.numerics.dp = 0.05;
+        p.numerics.h = 0.08;
+        p.case.t_end = 2.0;
+        p.physics.sound_speed = Some(0.01);
+        p.boundary.lj_strength = 0.0;
+        p.output.snapshot_times = vec![];
+        p
     };
     let dir = tempdir("blow");
     let opts = RunOptions {
@@ -526,4 +561,33 @@ fn a_blow_up_is_reported_and_outputs_stay_valid() {
         assert!(!name.contains(".tmp"), "{name}");
     }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// `Params::default()` is the shipped `experiments/dam_break.toml`, so the tests, the binary and
+/// the docs agree on one set of values.
+#[test]
+fn the_default_is_the_shipped_config() {
+    assert_eq!(Params::shipped(), Params::default());
+}
+
+/// The old flat layout is refused with the table each key moved to; a bad value names its line
+/// and column; an unknown key in a table is named.
+#[test]
+fn config_errors_say_what_moved_where_and_where_the_error_is() {
+    let err = Params::from_toml("dp = 0.01\nsolver = \"ldlt\"\n").unwrap_err();
+    let msg = err.to_string();
+    assert!(
+        msg.contains("dp → [numerics]") && msg.contains("solver → [mls]"),
+        "{msg}"
+    );
+    let err = Params::from_toml("[case]\nt_end = 1.0\n\n[numerics]\ndp = \"fine\"\n").unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("line 5, column 6"), "{msg}");
+    let err = Params::from_toml("[mls]\nsolverr = \"ldlt\"\n").unwrap_err();
+    assert!(err.to_string().contains("solverr"), "{err}");
+    let err = Params::from_toml("[numerics]\ndp = -1.0\n")
+        .unwrap()
+        .validate()
+        .unwrap_err();
+    assert!(err.to_string().contains("`dp` in [numerics]"), "{err}");
 }

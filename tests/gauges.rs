@@ -17,14 +17,16 @@ fn column() -> (Params, State<f64>) {
 /// Adds a vertical lattice film `cols` particles thick, its first column at `x0`, from `y0` to
 /// `y1`, with the density and volume of the surface (`ρ_0`, `Δp²`).
 fn add_film(s: &mut State<f64>, p: &Params, x0: f64, cols: usize, y0: f64, y1: f64) {
-    let rows = ((y1 - y0) / p.dp).round() as usize;
+    let rows = ((y1 - y0) / p.numerics.dp).round() as usize;
     for c in 0..cols {
         for r in 0..rows {
-            s.pos
-                .push([x0 + c as f64 * p.dp, y0 + (r as f64 + 0.5) * p.dp]);
+            s.pos.push([
+                x0 + c as f64 * p.numerics.dp,
+                y0 + (r as f64 + 0.5) * p.numerics.dp,
+            ]);
             s.vel.push([0.0; 2]);
-            s.rho.push(p.rho0);
-            s.mass.push(p.rho0 * p.dp * p.dp);
+            s.rho.push(p.physics.rho0);
+            s.mass.push(p.physics.rho0 * p.numerics.dp * p.numerics.dp);
             s.id.push(s.id.len() as u32);
         }
     }
@@ -38,30 +40,38 @@ fn add_film(s: &mut State<f64>, p: &Params, x0: f64, cols: usize, y0: f64, y1: f
 fn the_gauge_reads_a_flat_surface_within_a_quarter_spacing() {
     let (p, s) = column();
     for x in [
-        GAUGE_X_OVER_A * p.column_width,
-        2.0 * p.h,
-        0.5 * p.column_width,
+        GAUGE_X_OVER_A * p.case.column_width,
+        2.0 * p.numerics.h,
+        0.5 * p.case.column_width,
     ] {
-        let y = surface_gauge(&s, x, p.h, p.dp);
+        let y = surface_gauge(&s, x, p.numerics.h, p.numerics.dp);
         eprintln!(
             "flat surface, gauge at x = {x:.4} m: {y:.5} m (H0 = {})",
-            p.column_height
+            p.case.column_height
         );
         assert!(
-            (y - p.column_height).abs() <= 0.25 * p.dp,
+            (y - p.case.column_height).abs() <= 0.25 * p.numerics.dp,
             "gauge at x = {x}: {y} vs {}",
-            p.column_height
+            p.case.column_height
         );
     }
     // A shallower column (a different top-row position relative to the scan grid).
-    let q = Params {
-        column_height: 0.83 * 2.0,
-        ..Params::default()
+    let q = {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.case.column_height = 0.83 * 2.0;
+        p
     };
     let s = water_column::<f64>(&q);
-    let h_true = (q.column_height / q.dp).round() * q.dp;
-    let y = surface_gauge(&s, GAUGE_X_OVER_A, q.h, q.dp);
-    assert!((y - h_true).abs() <= 0.25 * q.dp, "{y} vs {h_true}");
+    let h_true = (q.case.column_height / q.numerics.dp).round() * q.numerics.dp;
+    let y = surface_gauge(&s, GAUGE_X_OVER_A, q.numerics.h, q.numerics.dp);
+    assert!(
+        (y - h_true).abs() <= 0.25 * q.numerics.dp,
+        "{y} vs {h_true}"
+    );
 }
 
 /// A film one particle thick standing 0.5 m above the surface, centred on the gauge line, does
@@ -74,40 +84,42 @@ fn the_gauge_reads_a_flat_surface_within_a_quarter_spacing() {
 #[test]
 fn thin_films_do_not_count() {
     let (p, base) = column();
-    let h0 = p.column_height;
-    let xg = GAUGE_X_OVER_A * p.column_width;
+    let h0 = p.case.column_height;
+    let xg = GAUGE_X_OVER_A * p.case.column_width;
     // The lattice column nearest the gauge line, so the film sits on it.
-    let x_film = ((xg / p.dp).floor() + 0.5) * p.dp;
+    let x_film = ((xg / p.numerics.dp).floor() + 0.5) * p.numerics.dp;
     let mut s = base.clone();
     add_film(&mut s, &p, x_film, 1, h0, h0 + 0.5);
-    let y = surface_gauge(&s, x_film, p.h, p.dp);
+    let y = surface_gauge(&s, x_film, p.numerics.h, p.numerics.dp);
     eprintln!("one-particle film on the line: gauge {y:.4} m");
-    assert!((y - h0).abs() <= p.h, "{y}");
+    assert!((y - h0).abs() <= p.numerics.h, "{y}");
 
     for cols in [1, 2] {
         let mut s = base.clone();
         // Replace nothing: the film stands on the column top along the wall.
-        add_film(&mut s, &p, 0.5 * p.dp, cols, h0, h0 + 0.5);
-        let y = surface_gauge(&s, 2.0 * p.h, p.h, p.dp);
+        add_film(&mut s, &p, 0.5 * p.numerics.dp, cols, h0, h0 + 0.5);
+        let y = surface_gauge(&s, 2.0 * p.numerics.h, p.numerics.h, p.numerics.dp);
         eprintln!("wall film {cols} thick, gauge at 2h: {y:.4} m");
-        assert!((y - h0).abs() <= 0.25 * p.dp, "{cols}: {y}");
+        assert!((y - h0).abs() <= 0.25 * p.numerics.dp, "{cols}: {y}");
     }
 
     let mut s = base.clone();
-    let gap = 2.0 * p.h;
+    let gap = 2.0 * p.numerics.h;
     for r in 0..2 {
-        for c in 0..(p.column_width / p.dp) as usize {
-            s.pos
-                .push([(c as f64 + 0.5) * p.dp, h0 + gap + (r as f64 + 0.5) * p.dp]);
+        for c in 0..(p.case.column_width / p.numerics.dp) as usize {
+            s.pos.push([
+                (c as f64 + 0.5) * p.numerics.dp,
+                h0 + gap + (r as f64 + 0.5) * p.numerics.dp,
+            ]);
             s.vel.push([0.0; 2]);
-            s.rho.push(p.rho0);
-            s.mass.push(p.rho0 * p.dp * p.dp);
+            s.rho.push(p.physics.rho0);
+            s.mass.push(p.physics.rho0 * p.numerics.dp * p.numerics.dp);
             s.id.push(s.id.len() as u32);
         }
     }
-    let y = surface_gauge(&s, xg, p.h, p.dp);
+    let y = surface_gauge(&s, xg, p.numerics.h, p.numerics.dp);
     eprintln!("sheet above a gap of 2h: gauge {y:.4} m");
-    assert!((y - h0).abs() <= 0.25 * p.dp, "{y}");
+    assert!((y - h0).abs() <= 0.25 * p.numerics.dp, "{y}");
 }
 
 /// What the gauge is not blind to: a film two particles thick centred on the line fills ≈ 78 %
@@ -116,12 +128,17 @@ fn thin_films_do_not_count() {
 #[test]
 fn a_film_two_particles_thick_on_the_line_counts() {
     let (p, base) = column();
-    let h0 = p.column_height;
-    let xg = GAUGE_X_OVER_A * p.column_width;
-    let x_film = ((xg / p.dp).floor() + 0.5) * p.dp;
+    let h0 = p.case.column_height;
+    let xg = GAUGE_X_OVER_A * p.case.column_width;
+    let x_film = ((xg / p.numerics.dp).floor() + 0.5) * p.numerics.dp;
     let mut s = base.clone();
     add_film(&mut s, &p, x_film, 2, h0, h0 + 0.5);
-    let y = surface_gauge(&s, x_film + 0.5 * p.dp, p.h, p.dp);
+    let y = surface_gauge(
+        &s,
+        x_film + 0.5 * p.numerics.dp,
+        p.numerics.h,
+        p.numerics.dp,
+    );
     eprintln!("two-particle film on the line: gauge {y:.4} m");
     assert!(y > h0 + 0.4, "{y}");
 }
@@ -130,7 +147,7 @@ fn a_film_two_particles_thick_on_the_line_counts() {
 #[test]
 fn the_gauge_reads_zero_without_fluid() {
     let (p, s) = column();
-    assert_eq!(surface_gauge(&s, 2.5, p.h, p.dp), 0.0);
+    assert_eq!(surface_gauge(&s, 2.5, p.numerics.h, p.numerics.dp), 0.0);
 }
 
 /// The density noise of the hydrostatic column is the Shepard filter's error on a smooth
@@ -141,9 +158,9 @@ fn the_gauge_reads_zero_without_fluid() {
 #[test]
 fn density_noise_measures_particle_noise() {
     let (p, s) = column();
-    let nl = cell_list(&s.pos, 2.0 * p.h).unwrap();
-    let body = main_body(&s, &nl, 1.5 * p.dp);
-    let quiet = density_noise(&s, &nl, &body, p.h, p.rho0);
+    let nl = cell_list(&s.pos, 2.0 * p.numerics.h).unwrap();
+    let body = main_body(&s, &nl, 1.5 * p.numerics.dp);
+    let quiet = density_noise(&s, &nl, &body, p.numerics.h, p.physics.rho0);
     eprintln!("hydrostatic column: density noise {quiet:.3e}");
     assert!(quiet < 1e-4, "{quiet}");
     let mut noisy = s.clone();
@@ -154,13 +171,13 @@ fn density_noise_measures_particle_noise() {
             .wrapping_mul(6364136223846793005)
             .wrapping_add(1442695040888963407);
         let u = (x >> 11) as f64 / (1u64 << 53) as f64;
-        *r += p.rho0 * 1e-3 * (2.0 * u - 1.0) * 3f64.sqrt();
+        *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0) * 3f64.sqrt();
     }
-    let loud = density_noise(&noisy, &nl, &body, p.h, p.rho0);
+    let loud = density_noise(&noisy, &nl, &body, p.numerics.h, p.physics.rho0);
     eprintln!("with 1e-3 noise: {loud:.3e}");
     assert!((0.5e-3..1.5e-3).contains(&loud), "{loud}");
     // `measure` reports the same number.
     let m = measure(&noisy, &nl, &p);
     assert_eq!(m.density_noise, loud);
-    assert!((m.column - 1.0).abs() <= 0.25 * p.dp / p.column_height);
+    assert!((m.column - 1.0).abs() <= 0.25 * p.numerics.dp / p.case.column_height);
 }

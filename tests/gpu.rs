@@ -75,20 +75,25 @@ fn every_shader_validates() {
 /// A small box case: `n` random particles in a 0.6 m × 0.5 m box, some pinned at a wall and a
 /// corner, masses and densities near rest, random velocities.
 fn random_case(n: usize, seed: u64, walls: bool) -> (Params, State<f32>) {
-    let p = Params {
-        dp: 0.02,
-        h: 0.032,
-        box_width: 0.6,
-        box_height: 0.5,
-        column_width: 0.6,
-        column_height: 0.5,
-        walls,
-        t_end: 1.0,
-        snapshot_times: vec![],
-        sort_every: 0,
+    let p = {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.numerics.dp = 0.02;
+        p.numerics.h = 0.032;
+        p.case.box_width = 0.6;
+        p.case.box_height = 0.5;
+        p.case.column_width = 0.6;
+        p.case.column_height = 0.5;
+        p.boundary.walls = walls;
+        p.case.t_end = 1.0;
+        p.output.snapshot_times = vec![];
+        p.numerics.sort_every = 0;
         // Pure MLS (the plain-SPH fallback is compared separately, with 10).
-        min_mls_neighbors: 0,
-        ..Params::default()
+        p.mls.min_mls_neighbors = 0;
+        p
     };
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut s = State::default();
@@ -121,17 +126,21 @@ fn with_ghosts(p: &Params, s: &State<f32>) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, Vec
     let mut pos = s.pos.clone();
     let mut vel = s.vel.clone();
     let mut tag: Vec<GhostTag> = (0..s.len() as u32).map(|i| (i, 0, 0)).collect();
-    if p.walls {
+    if p.boundary.walls {
         let w = BoxWalls {
-            width: p.box_width as f32,
-            height: p.box_height as f32,
+            width: p.case.box_width as f32,
+            height: p.case.box_height as f32,
         };
         let mut g = vec![];
-        w.ghosts(&s.pos, 2.0 * p.h as f32, &mut g);
+        w.ghosts(&s.pos, 2.0 * p.numerics.h as f32, &mut g);
         for gh in g {
             let k = gh.source as usize;
             pos.push(w.ghost_position(&gh, &s.pos[k]));
-            vel.push(BoxWalls::ghost_velocity(&gh, &s.vel[k], p.wall_slip));
+            vel.push(BoxWalls::ghost_velocity(
+                &gh,
+                &s.vel[k],
+                p.boundary.wall_slip,
+            ));
             tag.push((gh.source, gh.mx, gh.my));
         }
     }
@@ -146,7 +155,7 @@ fn neighbour_lists_are_the_brute_force_sets() {
         let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
         let got = gpu.probe_neighbors().unwrap();
         let (pos, _, tag) = with_ghosts(&p, &s);
-        let nl = NeighborList::brute_force(&pos, 2.0 * p.h as f32);
+        let nl = NeighborList::brute_force(&pos, 2.0 * p.numerics.h as f32);
         let mut pairs = 0;
         for i in 0..n {
             let want: BTreeSet<GhostTag> =
@@ -204,10 +213,10 @@ fn forces_match_the_cpu_for_each_method() {
             (200, 12, false, 10),
         ] {
             let (mut p, s) = random_case(n, seed, walls);
-            p.method = m;
-            p.solver = SolverKind::Auto;
-            p.epsilon = Some(1e-2);
-            p.min_mls_neighbors = min_mls;
+            p.numerics.method = m;
+            p.mls.solver = SolverKind::Auto;
+            p.mls.epsilon = Some(1e-2);
+            p.mls.min_mls_neighbors = min_mls;
             let (cpu, cmax) = cpu_derivatives(&p, &s);
             if min_mls > 0 && m != Method::Sph {
                 let mut sim = Simulation::<f32>::new(p.clone(), s.clone()).unwrap();
@@ -247,8 +256,8 @@ fn a_lone_particle_falls_freely() {
     let Some(ctx) = test_context() else { return };
     let (mut p, s) = random_case(1, 5, true);
     for m in Method::ALL {
-        p.method = m;
-        p.solver = SolverKind::Auto;
+        p.numerics.method = m;
+        p.mls.solver = SolverKind::Auto;
         let mut s = s.clone();
         s.pos[0] = [0.3, 0.25];
         let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
@@ -261,8 +270,8 @@ fn a_lone_particle_falls_freely() {
         assert_close_rows(&g, &cpu, 1e-6, m.name());
     }
     // With plain LDLᵀ the lone particle's MLS matrix is singular: the same error as the CPU.
-    p.method = Method::Mls;
-    p.solver = SolverKind::Ldlt;
+    p.numerics.method = Method::Mls;
+    p.mls.solver = SolverKind::Ldlt;
     let mut s = s.clone();
     s.pos[0] = [0.3, 0.25];
     let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
@@ -275,14 +284,14 @@ fn a_lone_particle_falls_freely() {
 /// The CPU's MLS stencil (auto solver) applied to the velocity components, as the probe.
 fn cpu_stencils(p: &Params, s: &State<f32>) -> Vec<[f32; 8]> {
     let (pos, vel, tag) = with_ghosts(p, s);
-    let h = p.h as f32;
+    let h = p.numerics.h as f32;
     let nl = NeighborList::brute_force(&pos, 2.0 * h);
     let vol: Vec<f32> = tag
         .iter()
         .map(|t| s.mass[t.0 as usize] / s.rho[t.0 as usize])
         .collect();
     let proj = grad_lap_projection::<f32, 2, 5, 3, Quadratic>();
-    let eps = p.epsilon.unwrap_or(5.0 * f32::EPSILON as f64) as f32;
+    let eps = p.mls.epsilon.unwrap_or(5.0 * f32::EPSILON as f64) as f32;
     (0..s.len())
         .map(|i| {
             let nb = nl.neighbors(i);
@@ -327,8 +336,8 @@ fn mls_stencils_match_the_cpu_and_are_exact_for_quadratics() {
     };
     for (n, seed, walls) in [(300, 21, false), (400, 22, true)] {
         let (mut p, mut s) = random_case(n, seed, walls);
-        p.solver = SolverKind::Auto;
-        p.epsilon = Some(1e-2);
+        p.mls.solver = SolverKind::Auto;
+        p.mls.epsilon = Some(1e-2);
         // A near-singular neighbourhood: an isolated row of five particles on a line, and one a
         // hair off it (above the cloud without walls, so that nothing else is near).
         let y_row = if walls { 0.40 } else { 0.70 };
@@ -398,17 +407,22 @@ fn mls_stencils_match_the_cpu_and_are_exact_for_quadratics() {
 
 /// The coarse dam break (Δp = 0.025 m, 3200 particles).
 fn coarse(method: Method) -> Params {
-    Params {
-        method,
-        dp: 0.025,
-        h: 0.04,
-        t_end: 0.7,
-        snapshot_times: vec![],
-        epsilon: (method != Method::Sph).then_some(1e-2),
-        solver: SolverKind::Auto,
+    {
+        let mut p = Params::default();
+        // The solver settings this test was written with (the default before it became the
+        // shipped experiments/dam_break.toml).
+        p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+        p.mls.epsilon = None;
+        p.numerics.method = method;
+        p.numerics.dp = 0.025;
+        p.numerics.h = 0.04;
+        p.case.t_end = 0.7;
+        p.output.snapshot_times = vec![];
+        p.mls.epsilon = (method != Method::Sph).then_some(1e-2);
+        p.mls.solver = SolverKind::Auto;
         // Pure MLS (the plain-SPH fallback is compared separately, with 10).
-        min_mls_neighbors: 0,
-        ..Params::default()
+        p.mls.min_mls_neighbors = 0;
+        p
     }
 }
 
@@ -421,16 +435,16 @@ fn by_id(s: &State<f32>) -> Vec<[f32; 2]> {
 }
 
 fn front(s: &State<f32>, p: &Params) -> f64 {
-    let nl = mlsph::neighbors::cell_list(&s.pos, 1.5 * p.dp as f32).unwrap();
+    let nl = mlsph::neighbors::cell_list(&s.pos, 1.5 * p.numerics.dp as f32).unwrap();
     mlsph::fluid::diagnostics::sample(
         &s.clone(),
         &nl,
-        p.dp,
-        p.column_width,
-        p.column_height,
-        p.rho0,
+        p.numerics.dp,
+        p.case.column_width,
+        p.case.column_height,
+        p.physics.rho0,
     )
-    .0 * p.column_width
+    .0 * p.case.column_width
 }
 
 #[test]
@@ -440,10 +454,10 @@ fn one_step_and_200_steps_of_the_coarse_dam_break_match_the_cpu() {
     let s0 = water_column::<f32>(&p);
     let mut cpu = Simulation::<f32>::new(p.clone(), s0.clone()).unwrap();
     let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
-    let dp = p.dp as f32;
+    let dp = p.numerics.dp as f32;
 
     cpu.step().unwrap();
-    assert_eq!(gpu.run_batch(1, p.t_end).unwrap(), 1);
+    assert_eq!(gpu.run_batch(1, p.case.t_end).unwrap(), 1);
     assert!(
         (gpu.time - cpu.time).abs() < 1e-4 * cpu.time,
         "Δt {} vs {}",
@@ -463,7 +477,7 @@ fn one_step_and_200_steps_of_the_coarse_dam_break_match_the_cpu() {
     }
     let mut left = 199;
     while left > 0 {
-        left -= gpu.run_batch(left.min(50) as u32, p.t_end).unwrap();
+        left -= gpu.run_batch(left.min(50) as u32, p.case.t_end).unwrap();
     }
     assert_eq!(gpu.step, 200);
     assert!(
@@ -474,7 +488,7 @@ fn one_step_and_200_steps_of_the_coarse_dam_break_match_the_cpu() {
     );
     let gs = gpu.read_state().unwrap();
     let (zf, zc) = (front(&gs, &p), front(&cpu.state, &p));
-    assert!((zf - zc).abs() < p.dp, "front {zf} vs {zc}");
+    assert!((zf - zc).abs() < p.numerics.dp, "front {zf} vs {zc}");
     let (a, b) = (by_id(&gs), by_id(&cpu.state));
     let worst = a
         .iter()
@@ -498,7 +512,7 @@ fn mls_methods_take_steps_like_the_cpu() {
         for _ in 0..10 {
             cpu.step().unwrap();
         }
-        assert_eq!(gpu.run_batch(10, p.t_end).unwrap(), 10);
+        assert_eq!(gpu.run_batch(10, p.case.t_end).unwrap(), 10);
         let (a, b) = (by_id(&gpu.read_state().unwrap()), by_id(&cpu.state));
         let worst = a
             .iter()
@@ -506,7 +520,7 @@ fn mls_methods_take_steps_like_the_cpu() {
             .map(|(x, y)| (x[0] - y[0]).hypot(x[1] - y[1]))
             .fold(0.0f32, f32::max);
         assert!(
-            worst < 0.1 * p.dp as f32,
+            worst < 0.1 * p.numerics.dp as f32,
             "{}: 10 steps, {worst:e} m off",
             m.name()
         );
@@ -528,7 +542,7 @@ fn mls_methods_take_steps_like_the_cpu() {
 fn free_slip_and_blow_up_are_reported() {
     let Some(ctx) = test_context() else { return };
     let (mut p, mut s) = random_case(200, 31, true);
-    p.wall_slip = WallSlip::FreeSlip;
+    p.boundary.wall_slip = WallSlip::FreeSlip;
     let (cpu, _) = cpu_derivatives(&p, &s);
     let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
     let (g, _) = gpu.derivatives().unwrap();
@@ -536,7 +550,7 @@ fn free_slip_and_blow_up_are_reported() {
     // A particle with a negative density: the run stops with the CPU's sentence.
     s.rho[7] = -1000.0;
     let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
-    match gpu.run_batch(5, p.t_end) {
+    match gpu.run_batch(5, p.case.t_end) {
         Err(GpuError::Fluid(e)) => {
             let msg = e.to_string();
             assert!(
@@ -552,9 +566,9 @@ fn free_slip_and_blow_up_are_reported() {
 fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
     let Some(ctx) = test_context() else { return };
     let mut p = coarse(Method::Sph);
-    p.t_end = 0.004;
-    p.snapshot_times = vec![0.002];
-    p.vtk_interval = 0.0015;
+    p.case.t_end = 0.004;
+    p.output.snapshot_times = vec![0.002];
+    p.output.vtk_interval = 0.0015;
     let dir = std::env::temp_dir().join(format!("mlsph_gpu_driver_{}", std::process::id()));
     let opts = mlsph::cases::dam_break::RunOptions {
         out_dir: dir.clone(),
@@ -567,7 +581,11 @@ fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
     assert!(run.result.error.is_none());
     assert_eq!(s.backend, "gpu");
     assert_eq!(s.adapter.as_deref(), Some(ctx.adapter_name.as_str()));
-    assert!((s.t_reached - p.t_end).abs() < 1e-6, "t = {}", s.t_reached);
+    assert!(
+        (s.t_reached - p.case.t_end).abs() < 1e-6,
+        "t = {}",
+        s.t_reached
+    );
     let m = dir.join("sph");
     for f in [
         "summary.json",
@@ -623,7 +641,7 @@ fn gpu_runs_are_deterministic() {
     let s0 = water_column::<f32>(&p);
     let run = || {
         let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
-        assert_eq!(gpu.run_batch(30, p.t_end).unwrap(), 30);
+        assert_eq!(gpu.run_batch(30, p.case.t_end).unwrap(), 30);
         (gpu.read_state().unwrap(), gpu.time)
     };
     let (a, ta) = run();
@@ -634,10 +652,9 @@ fn gpu_runs_are_deterministic() {
 
 /// `p` with the density diffusion `d` (δ as in `p`).
 fn with_diffusion(p: &Params, d: DensityDiffusion) -> Params {
-    Params {
-        density_diffusion: d,
-        ..p.clone()
-    }
+    let mut q = p.clone();
+    q.numerics.density_diffusion = d;
+    q
 }
 
 /// The coarse column (hydrostatic, at rest) with ±1 kg/m³ of random density noise (0.1 %, some
@@ -717,7 +734,7 @@ fn density_diffusion_matches_the_cpu() {
                     worst <= 1e-4,
                     "{label}: dρ/dt differs by {worst:e} (relative)"
                 );
-                let g0 = p.gravity as f32;
+                let g0 = p.physics.gravity as f32;
                 let worst_a = g
                     .iter()
                     .zip(&cpu)
@@ -782,7 +799,7 @@ fn mls_dam_break_with_the_default_diffusion_takes_steps_like_the_cpu() {
         cpu.step().unwrap();
         plain.step().unwrap();
     }
-    assert_eq!(gpu.run_batch(steps, p.t_end).unwrap(), steps as usize);
+    assert_eq!(gpu.run_batch(steps, p.case.t_end).unwrap(), steps as usize);
     // The clock within 1e-4 relative (as one step of the SPH test above; measured 6e-8).
     let dt_rel = (gpu.time - cpu.time).abs() / cpu.time;
     eprintln!("mls fourtakas, {steps} steps: clock relative difference {dt_rel:.2e}");
@@ -818,7 +835,7 @@ fn mls_dam_break_with_the_default_diffusion_takes_steps_like_the_cpu() {
     // splash). The diffusion changes some densities by over 1 kg/m³ in these steps (measured
     // 2.8, at the free surface), and the GPU reproduces that to 2e-3 of it (measured 9e-5: the
     // GPU − CPU difference is the f32 rounding of ρ ≈ 1000, an ulp of 6e-5, over 40 steps).
-    assert!(worst < 1e-3 * p.dp as f32, "{worst:e} m off");
+    assert!(worst < 1e-3 * p.numerics.dp as f32, "{worst:e} m off");
     assert!(
         d_diff > 1.0,
         "the diffusion changed the density by only {d_diff:e} kg/m³"

@@ -29,15 +29,20 @@ fn report_on_a_tiny_study_is_complete() {
 
     // A coarse, short dam break for two methods, with one snapshot each.
     for method in [Method::Sph, Method::MlsCorr] {
-        let p = Params {
-            method,
-            dp: 0.05,
-            h: 0.08,
-            t_end: 0.02,
-            epsilon: Some(1e-2),
-            solver: SolverKind::Auto,
-            snapshot_times: vec![0.01],
-            ..Params::default()
+        let p = {
+            let mut p = Params::default();
+            // The solver settings this test was written with (the default before it became the
+            // shipped experiments/dam_break.toml).
+            p.mls.solver = mlsph::solve::SolverKind::Ldlt;
+            p.mls.epsilon = None;
+            p.numerics.method = method;
+            p.numerics.dp = 0.05;
+            p.numerics.h = 0.08;
+            p.case.t_end = 0.02;
+            p.mls.epsilon = Some(1e-2);
+            p.mls.solver = SolverKind::Auto;
+            p.output.snapshot_times = vec![0.01];
+            p
         };
         let opts = RunOptions {
             out_dir: db.clone(),

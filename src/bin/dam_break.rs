@@ -11,7 +11,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 /// The default configuration: the paper's parameters.
-const DEFAULT_CONFIG: &str = include_str!("../../experiments/dam_break.toml");
+const DEFAULT_CONFIG: &str = mlsph::fluid::params::SHIPPED_TOML;
 
 #[derive(Parser, Debug)]
 #[command(
@@ -76,27 +76,27 @@ fn params_of(cli: &Cli) -> Result<Params, String> {
     };
     let mut p = Params::from_toml(&text).map_err(|e| e.to_string())?;
     if cli.quick {
-        p.dp = 0.025;
-        p.h = 0.04;
-        p.t_end = 0.7;
+        p.numerics.dp = 0.025;
+        p.numerics.h = 0.04;
+        p.case.t_end = 0.7;
     }
     if let Some(dp) = cli.dp {
-        p.dp = dp;
+        p.numerics.dp = dp;
         if cli.h.is_none() {
-            p.h = 1.6 * dp;
+            p.numerics.h = 1.6 * dp;
         }
     }
     if let Some(h) = cli.h {
-        p.h = h;
+        p.numerics.h = h;
     }
     if let Some(t) = cli.t_end {
-        p.t_end = t;
+        p.case.t_end = t;
     }
     if let Some(s) = &cli.solver {
-        p.solver = SolverKind::parse(s)?;
+        p.mls.solver = SolverKind::parse(s)?;
     }
     if let Some(e) = cli.epsilon {
-        p.epsilon = Some(e);
+        p.mls.epsilon = Some(e);
     }
     p.validate().map_err(|e| e.to_string())?;
     Ok(p)
@@ -159,14 +159,15 @@ fn main() -> ExitCode {
     let mut failed = false;
     for m in methods.iter().copied() {
         let mut p = base.clone();
-        p.method = m;
+        p.numerics.method = m;
         eprintln!(
             "{}: {} fluid particles, dp = {} m, h = {} m, to t = {} s ({})",
             m.name(),
-            (p.column_width / p.dp).round() * (p.column_height / p.dp).round(),
-            p.dp,
-            p.h,
-            p.t_end,
+            (p.case.column_width / p.numerics.dp).round()
+                * (p.case.column_height / p.numerics.dp).round(),
+            p.numerics.dp,
+            p.numerics.h,
+            p.case.t_end,
             match &gpu {
                 Some(c) => format!("f32 on the GPU '{}'", c.adapter_name),
                 None => format!("{} on the CPU", cli.precision),

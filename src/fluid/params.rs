@@ -1,11 +1,19 @@
 //! Run parameters of the weakly compressible model, with their validation.
 //!
-//! Every field has the paper's value as its default (`experiments/dam_break.toml` spells them
-//! out); a TOML file or command-line flags override them. [`Params::validate`] rejects values out
-//! of range with one sentence naming the key.
+//! The parameters sit in six tables, as in the TOML file: `[case]` (box, column, end time),
+//! `[physics]` (fluid, gravity), `[boundary]` (walls), `[numerics]` (method, resolution,
+//! stabilisation, time step, neighbour list), `[mls]` (the MLS operators) and `[output]`.
+//! [`Params::default`] is the shipped `experiments/dam_break.toml` (the paper's values, with the
+//! solver settings the reproduction uses; a test proves they are equal); a TOML file or
+//! command-line flags override them. [`Params::from_toml`] rejects unknown keys, names the line
+//! and column of a syntax error and tells an old flat file what moved where;
+//! [`Params::validate`] rejects values out of range with one sentence naming the key.
 
 use crate::solve::SolverKind;
 use serde::{Deserialize, Serialize};
+
+/// The shipped configuration (`experiments/dam_break.toml`).
+pub const SHIPPED_TOML: &str = include_str!("../../experiments/dam_break.toml");
 
 /// The three force evaluations of the paper's Section 4.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -112,20 +120,10 @@ impl DensityDiffusion {
     }
 }
 
-/// Parameters of a weakly compressible SPH run in a closed 2D box.
+/// The case: the box, the water column and the simulated time. (TOML table `[case]`.)
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
-pub struct Params {
-    /// Force evaluation.
-    pub method: Method,
-    /// Initial particle spacing `Δp` (m).
-    pub dp: f64,
-    /// Smoothing length `h` (m); the kernel support is `2h`.
-    pub h: f64,
-    /// MLS support length as a multiple of `h` (`h_mls = h_mls_ratio · h`, ≤ 1).
-    pub h_mls_ratio: f64,
-    /// Simulated time (s).
-    pub t_end: f64,
+pub struct CaseParams {
     /// Box width (m).
     pub box_width: f64,
     /// Box height (m).
@@ -134,6 +132,26 @@ pub struct Params {
     pub column_width: f64,
     /// Initial fluid column height `H_0` (m).
     pub column_height: f64,
+    /// Simulated time (s).
+    pub t_end: f64,
+}
+
+impl Default for CaseParams {
+    fn default() -> Self {
+        CaseParams {
+            box_width: 4.0,
+            box_height: 4.0,
+            column_width: 1.0,
+            column_height: 2.0,
+            t_end: 1.6,
+        }
+    }
+}
+
+/// The fluid and gravity. (TOML table `[physics]`.)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsParams {
     /// Gravity `g` (m/s²); 0 switches it off.
     pub gravity: f64,
     /// Rest density `ρ_0` (kg/m³).
@@ -144,10 +162,24 @@ pub struct Params {
     pub gamma: f64,
     /// Speed of sound `c_s` (m/s); when absent, `10 √(2 g H_0)`.
     pub sound_speed: Option<f64>,
-    /// Artificial viscosity coefficient `α`.
-    pub alpha: f64,
-    /// CFL factor `k`.
-    pub cfl: f64,
+}
+
+impl Default for PhysicsParams {
+    fn default() -> Self {
+        PhysicsParams {
+            gravity: 9.81,
+            rho0: 1000.0,
+            nu: 1e-6,
+            gamma: 7.0,
+            sound_speed: None,
+        }
+    }
+}
+
+/// The walls: mirror ghosts and Lennard-Jones wall particles (see [`crate::fluid::walls`]). (TOML table `[boundary]`.)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct BoundaryParams {
     /// Mirror-ghost walls on (off: particles in free space, for conservation tests).
     pub walls: bool,
     /// Ghost velocity rule.
@@ -156,8 +188,71 @@ pub struct Params {
     pub lj_strength: f64,
     /// Lennard-Jones cut-off `r_0` as a multiple of `Δp`.
     pub lj_r0: f64,
+}
+
+impl Default for BoundaryParams {
+    fn default() -> Self {
+        BoundaryParams {
+            walls: true,
+            wall_slip: WallSlip::NoSlip,
+            lj_strength: 5.0,
+            lj_r0: 0.5,
+        }
+    }
+}
+
+/// The discretisation: force evaluation, resolution, stabilisation, time step and neighbour list. (TOML table `[numerics]`.)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NumericsParams {
+    /// Force evaluation.
+    pub method: Method,
+    /// Initial particle spacing `Δp` (m).
+    pub dp: f64,
+    /// Smoothing length `h` (m); the kernel support is `2h`.
+    pub h: f64,
+    /// Artificial viscosity coefficient `α`.
+    pub alpha: f64,
+    /// CFL factor `k`.
+    pub cfl: f64,
+    /// Density diffusion in the continuity equation (`auto`: on, hydrostatically consistent,
+    /// for `mls`; off for `sph` and `mls-corr`).
+    pub density_diffusion: DensityDiffusion,
+    /// The coefficient `δ` of the density diffusion (0.1, Molteni & Colagrossi's value).
+    pub diffusion_delta: f64,
+    /// Neighbour-list skin as a multiple of `h`: the list is built with radius `2h (1 + skin)`
+    /// and kept, over steps, while no particle has moved more than `skin · h` since.
+    pub skin: f64,
+    /// Particles are re-sorted by cell at the first list rebuild after this many steps (0: never).
+    pub sort_every: usize,
+}
+
+impl Default for NumericsParams {
+    fn default() -> Self {
+        NumericsParams {
+            method: Method::Sph,
+            dp: 0.0125,
+            h: 0.02,
+            alpha: 0.2,
+            cfl: 0.3,
+            density_diffusion: DensityDiffusion::Auto,
+            diffusion_delta: 0.1,
+            skin: 0.2,
+            sort_every: 20,
+        }
+    }
+}
+
+/// The MLS operators of `mls-corr` and `mls`. (TOML table `[mls]`.)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MlsParams {
+    /// MLS support length as a multiple of `h` (`h_mls = h_mls_ratio · h`, ≤ 1).
+    pub h_mls_ratio: f64,
     /// Solver of the MLS systems.
     pub solver: SolverKind,
+    /// Zero threshold of the solvers; when absent, the paper's `d_M ε_M`.
+    pub epsilon: Option<f64>,
     /// A particle with fewer neighbours than this inside the MLS support (a splash, a thin
     /// sheet) uses the plain SPH formulas instead of MLS (Müller et al. 2004 ask for at least 10
     /// neighbours; the paper cites them). 0 disables the fallback.
@@ -173,18 +268,27 @@ pub struct Params {
     /// effective kinematic viscosity of Monaghan's artificial term in 2D, `α c_s h/(2(d + 2))`
     /// (our reading of the paper's formula; 1 is the literal reading, eight times as viscous).
     pub mls_visc_factor: f64,
-    /// Density diffusion in the continuity equation (`auto`: on, hydrostatically consistent,
-    /// for `mls`; off for `sph` and `mls-corr`).
-    pub density_diffusion: DensityDiffusion,
-    /// The coefficient `δ` of the density diffusion (0.1, Molteni & Colagrossi's value).
-    pub diffusion_delta: f64,
-    /// Zero threshold of the solvers; when absent, the paper's `d_M ε_M`.
-    pub epsilon: Option<f64>,
-    /// Neighbour-list skin as a multiple of `h`: the list is built with radius `2h (1 + skin)`
-    /// and kept, over steps, while no particle has moved more than `skin · h` since.
-    pub skin: f64,
-    /// Particles are re-sorted by cell at the first list rebuild after this many steps (0: never).
-    pub sort_every: usize,
+}
+
+impl Default for MlsParams {
+    fn default() -> Self {
+        MlsParams {
+            h_mls_ratio: 1.0,
+            solver: SolverKind::Auto,
+            epsilon: Some(1e-2),
+            min_mls_neighbors: 10,
+            mls_pressure: MlsPressure::SurfaceSwitch,
+            surface_lo: 0.05,
+            surface_hi: 0.2,
+            mls_visc_factor: 0.125,
+        }
+    }
+}
+
+/// What a run records. (TOML table `[output]`.)
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputParams {
     /// Diagnostics (front, column, energy) every this many steps.
     pub diag_every: usize,
     /// Times (s) of the density snapshots.
@@ -193,40 +297,9 @@ pub struct Params {
     pub vtk_interval: f64,
 }
 
-impl Default for Params {
+impl Default for OutputParams {
     fn default() -> Self {
-        Params {
-            method: Method::Sph,
-            dp: 0.0125,
-            h: 0.02,
-            h_mls_ratio: 1.0,
-            t_end: 1.6,
-            box_width: 4.0,
-            box_height: 4.0,
-            column_width: 1.0,
-            column_height: 2.0,
-            gravity: 9.81,
-            rho0: 1000.0,
-            nu: 1e-6,
-            gamma: 7.0,
-            sound_speed: None,
-            alpha: 0.2,
-            cfl: 0.3,
-            walls: true,
-            wall_slip: WallSlip::NoSlip,
-            lj_strength: 5.0,
-            lj_r0: 0.5,
-            solver: SolverKind::Ldlt,
-            min_mls_neighbors: 10,
-            mls_pressure: MlsPressure::SurfaceSwitch,
-            surface_lo: 0.05,
-            surface_hi: 0.2,
-            mls_visc_factor: 0.125,
-            density_diffusion: DensityDiffusion::Auto,
-            diffusion_delta: 0.1,
-            epsilon: None,
-            skin: 0.2,
-            sort_every: 20,
+        OutputParams {
             diag_every: 5,
             snapshot_times: vec![0.01, 0.4, 0.8, 1.6],
             vtk_interval: 0.02,
@@ -234,14 +307,82 @@ impl Default for Params {
     }
 }
 
+/// Parameters of a weakly compressible SPH run in a closed box, in the tables of the TOML file
+/// (`experiments/dam_break.toml`): `[case]`, `[physics]`, `[boundary]`, `[numerics]`, `[mls]`,
+/// `[output]`. [`Params::default`] equals that file (tests/fluid.rs proves it).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// The case: box, column, end time.
+    pub case: CaseParams,
+    /// The fluid and gravity.
+    pub physics: PhysicsParams,
+    /// The walls.
+    pub boundary: BoundaryParams,
+    /// The discretisation.
+    pub numerics: NumericsParams,
+    /// The MLS operators.
+    pub mls: MlsParams,
+    /// What a run records.
+    pub output: OutputParams,
+}
+
+/// The table of every key (`(key, table)`), for the error that tells an old flat file what
+/// moved where.
+pub const KEY_TABLES: &[(&str, &str)] = &[
+    ("box_width", "case"),
+    ("box_height", "case"),
+    ("column_width", "case"),
+    ("column_height", "case"),
+    ("t_end", "case"),
+    ("gravity", "physics"),
+    ("rho0", "physics"),
+    ("nu", "physics"),
+    ("gamma", "physics"),
+    ("sound_speed", "physics"),
+    ("walls", "boundary"),
+    ("wall_slip", "boundary"),
+    ("lj_strength", "boundary"),
+    ("lj_r0", "boundary"),
+    ("method", "numerics"),
+    ("dp", "numerics"),
+    ("h", "numerics"),
+    ("alpha", "numerics"),
+    ("cfl", "numerics"),
+    ("density_diffusion", "numerics"),
+    ("diffusion_delta", "numerics"),
+    ("skin", "numerics"),
+    ("sort_every", "numerics"),
+    ("h_mls_ratio", "mls"),
+    ("solver", "mls"),
+    ("epsilon", "mls"),
+    ("min_mls_neighbors", "mls"),
+    ("mls_pressure", "mls"),
+    ("surface_lo", "mls"),
+    ("surface_hi", "mls"),
+    ("mls_visc_factor", "mls"),
+    ("diag_every", "output"),
+    ("snapshot_times", "output"),
+    ("vtk_interval", "output"),
+];
+
 /// A configuration value out of range (one sentence naming the key).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("config key `{key}`: {message}")]
+#[error("config key `{key}`{}: {message}", table_suffix(.key))]
 pub struct ConfigError {
-    /// The offending key.
+    /// The offending key (its table is named in the message).
     pub key: String,
     /// What is wrong and what to change.
     pub message: String,
+}
+
+/// ` in [table]` for a key of a table, empty otherwise.
+fn table_suffix(key: &str) -> String {
+    KEY_TABLES
+        .iter()
+        .find(|(k, _)| *k == key)
+        .map(|(_, t)| format!(" in [{t}]"))
+        .unwrap_or_default()
 }
 
 fn bad(key: &str, message: String) -> ConfigError {
@@ -252,8 +393,57 @@ fn bad(key: &str, message: String) -> ConfigError {
 }
 
 impl Params {
-    /// Reads a TOML file (unknown keys are errors); keys absent keep their defaults.
+    /// Reads a TOML file in tables (unknown keys are errors; keys absent keep their defaults).
+    /// A file in the old flat layout gets an error naming, for each key, the table it moved to.
+    /// Syntax and type errors name the line and column.
     pub fn from_toml(text: &str) -> Result<Self, ConfigError> {
+        let located = |e: &toml::de::Error| -> String {
+            match e.span() {
+                Some(span) => {
+                    let before = &text[..span.start.min(text.len())];
+                    let line = before.matches('\n').count() + 1;
+                    let col = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
+                    format!("line {line}, column {col}: ")
+                }
+                None => String::new(),
+            }
+        };
+        let table: toml::Table = toml::from_str(text).map_err(|e| {
+            bad(
+                "(file)",
+                format!("{}{} — fix the TOML syntax", located(&e), e.message()),
+            )
+        })?;
+        let groups = ["case", "physics", "boundary", "numerics", "mls", "output"];
+        let mut moved = vec![];
+        for (k, v) in &table {
+            if groups.contains(&k.as_str()) && v.is_table() {
+                continue;
+            }
+            match KEY_TABLES.iter().find(|(key, _)| key == k) {
+                Some((key, t)) => moved.push(format!("{key} → [{t}]")),
+                None => {
+                    return Err(bad(
+                        k,
+                        format!(
+                            "unknown top-level key; the tables are [{}] (see experiments/dam_break.toml)",
+                            groups.join("], [")
+                        ),
+                    ));
+                }
+            }
+        }
+        if let Some(first) = moved.first() {
+            let key = first.split(' ').next().unwrap_or_default();
+            return Err(bad(
+                key,
+                format!(
+                    "this is the old flat layout: the keys now sit in tables. Moved: {}. Put each \
+                     key under its table's header, as experiments/dam_break.toml does",
+                    moved.join(", ")
+                ),
+            ));
+        }
         toml::from_str::<Params>(text).map_err(|e| {
             let msg = e.message().to_string();
             let key = msg
@@ -261,25 +451,31 @@ impl Params {
                 .nth(1)
                 .map(str::to_string)
                 .unwrap_or_else(|| "(file)".to_string());
-            bad(&key, format!("{msg} — fix the TOML file"))
+            bad(&key, format!("{}{msg} — fix the TOML file", located(&e)))
         })
+    }
+
+    /// The shipped configuration, `experiments/dam_break.toml` (the paper's case with the
+    /// settings the reproduction uses); equal to [`Params::default`].
+    pub fn shipped() -> Self {
+        Self::from_toml(SHIPPED_TOML).expect("experiments/dam_break.toml parses")
     }
 
     /// The speed of sound `c_s` (given, or `10 √(2 g H_0)`).
     pub fn sound_speed(&self) -> f64 {
-        self.sound_speed.unwrap_or_else(|| {
-            10.0 * (2.0 * self.gravity.abs().max(1e-12) * self.column_height).sqrt()
+        self.physics.sound_speed.unwrap_or_else(|| {
+            10.0 * (2.0 * self.physics.gravity.abs().max(1e-12) * self.case.column_height).sqrt()
         })
     }
 
     /// The Tait stiffness `B = c_s² ρ_0 / γ`.
     pub fn stiffness(&self) -> f64 {
-        self.sound_speed().powi(2) * self.rho0 / self.gamma
+        self.sound_speed().powi(2) * self.physics.rho0 / self.physics.gamma
     }
 
     /// The density diffusion this run uses (`auto` resolved for the method: never `Auto`).
     pub fn diffusion(&self) -> DensityDiffusion {
-        match (self.density_diffusion, self.method) {
+        match (self.numerics.density_diffusion, self.numerics.method) {
             (DensityDiffusion::Auto, Method::Mls) => DensityDiffusion::Fourtakas,
             (DensityDiffusion::Auto, _) => DensityDiffusion::None,
             (d, _) => d,
@@ -288,7 +484,7 @@ impl Params {
 
     /// The MLS support length `h_mls`.
     pub fn h_mls(&self) -> f64 {
-        self.h_mls_ratio * self.h
+        self.mls.h_mls_ratio * self.numerics.h
     }
 
     /// Checks every value; the error names the key and the accepted range.
@@ -307,125 +503,134 @@ impl Params {
                 Err(bad(key, format!("must be a finite number ≥ 0, got {v}")))
             }
         };
-        pos("dp", self.dp)?;
-        pos("h", self.h)?;
-        pos("t_end", self.t_end)?;
-        pos("box_width", self.box_width)?;
-        pos("box_height", self.box_height)?;
-        pos("column_width", self.column_width)?;
-        pos("column_height", self.column_height)?;
-        pos("rho0", self.rho0)?;
-        pos("gamma", self.gamma)?;
-        pos("cfl", self.cfl)?;
-        pos("vtk_interval", self.vtk_interval)?;
-        nonneg("gravity", self.gravity)?;
-        nonneg("nu", self.nu)?;
-        nonneg("alpha", self.alpha)?;
-        nonneg("lj_strength", self.lj_strength)?;
-        nonneg("lj_r0", self.lj_r0)?;
-        nonneg("skin", self.skin)?;
-        if let Some(c) = self.sound_speed {
+        pos("dp", self.numerics.dp)?;
+        pos("h", self.numerics.h)?;
+        pos("t_end", self.case.t_end)?;
+        pos("box_width", self.case.box_width)?;
+        pos("box_height", self.case.box_height)?;
+        pos("column_width", self.case.column_width)?;
+        pos("column_height", self.case.column_height)?;
+        pos("rho0", self.physics.rho0)?;
+        pos("gamma", self.physics.gamma)?;
+        pos("cfl", self.numerics.cfl)?;
+        pos("vtk_interval", self.output.vtk_interval)?;
+        nonneg("gravity", self.physics.gravity)?;
+        nonneg("nu", self.physics.nu)?;
+        nonneg("alpha", self.numerics.alpha)?;
+        nonneg("lj_strength", self.boundary.lj_strength)?;
+        nonneg("lj_r0", self.boundary.lj_r0)?;
+        nonneg("skin", self.numerics.skin)?;
+        if let Some(c) = self.physics.sound_speed {
             pos("sound_speed", c)?;
         }
-        if self.sound_speed.is_none() && self.gravity == 0.0 {
+        if self.physics.sound_speed.is_none() && self.physics.gravity == 0.0 {
             return Err(bad(
                 "sound_speed",
                 "must be given when gravity = 0 (the default 10 √(2 g H_0) would be 0)".into(),
             ));
         }
-        if let Some(e) = self.epsilon {
+        if let Some(e) = self.mls.epsilon {
             nonneg("epsilon", e)?;
         }
-        nonneg("surface_lo", self.surface_lo)?;
-        nonneg("mls_visc_factor", self.mls_visc_factor)?;
-        nonneg("diffusion_delta", self.diffusion_delta)?;
-        if self.diffusion_delta > 1.0 {
+        nonneg("surface_lo", self.mls.surface_lo)?;
+        nonneg("mls_visc_factor", self.mls.mls_visc_factor)?;
+        nonneg("diffusion_delta", self.numerics.diffusion_delta)?;
+        if self.numerics.diffusion_delta > 1.0 {
             return Err(bad(
                 "diffusion_delta",
                 format!(
                     "{} is over 1 (the usual value is 0.1); a larger δ smears the density field",
-                    self.diffusion_delta
+                    self.numerics.diffusion_delta
                 ),
             ));
         }
-        if !(self.surface_hi.is_finite() && self.surface_hi > self.surface_lo) {
+        if !(self.mls.surface_hi.is_finite() && self.mls.surface_hi > self.mls.surface_lo) {
             return Err(bad(
                 "surface_hi",
                 format!(
                     "must be a finite number > surface_lo = {}, got {}",
-                    self.surface_lo, self.surface_hi
+                    self.mls.surface_lo, self.mls.surface_hi
                 ),
             ));
         }
-        if !(self.h_mls_ratio > 0.0 && self.h_mls_ratio <= 1.0) {
+        if !(self.mls.h_mls_ratio > 0.0 && self.mls.h_mls_ratio <= 1.0) {
             return Err(bad(
                 "h_mls_ratio",
                 format!(
                     "must be in (0, 1] (the neighbour list is built for the SPH support), got {}",
-                    self.h_mls_ratio
+                    self.mls.h_mls_ratio
                 ),
             ));
         }
-        if self.h < self.dp {
+        if self.numerics.h < self.numerics.dp {
             return Err(bad(
                 "h",
                 format!(
                     "must be at least dp = {} (got {}); the paper uses h = 1.6 dp",
-                    self.dp, self.h
+                    self.numerics.dp, self.numerics.h
                 ),
             ));
         }
-        if self.h > 10.0 * self.dp {
+        if self.numerics.h > 10.0 * self.numerics.dp {
             return Err(bad(
                 "h",
                 format!(
                     "{} is over 10 dp = {}: too many neighbours; use h ≈ 1.6 dp",
-                    self.h,
-                    10.0 * self.dp
+                    self.numerics.h,
+                    10.0 * self.numerics.dp
                 ),
             ));
         }
-        if self.cfl > 1.0 {
-            return Err(bad("cfl", format!("must be ≤ 1, got {}", self.cfl)));
+        if self.numerics.cfl > 1.0 {
+            return Err(bad(
+                "cfl",
+                format!("must be ≤ 1, got {}", self.numerics.cfl),
+            ));
         }
-        if self.column_width > self.box_width {
+        if self.case.column_width > self.case.box_width {
             return Err(bad(
                 "column_width",
                 format!(
                     "{} exceeds box_width = {}",
-                    self.column_width, self.box_width
+                    self.case.column_width, self.case.box_width
                 ),
             ));
         }
-        if self.column_height > self.box_height {
+        if self.case.column_height > self.case.box_height {
             return Err(bad(
                 "column_height",
                 format!(
                     "{} exceeds box_height = {}",
-                    self.column_height, self.box_height
+                    self.case.column_height, self.case.box_height
                 ),
             ));
         }
-        if self.column_width < 2.0 * self.dp || self.column_height < 2.0 * self.dp {
+        if self.case.column_width < 2.0 * self.numerics.dp
+            || self.case.column_height < 2.0 * self.numerics.dp
+        {
             return Err(bad(
                 "dp",
                 format!(
                     "{} leaves fewer than two particles across the column; use a smaller dp",
-                    self.dp
+                    self.numerics.dp
                 ),
             ));
         }
-        let n = (self.column_width / self.dp).round() * (self.column_height / self.dp).round();
+        let n = (self.case.column_width / self.numerics.dp).round()
+            * (self.case.column_height / self.numerics.dp).round();
         if n > 5e7 {
             return Err(bad(
                 "dp",
-                format!("{} gives {n:.0} particles, more than 5·10⁷", self.dp),
+                format!(
+                    "{} gives {n:.0} particles, more than 5·10⁷",
+                    self.numerics.dp
+                ),
             ));
         }
-        if self.diag_every == 0 {
+        if self.output.diag_every == 0 {
             return Err(bad("diag_every", "must be ≥ 1".into()));
         }
-        for &t in &self.snapshot_times {
+        for &t in &self.output.snapshot_times {
             nonneg("snapshot_times", t)?;
         }
         Ok(())

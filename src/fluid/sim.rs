@@ -131,41 +131,44 @@ impl<T: Real> Simulation<T> {
     pub fn new(params: Params, state: State<T>) -> Result<Self, FluidError> {
         params.validate()?;
         let tait = Tait {
-            rho0: T::c(params.rho0),
+            rho0: T::c(params.physics.rho0),
             c0: T::c(params.sound_speed()),
-            gamma: T::c(params.gamma),
+            gamma: T::c(params.physics.gamma),
         };
         let eps = params
+            .mls
             .epsilon
             .map(Epsilon::Value)
             .unwrap_or(Epsilon::Paper)
             .value::<T>(5);
         let fp = ForceParams {
-            method: params.method,
-            h: T::c(params.h),
+            method: params.numerics.method,
+            h: T::c(params.numerics.h),
             h_mls: T::c(params.h_mls()),
-            alpha: T::c(params.alpha),
-            nu: T::c(params.nu),
-            gravity: T::c(params.gravity),
+            alpha: T::c(params.numerics.alpha),
+            nu: T::c(params.physics.nu),
+            gravity: T::c(params.physics.gravity),
             tait,
-            walls: params.walls.then(|| BoxWalls {
-                width: T::c(params.box_width),
-                height: T::c(params.box_height),
+            walls: params.boundary.walls.then(|| BoxWalls {
+                width: T::c(params.case.box_width),
+                height: T::c(params.case.box_height),
             }),
-            lj_strength: T::c(params.lj_strength * params.gravity * params.column_height),
-            lj_r0: T::c(params.lj_r0 * params.dp),
-            solver: params.solver,
+            lj_strength: T::c(
+                params.boundary.lj_strength * params.physics.gravity * params.case.column_height,
+            ),
+            lj_r0: T::c(params.boundary.lj_r0 * params.numerics.dp),
+            solver: params.mls.solver,
             eps,
-            min_mls_neighbors: params.min_mls_neighbors,
-            surface: match params.mls_pressure {
+            min_mls_neighbors: params.mls.min_mls_neighbors,
+            surface: match params.mls.mls_pressure {
                 MlsPressure::SurfaceSwitch => {
-                    Some((T::c(params.surface_lo), T::c(params.surface_hi)))
+                    Some((T::c(params.mls.surface_lo), T::c(params.mls.surface_hi)))
                 }
                 MlsPressure::Difference => None,
             },
-            mls_visc_factor: T::c(params.mls_visc_factor),
+            mls_visc_factor: T::c(params.mls.mls_visc_factor),
             diffusion: params.diffusion(),
-            diffusion_delta: T::c(params.diffusion_delta),
+            diffusion_delta: T::c(params.numerics.diffusion_delta),
         };
         Ok(Simulation {
             params,
@@ -192,7 +195,7 @@ impl<T: Real> Simulation<T> {
     }
 
     fn search_radius(&self) -> T {
-        T::c(2.0 * self.params.h * (1.0 + self.params.skin))
+        T::c(2.0 * self.params.numerics.h * (1.0 + self.params.numerics.skin))
     }
 
     /// Fills `out` with the fluid particles of `s` followed by the ghosts of `ghosts`.
@@ -221,7 +224,7 @@ impl<T: Real> Simulation<T> {
     }
 
     fn dt_of(&self, d: &Derivs<T>) -> f64 {
-        let h = self.params.h;
+        let h = self.params.numerics.h;
         let fm = d.max_acc.f64();
         let a = if fm > 0.0 {
             (h / fm).sqrt()
@@ -235,7 +238,7 @@ impl<T: Real> Simulation<T> {
         } else {
             f64::INFINITY
         };
-        (self.params.cfl * a.min(b)).min(c)
+        (self.params.numerics.cfl * a.min(b)).min(c)
     }
 
     /// Builds ghosts and the neighbour list for the current state (sorting first when due).
@@ -243,9 +246,10 @@ impl<T: Real> Simulation<T> {
         let t0 = Instant::now();
         let (step, time) = (self.step, self.time);
         let nerr = |source| FluidError::Neighbors { step, time, source };
-        let every = self.params.sort_every;
+        let every = self.params.numerics.sort_every;
         if every > 0 && self.last_sort.is_none_or(|s| self.step >= s + every) {
-            let grid = CellGrid::new(&self.state.pos, T::c(2.0 * self.params.h)).map_err(nerr)?;
+            let grid =
+                CellGrid::new(&self.state.pos, T::c(2.0 * self.params.numerics.h)).map_err(nerr)?;
             self.state.permute(&grid.order);
             self.last_sort = Some(self.step);
         }
@@ -258,7 +262,7 @@ impl<T: Real> Simulation<T> {
             &self.fp,
             &self.state,
             &self.ghosts,
-            self.params.wall_slip,
+            self.params.boundary.wall_slip,
             &mut self.parts,
         );
         self.nl = cell_list(&self.parts.pos, self.search_radius()).map_err(nerr)?;
@@ -281,7 +285,7 @@ impl<T: Real> Simulation<T> {
     /// built (then every pair closer than `2h` is still in the list of radius `2h(1 + skin)`);
     /// otherwise rebuilds it. The ghosts are re-placed from the current state either way.
     fn refresh(&mut self) -> Result<(), FluidError> {
-        let allowed = self.params.skin * self.params.h;
+        let allowed = self.params.numerics.skin * self.params.numerics.h;
         if self.stale
             || self.x_build.len() != self.state.len()
             || self.max_displacement(&self.state.pos) > allowed
@@ -293,7 +297,7 @@ impl<T: Real> Simulation<T> {
             &self.fp,
             &self.state,
             &self.ghosts,
-            self.params.wall_slip,
+            self.params.boundary.wall_slip,
             &mut self.parts,
         );
         self.timings.neighbors += t0.elapsed().as_secs_f64();
@@ -337,7 +341,7 @@ impl<T: Real> Simulation<T> {
         self.timings.forces += t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
-        let remaining = self.params.t_end - self.time;
+        let remaining = self.params.case.t_end - self.time;
         let mut dt1 = self.dt_of(&self.d1);
         if remaining > 0.0 {
             dt1 = dt1.min(remaining);
@@ -361,10 +365,12 @@ impl<T: Real> Simulation<T> {
             &self.fp,
             &self.pred,
             &self.ghosts,
-            self.params.wall_slip,
+            self.params.boundary.wall_slip,
             &mut self.tmp,
         );
-        if self.max_displacement(&self.pred.pos) > self.params.skin * self.params.h {
+        if self.max_displacement(&self.pred.pos)
+            > self.params.numerics.skin * self.params.numerics.h
+        {
             // The predictor moved a particle beyond the skin: the list no longer covers 2h.
             self.stale = true;
             let nerr = |source| FluidError::Neighbors { step, time, source };

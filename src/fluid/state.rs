@@ -75,23 +75,23 @@ impl<T: Real> State<T> {
 /// and each particle's mass is `ρ_i Δp²`, so the initial SPH density is consistent with its
 /// volume `Δp²`.
 pub fn water_column<T: Real>(p: &Params) -> State<T> {
-    let nx = (p.column_width / p.dp).round() as usize;
-    let ny = (p.column_height / p.dp).round() as usize;
+    let nx = (p.case.column_width / p.numerics.dp).round() as usize;
+    let ny = (p.case.column_height / p.numerics.dp).round() as usize;
     let tait = Tait {
-        rho0: p.rho0,
+        rho0: p.physics.rho0,
         c0: p.sound_speed(),
-        gamma: p.gamma,
+        gamma: p.physics.gamma,
     };
     let mut s = State::default();
     for j in 0..ny {
         for i in 0..nx {
-            let x = (i as f64 + 0.5) * p.dp;
-            let y = (j as f64 + 0.5) * p.dp;
-            let rho = tait.density(p.rho0 * p.gravity * (p.column_height - y));
+            let x = (i as f64 + 0.5) * p.numerics.dp;
+            let y = (j as f64 + 0.5) * p.numerics.dp;
+            let rho = tait.density(p.physics.rho0 * p.physics.gravity * (p.case.column_height - y));
             s.pos.push([T::c(x), T::c(y)]);
             s.vel.push([T::zero(); 2]);
             s.rho.push(T::c(rho));
-            s.mass.push(T::c(rho * p.dp * p.dp));
+            s.mass.push(T::c(rho * p.numerics.dp * p.numerics.dp));
             s.id.push(s.id.len() as u32);
         }
     }

@@ -142,10 +142,15 @@ pub fn run(
     let mut b = GpuBackend::new(ctx, params, batch)?;
     let result = drive(&mut b, params, opts).map_err(GpuError::Fluid)?;
     let gpu = &b.gpu;
-    let dir = opts.out_dir.join(params.method.name());
+    let dir = opts.out_dir.join(params.numerics.method.name());
     let device = format!("{} (GPU, f32)", gpu.adapter_name());
     let fluid = |e: IoFailure| GpuError::Fluid(e.into());
-    write_timings(&dir, &[(params.method.name(), &gpu.batches)], &device).map_err(fluid)?;
+    write_timings(
+        &dir,
+        &[(params.numerics.method.name(), &gpu.batches)],
+        &device,
+    )
+    .map_err(fluid)?;
     let compute: f64 = gpu.batches.iter().map(|b| b.wall).sum();
     let info = serde_json::json!({
         "adapter": gpu.adapter_name(),

@@ -238,16 +238,19 @@ fn small_int(x: f64) -> i32 {
 
 /// The device constants of a run (grid from the box, or from the particles without walls).
 pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError> {
-    let h = p.h as f32;
+    let h = p.numerics.h as f32;
     let mut cs = 2.0 * h;
-    let (origin, extent) = if p.walls {
-        if p.box_width <= 4.0 * p.h || p.box_height <= 4.0 * p.h {
+    let (origin, extent) = if p.boundary.walls {
+        if p.case.box_width <= 4.0 * p.numerics.h || p.case.box_height <= 4.0 * p.numerics.h {
             return Err(GpuError::Limits(format!(
                 "the GPU walls need a box wider and taller than 4h = {} m",
-                4.0 * p.h
+                4.0 * p.numerics.h
             )));
         }
-        ([0.0f32, 0.0], [p.box_width as f32, p.box_height as f32])
+        (
+            [0.0f32, 0.0],
+            [p.case.box_width as f32, p.case.box_height as f32],
+        )
     } else {
         let mut lo = [f32::INFINITY; 2];
         let mut hi = [f32::NEG_INFINITY; 2];
@@ -274,8 +277,8 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
     let nx = ((extent[0] / cs).ceil() as u32).max(1);
     let ny = ((extent[1] / cs).ceil() as u32).max(1);
     let c0 = p.sound_speed() as f32;
-    let rho0 = p.rho0 as f32;
-    let gamma = p.gamma as f32;
+    let rho0 = p.physics.rho0 as f32;
+    let gamma = p.physics.gamma as f32;
     Ok(SimParams {
         n_fluid: state.len() as u32,
         n_cells: nx * ny,
@@ -286,54 +289,58 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
         inv_cell: 1.0 / cs,
         h,
         h_mls: p.h_mls() as f32,
-        box_w: p.box_width as f32,
-        box_h: p.box_height as f32,
-        walls: p.walls as u32,
-        no_slip: (p.wall_slip == WallSlip::NoSlip) as u32,
-        alpha: p.alpha as f32,
-        nu: p.nu as f32,
-        gravity: p.gravity as f32,
+        box_w: p.case.box_width as f32,
+        box_h: p.case.box_height as f32,
+        walls: p.boundary.walls as u32,
+        no_slip: (p.boundary.wall_slip == WallSlip::NoSlip) as u32,
+        alpha: p.numerics.alpha as f32,
+        nu: p.physics.nu as f32,
+        gravity: p.physics.gravity as f32,
         rho0,
         c0,
         gamma,
-        gamma_int: small_int(p.gamma),
-        sound_exp_int: small_int((p.gamma - 1.0) * 0.5),
+        gamma_int: small_int(p.physics.gamma),
+        sound_exp_int: small_int((p.physics.gamma - 1.0) * 0.5),
         stiffness: c0 * c0 * rho0 / gamma,
-        lj_strength: (p.lj_strength * p.gravity * p.column_height) as f32,
-        lj_r0: (p.lj_r0 * p.dp) as f32,
-        eps: p.epsilon.map(|e| e as f32).unwrap_or(5.0 * f32::EPSILON),
-        solver: match p.solver {
+        lj_strength: (p.boundary.lj_strength * p.physics.gravity * p.case.column_height) as f32,
+        lj_r0: (p.boundary.lj_r0 * p.numerics.dp) as f32,
+        eps: p
+            .mls
+            .epsilon
+            .map(|e| e as f32)
+            .unwrap_or(5.0 * f32::EPSILON),
+        solver: match p.mls.solver {
             SolverKind::Ldlt => 0,
             SolverKind::Jacobi => 1,
             SolverKind::Auto => 2,
         },
-        cfl: p.cfl as f32,
-        t_end: p.t_end as f32,
-        t_stop: p.t_end as f32,
-        method: match p.method {
+        cfl: p.numerics.cfl as f32,
+        t_end: p.case.t_end as f32,
+        t_stop: p.case.t_end as f32,
+        method: match p.numerics.method {
             Method::Sph => 0,
             Method::MlsCorr => 1,
             Method::Mls => 2,
         },
         // The difference form everywhere: an indicator threshold no particle reaches.
-        surface_lo: match p.mls_pressure {
-            MlsPressure::SurfaceSwitch => p.surface_lo as f32,
+        surface_lo: match p.mls.mls_pressure {
+            MlsPressure::SurfaceSwitch => p.mls.surface_lo as f32,
             MlsPressure::Difference => 1e30,
         },
-        surface_hi: match p.mls_pressure {
-            MlsPressure::SurfaceSwitch => p.surface_hi as f32,
+        surface_hi: match p.mls.mls_pressure {
+            MlsPressure::SurfaceSwitch => p.mls.surface_hi as f32,
             MlsPressure::Difference => 2e30,
         },
-        mls_visc: p.mls_visc_factor as f32,
-        min_mls: p.min_mls_neighbors.min(u32::MAX as usize) as u32,
+        mls_visc: p.mls.mls_visc_factor as f32,
+        min_mls: p.mls.min_mls_neighbors.min(u32::MAX as usize) as u32,
         // As the CPU's `forces::evaluate`: off unless a diffusion is chosen and δ > 0.
         diffusion: match p.diffusion() {
-            _ if !(p.diffusion_delta > 0.0) => 0,
+            _ if !(p.numerics.diffusion_delta > 0.0) => 0,
             DensityDiffusion::None | DensityDiffusion::Auto => 0,
             DensityDiffusion::Molteni => 1,
             DensityDiffusion::Fourtakas => 2,
         },
-        delta: p.diffusion_delta as f32,
+        delta: p.numerics.diffusion_delta as f32,
         pad1: 0,
         pad2: 0,
         pad3: 0,
@@ -421,31 +428,31 @@ impl GpuSimulation {
         let m_count = Module::new(
             d,
             Shader::CellsCount,
-            params.method,
+            params.numerics.method,
             &[Uniform, Read, Read, Write, Write, Write],
         );
         let m_scan = Module::new(
             d,
             Shader::CellsScan,
-            params.method,
+            params.numerics.method,
             &[Uniform, Write, Write],
         );
         let m_scatter = Module::new(
             d,
             Shader::CellsScatter,
-            params.method,
+            params.numerics.method,
             &[Uniform, Read, Read, Read, Read, Read, Write, Write],
         );
         let m_forces = Module::new(
             d,
             Shader::Forces,
-            params.method,
+            params.numerics.method,
             &[Uniform, Read, Read, Read, Read, Write, Write, Write],
         );
         let m_integrate = Module::new(
             d,
             Shader::Integrate,
-            params.method,
+            params.numerics.method,
             &[
                 Uniform, Write, Write, Write, Read, Read, Write, Write, Write,
             ],
@@ -453,7 +460,7 @@ impl GpuSimulation {
         let probe_module = Module::new(
             d,
             Shader::Probe,
-            params.method,
+            params.numerics.method,
             &[Uniform, Read, Read, Read, Read, Write, Write, Write],
         );
 
@@ -747,11 +754,11 @@ impl GpuSimulation {
     /// the last Δt, or before the first step from the acoustic bound `Δt ≤ k h / c_s`, so that a
     /// batch that stops at `t` is not padded with many idle steps.
     pub fn steps_to(&self, t: f64, max: u32) -> u32 {
-        let left = t.min(self.params.t_end) - self.time;
+        let left = t.min(self.params.case.t_end) - self.time;
         let dt = if self.last_dt > 0.0 {
             self.last_dt
         } else {
-            self.params.cfl * self.params.h / self.params.sound_speed()
+            self.params.numerics.cfl * self.params.numerics.h / self.params.sound_speed()
         };
         if !(left > 0.0 && dt > 0.0) {
             return 1;
@@ -776,7 +783,7 @@ impl GpuSimulation {
     fn batch(&mut self, max_steps: u32, t_stop: f64, with_state: bool) -> Result<usize, GpuError> {
         let t0 = Instant::now();
         let k = max_steps.clamp(1, MAX_BATCH);
-        self.set_stop(t_stop.min(self.params.t_end));
+        self.set_stop(t_stop.min(self.params.case.t_end));
         // Reset the batch's step counter (the last field of Control).
         self.ctx
             .queue
@@ -1038,7 +1045,7 @@ impl GpuSimulation {
             .map(|i| {
                 let x = state.pos[i];
                 let side = |v: f32, top: f32| -> i8 {
-                    if !self.params.walls {
+                    if !self.params.boundary.walls {
                         0
                     } else if v < reach {
                         -1

@@ -165,7 +165,7 @@ pub fn wall_layer_section(runs: &[Summary]) -> String {
         return md;
     }
     let p = &runs[0].params;
-    let nu_art = p.alpha * p.sound_speed() * p.h / 8.0;
+    let nu_art = p.numerics.alpha * p.sound_speed() * p.numerics.h / 8.0;
     let _ = writeln!(
         md,
         "**The layer the wall holds back.** With no-slip ghosts and artificial viscosity the fluid next to the left \
@@ -205,7 +205,7 @@ pub fn wall_layer_section(runs: &[Summary]) -> String {
         md,
         "\nThe gauge at 0.2 a stands outside this layer; the gauge at 2h = {:.3} m stands inside it, which is why \
          Table 2 \"at 2h\" still lags.\n",
-        2.0 * p.h
+        2.0 * p.numerics.h
     );
     md
 }

@@ -266,7 +266,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
     );
     let mut times: Vec<f64> = runs
         .iter()
-        .flat_map(|r| r.params.snapshot_times.iter().cloned())
+        .flat_map(|r| r.params.output.snapshot_times.iter().cloned())
         .collect();
     times.sort_by(|a, b| a.partial_cmp(b).unwrap());
     times.dedup();
@@ -432,15 +432,15 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          - **Walls.** With free-slip ghosts (the sensitivity runs) nothing holds the fluid back at the floor and the \
          front runs early; the paper's no-slip ghosts give the front within about 0.1 of the experiment.\n",
         runs.iter()
-            .find_map(|r| r.params.epsilon)
+            .find_map(|r| r.params.mls.epsilon)
             .map(|e| format!("{e:e}"))
             .unwrap_or_else(|| "d_M ε_M".into()),
         runs.iter()
             .find(|r| r.method == "mls")
-            .map(|r| match r.params.mls_pressure {
+            .map(|r| match r.params.mls.mls_pressure {
                 MlsPressure::SurfaceSwitch => format!(
                     "`mls_pressure = \"surface-switch\"`, `surface_lo = {}`, `surface_hi = {}`",
-                    r.params.surface_lo, r.params.surface_hi
+                    r.params.mls.surface_lo, r.params.mls.surface_hi
                 ),
                 MlsPressure::Difference => "`mls_pressure = \"difference\"`".into(),
             })
@@ -448,15 +448,18 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         runs.iter()
             .map(|r| &r.params)
             .next()
-            .map(|p| format!(" {:.2} m²/s here", p.alpha * p.sound_speed() * p.h))
+            .map(|p| format!(
+                " {:.2} m²/s here",
+                p.numerics.alpha * p.sound_speed() * p.numerics.h
+            ))
             .unwrap_or_default(),
         runs.iter()
             .find(|r| r.method == "mls")
             .map(|r| &r.params)
             .map(|p| format!(
                 " (the run above: k = {}, {:.3} m²/s)",
-                p.mls_visc_factor,
-                p.mls_visc_factor * p.alpha * p.sound_speed() * p.h
+                p.mls.mls_visc_factor,
+                p.mls.mls_visc_factor * p.numerics.alpha * p.sound_speed() * p.numerics.h
             ))
             .unwrap_or_default()
     );
@@ -528,12 +531,12 @@ fn variants_section(root: &Path) -> Result<String, String> {
             "| {name} | {} | {} | {} | {} | {} | {status} |",
             s.method,
             s.dp,
-            match p.wall_slip {
+            match p.boundary.wall_slip {
                 crate::fluid::WallSlip::NoSlip => "no-slip",
                 crate::fluid::WallSlip::FreeSlip => "free-slip",
             },
             if s.method == "mls" {
-                format!("{}", p.mls_visc_factor)
+                format!("{}", p.mls.mls_visc_factor)
             } else {
                 "".into()
             },

@@ -57,7 +57,7 @@ pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, Flu
 }
 
 fn progress_bar(params: &Params, backend: &str) -> indicatif::ProgressBar {
-    let b = indicatif::ProgressBar::new((params.t_end * 1e4).round() as u64);
+    let b = indicatif::ProgressBar::new((params.case.t_end * 1e4).round() as u64);
     b.set_style(
         indicatif::ProgressStyle::with_template(
             "{prefix} [{bar:30}] t = {msg} ({elapsed} elapsed, ETA {eta})",
@@ -66,7 +66,7 @@ fn progress_bar(params: &Params, backend: &str) -> indicatif::ProgressBar {
         .progress_chars("=> "),
     );
     let suffix = if backend == "cpu" { "" } else { " gpu" };
-    b.set_prefix(format!("{:>8}{suffix}", params.method.name()));
+    b.set_prefix(format!("{:>8}{suffix}", params.numerics.method.name()));
     b
 }
 
@@ -78,7 +78,7 @@ fn sample_of<B: Backend>(b: &B, p: &Params) -> Sample {
     let nl = match b.neighbor_list() {
         Some(nl) => nl,
         None => {
-            let r = <B::Scalar as Real>::c((2.0 * p.h).max(1.5 * p.dp));
+            let r = <B::Scalar as Real>::c((2.0 * p.numerics.h).max(1.5 * p.numerics.dp));
             own = cell_list(&s.pos, r).unwrap_or_default();
             &own
         }
@@ -100,24 +100,25 @@ pub fn drive<B: Backend>(
     params: &Params,
     opts: &RunOptions,
 ) -> Result<RunResult, FluidError> {
-    let dir = opts.out_dir.join(params.method.name());
+    let dir = opts.out_dir.join(params.numerics.method.name());
     create_dir(&dir)?;
     let mass0 = backend.state().total_mass();
     let batched = backend.batch() > 1;
     let bar = opts.progress.then(|| progress_bar(params, backend.name()));
     let mut series: Vec<Sample> = vec![];
     let mut snaps: Vec<f64> = params
+        .output
         .snapshot_times
         .iter()
         .cloned()
-        .filter(|&t| t <= params.t_end + 1e-12)
+        .filter(|&t| t <= params.case.t_end + 1e-12)
         .collect();
     snaps.sort_by(|a, b| a.partial_cmp(b).unwrap());
     let mut next_snap = 0;
     let tait = Tait {
-        rho0: <B::Scalar as Real>::c(params.rho0),
+        rho0: <B::Scalar as Real>::c(params.physics.rho0),
         c0: <B::Scalar as Real>::c(params.sound_speed()),
-        gamma: <B::Scalar as Real>::c(params.gamma),
+        gamma: <B::Scalar as Real>::c(params.physics.gamma),
     };
     let mut vtk_frames: Vec<(f64, String)> = vec![];
     let vdir = dir.join("vtk");
@@ -149,13 +150,13 @@ pub fn drive<B: Backend>(
     } else {
         record(backend, &mut series, &mut timing_samples);
     }
-    let end_tol = backend.tolerance(params.t_end);
-    while error.is_none() && backend.time() < params.t_end - end_tol {
+    let end_tol = backend.tolerance(params.case.t_end);
+    while error.is_none() && backend.time() < params.case.t_end - end_tol {
         if opts.vtk && backend.time() >= next_vtk - backend.tolerance(next_vtk) {
             frame(backend)?;
-            next_vtk += params.vtk_interval;
+            next_vtk += params.output.vtk_interval;
         }
-        let mut stop = params.t_end;
+        let mut stop = params.case.t_end;
         if let Some(&t) = snaps.get(next_snap) {
             stop = stop.min(t);
         }
@@ -179,7 +180,7 @@ pub fn drive<B: Backend>(
         let sample_due = if batched {
             taken > 0
         } else {
-            backend.steps() % params.diag_every == 0
+            backend.steps() % params.output.diag_every == 0
         };
         if sample_due || snap_due {
             record(backend, &mut series, &mut timing_samples);
@@ -191,7 +192,7 @@ pub fn drive<B: Backend>(
         {
             profiles.take(backend.state(), params, time);
             if opts.snapshots {
-                let title = format!("{}{tag} — t = {time:.3} s", params.method.name());
+                let title = format!("{}{tag} — t = {time:.3} s", params.numerics.method.name());
                 write_snapshots(&dir, snaps[next_snap], backend.state(), params, &title)
                     .map_err(|(path, e)| IoFailure::other(&path, e))?;
             }
@@ -202,7 +203,7 @@ pub fn drive<B: Backend>(
             if opts.vtk && stop == next_vtk {
                 // The clock stopped just short of a frame time: write the frame here.
                 frame(backend)?;
-                next_vtk += params.vtk_interval;
+                next_vtk += params.output.vtk_interval;
                 continue;
             }
             // The backend's clock says t_end is reached.

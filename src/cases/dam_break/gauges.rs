@@ -70,7 +70,7 @@ pub const GAUGE_X_OVER_A: f64 = 0.2;
 /// front, the three column measures, energy, largest density and density noise. `nl` lists, for the fluid particles (its first `state.len()`
 /// rows), every fluid neighbour within `2h` at least; ghosts after the fluid are ignored.
 pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Sample {
-    let dp = p.dp;
+    let dp = p.numerics.dp;
     let body = main_body(state, nl, 1.5 * dp);
     let mut front = 0.0f64;
     let mut wall = 0.0f64;
@@ -84,16 +84,16 @@ pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Samp
             wall = wall.max(py + 0.5 * dp);
         }
     }
-    let (a, h0) = (p.column_width, p.column_height);
+    let (a, h0) = (p.case.column_width, p.case.column_height);
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
     Sample {
         front: front / a,
-        column: surface_gauge(state, GAUGE_X_OVER_A * a, p.h, dp) / h0,
-        column_near: surface_gauge(state, 2.0 * p.h, p.h, dp) / h0,
+        column: surface_gauge(state, GAUGE_X_OVER_A * a, p.numerics.h, dp) / h0,
+        column_near: surface_gauge(state, 2.0 * p.numerics.h, p.numerics.h, dp) / h0,
         column_wall: wall / h0,
         kinetic_energy: state.kinetic_energy(),
-        max_density_ratio: max_rho / p.rho0,
-        density_noise: density_noise(state, nl, &body, p.h, p.rho0),
+        max_density_ratio: max_rho / p.physics.rho0,
+        density_noise: density_noise(state, nl, &body, p.numerics.h, p.physics.rho0),
         ..Sample::default()
     }
 }
@@ -102,9 +102,11 @@ pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Samp
 /// strips of width `Δp` from `x = 0` to `0.3 a`, over `0.3 H < y < 0.7 H` with `H` the column
 /// height (m) the gauge reads; strips without particles are left out.
 pub fn wall_profile<T: Real>(state: &State<T>, p: &Params, height: f64) -> Vec<(f64, f64, usize)> {
-    let nl = crate::neighbors::cell_list(&state.pos, T::c(1.5 * p.dp)).unwrap_or_default();
-    let body = main_body(state, &nl, 1.5 * p.dp);
-    let nb = ((0.3 * p.column_width) / p.dp).ceil().max(1.0) as usize;
+    let nl = crate::neighbors::cell_list(&state.pos, T::c(1.5 * p.numerics.dp)).unwrap_or_default();
+    let body = main_body(state, &nl, 1.5 * p.numerics.dp);
+    let nb = ((0.3 * p.case.column_width) / p.numerics.dp)
+        .ceil()
+        .max(1.0) as usize;
     let mut sum = vec![(0.0f64, 0usize); nb];
     for k in 0..state.len() {
         let (x, y) = (state.pos[k][0].f64(), state.pos[k][1].f64());
@@ -112,7 +114,7 @@ pub fn wall_profile<T: Real>(state: &State<T>, p: &Params, height: f64) -> Vec<(
         if !inside {
             continue;
         }
-        let b = (x / p.dp).floor() as usize;
+        let b = (x / p.numerics.dp).floor() as usize;
         if b < nb {
             sum[b].0 += state.vel[k][1].f64();
             sum[b].1 += 1;
@@ -121,7 +123,7 @@ pub fn wall_profile<T: Real>(state: &State<T>, p: &Params, height: f64) -> Vec<(
     sum.iter()
         .enumerate()
         .filter(|(_, s)| s.1 > 0)
-        .map(|(b, s)| ((b as f64 + 0.5) * p.dp, s.0 / s.1 as f64, s.1))
+        .map(|(b, s)| ((b as f64 + 0.5) * p.numerics.dp, s.0 / s.1 as f64, s.1))
         .collect()
 }
 

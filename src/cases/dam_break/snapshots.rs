@@ -24,18 +24,18 @@ pub const DEVIATION_SCALE: f64 = 5.0;
 /// error; in the dam break it also holds the dynamic pressure of the flow, smooth on the scale of
 /// the column, while particle noise shows as a speckle.
 pub fn hydrostatic_deviation<T: Real>(state: &State<T>, p: &Params) -> Vec<f64> {
-    let w = 2.0 * p.h;
-    let nx = (p.box_width / w).ceil().max(1.0) as usize;
+    let w = 2.0 * p.numerics.h;
+    let nx = (p.case.box_width / w).ceil().max(1.0) as usize;
     let strip = |x: f64| ((x / w).floor().max(0.0) as usize).min(nx - 1);
     let mut eta = vec![f64::NEG_INFINITY; nx];
     for x in &state.pos {
         let k = strip(x[0].f64());
-        eta[k] = eta[k].max(x[1].f64() + 0.5 * p.dp);
+        eta[k] = eta[k].max(x[1].f64() + 0.5 * p.numerics.dp);
     }
     let tait = Tait {
-        rho0: p.rho0,
+        rho0: p.physics.rho0,
         c0: p.sound_speed(),
-        gamma: p.gamma,
+        gamma: p.physics.gamma,
     };
     state
         .pos
@@ -43,7 +43,7 @@ pub fn hydrostatic_deviation<T: Real>(state: &State<T>, p: &Params) -> Vec<f64> 
         .zip(&state.rho)
         .map(|(x, r)| {
             let depth = (eta[strip(x[0].f64())] - x[1].f64()).max(0.0);
-            r.f64() - tait.density(p.rho0 * p.gravity * depth)
+            r.f64() - tait.density(p.physics.rho0 * p.physics.gravity * depth)
         })
         .collect()
 }
@@ -68,8 +68,8 @@ pub fn write_snapshots<T: Real>(
         scale: (-DEVIATION_SCALE, DEVIATION_SCALE),
         label: "ρ − ρ_H (kg/m³)",
         map: diverging,
-        extent: (params.box_width, params.box_height),
-        dp: params.dp,
+        extent: (params.case.box_width, params.case.box_height),
+        dp: params.numerics.dp,
     };
     field_png(&path, &state.pos, &plot).map_err(|e| (path.clone(), e))
 }
@@ -89,8 +89,8 @@ pub fn snapshot_png<T: Real>(
         scale: DENSITY_SCALE,
         label: "ρ (kg/m³)",
         map: viridis,
-        extent: (p.box_width, p.box_height),
-        dp: p.dp,
+        extent: (p.case.box_width, p.case.box_height),
+        dp: p.numerics.dp,
     };
     field_png(path, &state.pos, &plot)
 }

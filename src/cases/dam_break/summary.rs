@@ -49,8 +49,8 @@ pub struct WallProfiles {
 impl WallProfiles {
     /// Takes the profile of `state` at time `t` (the column height from the gauge).
     pub fn take<T: Real>(&mut self, state: &State<T>, p: &Params, t: f64) {
-        let x_ref = GAUGE_X_OVER_A * p.column_width;
-        let height = surface_gauge(state, x_ref, p.h, p.dp);
+        let x_ref = GAUGE_X_OVER_A * p.case.column_width;
+        let height = surface_gauge(state, x_ref, p.numerics.h, p.numerics.dp);
         let prof = wall_profile(state, p, height);
         let v_ref = reference_speed(&prof, x_ref).unwrap_or(0.0);
         self.layers.push(LayerPoint {
@@ -193,8 +193,8 @@ pub fn summary_of(
     series: &[Sample],
     error: Option<&FluidError>,
 ) -> Summary {
-    let g = params.gravity;
-    let a = params.column_width;
+    let g = params.physics.gravity;
+    let a = params.case.column_width;
     let front_series: Vec<(f64, f64)> = series
         .iter()
         .map(|s| (s.t * (2.0 * g / a).sqrt(), s.front))
@@ -237,7 +237,7 @@ pub fn summary_of(
             });
         }
     };
-    for &ts in &params.snapshot_times {
+    for &ts in &params.output.snapshot_times {
         if let Some(s) = series.iter().find(|s| s.t >= ts - 1e-9) {
             noise_at(s);
         }
@@ -252,14 +252,14 @@ pub fn summary_of(
     } = rec.counters.timings;
     let (n, steps, wall) = (rec.n_fluid, rec.steps, rec.wall);
     Summary {
-        method: params.method.name().into(),
+        method: params.numerics.method.name().into(),
         backend: rec.backend.into(),
         adapter: rec.adapter,
         precision: rec.precision.into(),
         n_fluid: n,
-        dp: params.dp,
-        h: params.h,
-        t_end: params.t_end,
+        dp: params.numerics.dp,
+        h: params.numerics.h,
+        t_end: params.case.t_end,
         t_reached: rec.time,
         steps,
         wall_s: wall,
@@ -284,7 +284,7 @@ pub fn summary_of(
         max_density_ratio: series
             .iter()
             .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
-        solver: params.solver.name().into(),
+        solver: params.mls.solver.name().into(),
         mls_fallbacks: rec.counters.mls_fallbacks,
         sph_fallbacks: rec.counters.sph_fallbacks,
         neighbor_builds: rec.counters.neighbor_builds,
