@@ -10,6 +10,10 @@
 //!   `|E_kk| ≥ ε`, else `0`. Always succeeds on finite input and gives the least-norm solution.
 //! - [`Auto`]: LDLᵀ, falling back to Jacobi when a pivot fails; [`Factor::fell_back`] tells.
 //!
+//! The solvers are zero-sized types chosen by a generic parameter (`S: SymSolver`); the run-time
+//! choice [`SolverKind`] becomes that parameter in one place, [`SolverKind::dispatch`], which
+//! calls a [`SolverVisitor`]'s `visit::<S>()`.
+//!
 //! The threshold `ε` ([`Epsilon`]) is absolute, applied to matrix entries, as in the paper. The
 //! paper's single-precision finding is that `d_M ε_M / 2 ≤ ε ≤ 2 d_M ε_M` works best, with
 //! `ε_M` the machine epsilon; [`Epsilon::Paper`] is `d_M ε_M`, the window's geometric centre.
@@ -420,22 +424,38 @@ pub enum SolverKind {
 }
 
 impl SolverKind {
-    /// The name used in reports and on the command line.
-    pub fn name(self) -> &'static str {
+    /// Every solver, in the order of the command line's help.
+    pub const ALL: [SolverKind; 3] = [SolverKind::Ldlt, SolverKind::Jacobi, SolverKind::Auto];
+
+    /// Runs `visitor` with the zero-sized solver type of this kind: [`Ldlt`], [`Jacobi`] or
+    /// [`Auto`]. This is the one place where a run-time choice of solver becomes a type
+    /// parameter; code generic over `S: SymSolver` implements [`SolverVisitor`] and is
+    /// monomorphised once per solver.
+    #[inline]
+    pub fn dispatch<V: SolverVisitor>(self, visitor: V) -> V::Output {
         match self {
-            SolverKind::Ldlt => Ldlt::NAME,
-            SolverKind::Jacobi => Jacobi::NAME,
-            SolverKind::Auto => Auto::NAME,
+            SolverKind::Ldlt => visitor.visit::<Ldlt>(),
+            SolverKind::Jacobi => visitor.visit::<Jacobi>(),
+            SolverKind::Auto => visitor.visit::<Auto>(),
         }
+    }
+    /// The name used in reports and on the command line ([`SymSolver::NAME`]).
+    pub fn name(self) -> &'static str {
+        struct Name;
+        impl SolverVisitor for Name {
+            type Output = &'static str;
+            fn visit<S: SymSolver>(self) -> &'static str {
+                S::NAME
+            }
+        }
+        self.dispatch(Name)
     }
     /// Parses `ldlt`, `jacobi` or `auto`.
     pub fn parse(s: &str) -> Result<Self, String> {
-        match s {
-            "ldlt" => Ok(SolverKind::Ldlt),
-            "jacobi" => Ok(SolverKind::Jacobi),
-            "auto" => Ok(SolverKind::Auto),
-            _ => Err(format!("unknown solver '{s}': use ldlt, jacobi or auto")),
-        }
+        SolverKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| format!("unknown solver '{s}': use ldlt, jacobi or auto"))
     }
     /// Factorises with the chosen solver.
     pub fn factor<T: Real, const N: usize>(
@@ -443,10 +463,39 @@ impl SolverKind {
         m: &[[T; N]; N],
         eps: T,
     ) -> Result<Factor<T, N>, SolveError> {
-        match self {
-            SolverKind::Ldlt => Ldlt::factor(m, eps),
-            SolverKind::Jacobi => Jacobi::factor(m, eps),
-            SolverKind::Auto => Auto::factor(m, eps),
+        struct FactorWith<'a, T: Real, const N: usize> {
+            m: &'a [[T; N]; N],
+            eps: T,
         }
+        impl<T: Real, const N: usize> SolverVisitor for FactorWith<'_, T, N> {
+            type Output = Result<Factor<T, N>, SolveError>;
+            #[inline]
+            fn visit<S: SymSolver>(self) -> Self::Output {
+                S::factor(self.m, self.eps)
+            }
+        }
+        self.dispatch(FactorWith { m, eps })
     }
+}
+
+/// Code generic over the solver type, to run for a [`SolverKind`] chosen at run time with
+/// [`SolverKind::dispatch`]: the visitor carries the arguments, `visit::<S>()` does the work.
+///
+/// ```
+/// use mlsph::solve::{SolverKind, SolverVisitor, SymSolver};
+///
+/// struct Name;
+/// impl SolverVisitor for Name {
+///     type Output = &'static str;
+///     fn visit<S: SymSolver>(self) -> &'static str {
+///         S::NAME
+///     }
+/// }
+/// assert_eq!(SolverKind::Jacobi.dispatch(Name), "jacobi");
+/// ```
+pub trait SolverVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Runs the generic code with the solver `S`.
+    fn visit<S: SymSolver>(self) -> Self::Output;
 }

@@ -5,7 +5,8 @@ use faer::Mat;
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 use mlsph::Real;
 use mlsph::solve::{
-    Auto, Epsilon, Jacobi, Ldlt, SolveError, SymSolver, jacobi_eigen, paper_epsilon, paper_window,
+    Auto, Epsilon, Jacobi, Ldlt, SolveError, SolverKind, SolverVisitor, SymSolver, jacobi_eigen,
+    paper_epsilon, paper_window,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -254,4 +255,31 @@ fn f32_solvers_agree_with_f64() {
             );
         }
     }
+}
+
+/// What `visit::<S>()` saw: the type's name, and its factorisation of a singular matrix.
+struct Seen<'a>(&'a [[f64; 2]; 2]);
+
+impl SolverVisitor for Seen<'_> {
+    type Output = (&'static str, bool);
+    fn visit<S: SymSolver>(self) -> (&'static str, bool) {
+        (S::NAME, S::factor(self.0, 1e-12).is_ok())
+    }
+}
+
+#[test]
+fn solver_kind_dispatches_to_its_type() {
+    let singular = [[1.0, 1.0], [1.0, 1.0]];
+    let want = [
+        (Ldlt::NAME, false),
+        (Jacobi::NAME, true),
+        (Auto::NAME, true),
+    ];
+    for (k, w) in SolverKind::ALL.into_iter().zip(want) {
+        assert_eq!(k.dispatch(Seen(&singular)), w);
+        assert_eq!(k.name(), w.0);
+        assert_eq!(SolverKind::parse(k.name()), Ok(k));
+        assert_eq!(k.factor(&singular, 1e-12).is_ok(), w.1);
+    }
+    assert!(SolverKind::parse("lu").is_err());
 }
