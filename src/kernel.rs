@@ -18,6 +18,10 @@
 //! | [`CubicSpline`] (Monaghan–Lattanzio) | `1 − 3q²/2 + 3q³/4` (q<1), `(2 − q)³/4` (q<2) | `2h` | `2/3, 10/(7π), 1/π` |
 //! | [`WendlandC4`] | `(1 − q/2)^6 (35q²/12 + 3q + 1)` | `2h` | `27/32, 9/(4π), 495/(256π)` |
 //! | [`QuinticSpline`] (Morris 1996) | `(3−q)⁵ − 6(2−q)⁵ + 15(1−q)⁵` (terms where positive) | `3h` | `1/120, 7/(478π), 1/(120π)` |
+//!
+//! The kernels are zero-sized types chosen by a generic parameter (`K: Kernel`). [`KernelKind`]
+//! names one at run time (command line, configuration files); [`KernelKind::dispatch`] turns it
+//! into the type parameter by calling a [`KernelVisitor`]'s `visit::<K>()`.
 
 use crate::Real;
 
@@ -215,6 +219,138 @@ impl Kernel for QuinticSpline {
         let pi = std::f64::consts::PI;
         [1.0 / 120.0, 7.0 / (478.0 * pi), 1.0 / (120.0 * pi)][dim - 1]
     }
+}
+
+/// A kernel chosen at run time. The names ([`KernelKind::name`]) are those of the command line
+/// and, in kebab case, of serde: `wendland-c2`, `cubic-spline`, `wendland-c4`, `quintic-spline`.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "kebab-case")]
+pub enum KernelKind {
+    /// [`WendlandC2`], the paper's kernel.
+    #[default]
+    WendlandC2,
+    /// [`CubicSpline`].
+    CubicSpline,
+    /// [`WendlandC4`].
+    WendlandC4,
+    /// [`QuinticSpline`].
+    QuinticSpline,
+}
+
+impl KernelKind {
+    /// Every kernel, in the order of the table in the module docs.
+    pub const ALL: [KernelKind; 4] = [
+        KernelKind::WendlandC2,
+        KernelKind::CubicSpline,
+        KernelKind::WendlandC4,
+        KernelKind::QuinticSpline,
+    ];
+
+    /// Runs `visitor` with the zero-sized kernel type of this kind. This is the one place where
+    /// a run-time choice of kernel becomes a type parameter; code generic over `K: Kernel`
+    /// implements [`KernelVisitor`] and is monomorphised once per kernel.
+    #[inline]
+    pub fn dispatch<V: KernelVisitor>(self, visitor: V) -> V::Output {
+        match self {
+            KernelKind::WendlandC2 => visitor.visit::<WendlandC2>(),
+            KernelKind::CubicSpline => visitor.visit::<CubicSpline>(),
+            KernelKind::WendlandC4 => visitor.visit::<WendlandC4>(),
+            KernelKind::QuinticSpline => visitor.visit::<QuinticSpline>(),
+        }
+    }
+
+    /// The command-line (and serde) name: `wendland-c2`, `cubic-spline`, `wendland-c4` or
+    /// `quintic-spline`.
+    pub fn name(self) -> &'static str {
+        match self {
+            KernelKind::WendlandC2 => "wendland-c2",
+            KernelKind::CubicSpline => "cubic-spline",
+            KernelKind::WendlandC4 => "wendland-c4",
+            KernelKind::QuinticSpline => "quintic-spline",
+        }
+    }
+
+    /// Parses a command-line name ([`KernelKind::name`]); the error lists the valid names.
+    pub fn parse(s: &str) -> Result<Self, String> {
+        KernelKind::ALL
+            .into_iter()
+            .find(|k| k.name() == s)
+            .ok_or_else(|| {
+                let names: Vec<&str> = KernelKind::ALL.iter().map(|k| k.name()).collect();
+                format!("unknown kernel '{s}': use {}", names.join(", "))
+            })
+    }
+
+    /// The name in reports and CSV files, [`Kernel::NAME`] (`wendland_c2`, ...).
+    pub fn report_name(self) -> &'static str {
+        struct Name;
+        impl KernelVisitor for Name {
+            type Output = &'static str;
+            fn visit<K: Kernel>(self) -> &'static str {
+                K::NAME
+            }
+        }
+        self.dispatch(Name)
+    }
+
+    /// The support radius in units of `h`, [`Kernel::SUPPORT`].
+    pub fn support(self) -> f64 {
+        struct Support;
+        impl KernelVisitor for Support {
+            type Output = f64;
+            fn visit<K: Kernel>(self) -> f64 {
+                K::SUPPORT
+            }
+        }
+        self.dispatch(Support)
+    }
+
+    /// The name in prose (`Wendland C2`, `cubic spline`, ...).
+    pub fn title(self) -> &'static str {
+        match self {
+            KernelKind::WendlandC2 => "Wendland C2",
+            KernelKind::CubicSpline => "cubic spline",
+            KernelKind::WendlandC4 => "Wendland C4",
+            KernelKind::QuinticSpline => "quintic spline",
+        }
+    }
+}
+
+impl std::fmt::Display for KernelKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl std::str::FromStr for KernelKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        KernelKind::parse(s)
+    }
+}
+
+/// Code generic over the kernel type, to run for a [`KernelKind`] chosen at run time with
+/// [`KernelKind::dispatch`]: the visitor carries the arguments, `visit::<K>()` does the work.
+///
+/// ```
+/// use mlsph::kernel::{Kernel, KernelKind, KernelVisitor};
+///
+/// struct Support;
+/// impl KernelVisitor for Support {
+///     type Output = f64;
+///     fn visit<K: Kernel>(self) -> f64 {
+///         K::SUPPORT
+///     }
+/// }
+/// assert_eq!(KernelKind::QuinticSpline.dispatch(Support), 3.0);
+/// ```
+pub trait KernelVisitor {
+    /// What the visit returns.
+    type Output;
+    /// Runs the generic code with the kernel `K`.
+    fn visit<K: Kernel>(self) -> Self::Output;
 }
 
 #[cfg(test)]

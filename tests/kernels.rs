@@ -1,6 +1,8 @@
 //! Kernel normalisation and gradient factors.
 
-use mlsph::kernel::{CubicSpline, Kernel, QuinticSpline, WendlandC2, WendlandC4};
+use mlsph::kernel::{
+    CubicSpline, Kernel, KernelKind, KernelVisitor, QuinticSpline, WendlandC2, WendlandC4,
+};
 
 /// `∫ W dV` by composite Gauss–Legendre (5 points per panel) in the radial coordinate, with the
 /// panels aligned to the kernels' breakpoints (q = 1, 2, 3) so the piecewise polynomials are
@@ -109,4 +111,44 @@ fn f32_kernels_match_f64() {
         let w32 = WendlandC2::value::<f32, 2>(r as f32, h as f32) as f64;
         assert!((w64 - w32).abs() <= 1e-6 * WendlandC2::value::<f64, 2>(0.0, h));
     }
+}
+
+/// What `visit::<K>()` saw: the type's name and support.
+struct Seen;
+
+impl KernelVisitor for Seen {
+    type Output = (&'static str, f64);
+    fn visit<K: Kernel>(self) -> (&'static str, f64) {
+        (K::NAME, K::SUPPORT)
+    }
+}
+
+#[test]
+fn kernel_kind_names_parse_serde_and_dispatch() {
+    // Each kind dispatches to its own type.
+    let types = [
+        (WendlandC2::NAME, WendlandC2::SUPPORT),
+        (CubicSpline::NAME, CubicSpline::SUPPORT),
+        (WendlandC4::NAME, WendlandC4::SUPPORT),
+        (QuinticSpline::NAME, QuinticSpline::SUPPORT),
+    ];
+    for (k, t) in KernelKind::ALL.into_iter().zip(types) {
+        assert_eq!(k.dispatch(Seen), t);
+        assert_eq!((k.report_name(), k.support()), t);
+        // name/parse round trip, and the serde name is the command-line name.
+        assert_eq!(KernelKind::parse(k.name()), Ok(k));
+        assert_eq!(k.name().parse::<KernelKind>(), Ok(k));
+        let json = serde_json::to_string(&k).unwrap();
+        assert_eq!(json, format!("\"{}\"", k.name()));
+        assert_eq!(serde_json::from_str::<KernelKind>(&json).unwrap(), k);
+    }
+    assert_eq!(KernelKind::default(), KernelKind::WendlandC2);
+    assert_eq!(KernelKind::WendlandC2.name(), "wendland-c2");
+    // A bad name is an error that lists every valid name.
+    let err = KernelKind::parse("gaussian").unwrap_err();
+    assert!(err.contains("'gaussian'"), "{err}");
+    for k in KernelKind::ALL {
+        assert!(err.contains(k.name()), "{err}");
+    }
+    assert!(serde_json::from_str::<KernelKind>("\"wendland_c2\"").is_err());
 }
