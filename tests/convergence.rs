@@ -5,6 +5,7 @@ use mlsph::cloud::{CloudKind, Field};
 use mlsph::convergence::{
     self, Config, ERRORS_HEADER, Operator, Precision, RATES_HEADER, Region, Study, UserCloud,
 };
+use mlsph::kernel::KernelKind;
 use mlsph::solve::SolverKind;
 use std::sync::OnceLock;
 
@@ -83,6 +84,59 @@ fn order_two_is_exact_for_quadratics() {
             e.err_l2,
             e.err_linf
         );
+    }
+}
+
+/// The other kernels through the whole study (`Config::kernel`): the order-2 MLS gradient is
+/// still exact for a quadratic field. The fit reproduces any field in the span of its basis
+/// whatever the (positive) weights, and the kernel only sets the weights, so what is left is
+/// round-off: about `ε_M |u| / h` times the conditioning of the scaled matrices `M_i` (max
+/// errors of 3e-14 to 5e-14 measured for these kernels at h = 1.6/40); 1e-9 leaves a wide margin
+/// and is the tolerance of `order_two_is_exact_for_quadratics`. The rows carry the kernel's name and the summary names
+/// the kernel and its support radius.
+#[test]
+fn order_two_gradient_is_exact_for_quadratics_with_other_kernels() {
+    for kernel in KernelKind::ALL {
+        if kernel == Config::quick(2).kernel {
+            continue;
+        }
+        let mut c = Config::quick(2);
+        c.kernel = kernel;
+        c.levels = vec![20, 40];
+        c.clouds = vec![CloudKind::Jittered];
+        c.fields = vec![Field::Poly2];
+        c.operators = vec![Operator::Mls2Grad, Operator::Mls2Lap];
+        c.solvers = vec![SolverKind::Ldlt, SolverKind::Jacobi];
+        c.precisions = vec![Precision::F64];
+        c.eps_sweep = None;
+        c.support_sweep = None;
+        let s = convergence::run(&c, &|_| {}).unwrap();
+        // 2 operators × 2 solvers × 2 levels × 2 regions.
+        assert_eq!(s.errors.len(), 16, "{}", kernel.name());
+        for e in &s.errors {
+            assert_eq!(e.kernel, kernel.report_name());
+            assert!(e.n_points > 0 && e.failures == 0, "{}", kernel.name());
+            if e.operator == Operator::Mls2Grad {
+                assert!(
+                    e.err_l2 <= 1e-9 && e.err_linf <= 1e-9,
+                    "{} {} {} n={}: {} {}",
+                    kernel.name(),
+                    e.solver,
+                    e.region.name(),
+                    e.level,
+                    e.err_l2,
+                    e.err_linf
+                );
+            }
+        }
+        assert!(s.rates.iter().all(|r| r.kernel == kernel.report_name()));
+        let summary = convergence::summary_markdown(&s);
+        let support = format!(
+            "SPH support `{}h`; kernel {};",
+            kernel.support(),
+            kernel.title()
+        );
+        assert!(summary.contains(&support), "{support}");
     }
 }
 

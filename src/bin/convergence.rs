@@ -5,6 +5,7 @@
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use mlsph::convergence::{self, Config, UserCloud};
+use mlsph::kernel::KernelKind;
 use mlsph::report::csv;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -38,6 +39,10 @@ struct Args {
     /// Base seed of the clouds.
     #[arg(long, default_value_t = 2011)]
     seed: u64,
+    /// Smoothing kernel of SPH and of the MLS weights: wendland-c2 (the paper's, the default),
+    /// cubic-spline, wendland-c4 or quintic-spline.
+    #[arg(long, value_name = "NAME", value_parser = KernelKind::parse)]
+    kernel: Option<KernelKind>,
     /// Skip the plots (CSV files and summary only).
     #[arg(long)]
     no_plots: bool,
@@ -126,6 +131,9 @@ fn config(args: &Args) -> Result<Config, Usage> {
     cfg.h_over_dp = args.h_over_dp;
     cfg.h_mls_over_h = args.h_mls_over_h;
     cfg.seed = args.seed;
+    if let Some(k) = args.kernel {
+        cfg.kernel = k;
+    }
     if let Some(l) = &args.levels {
         cfg.levels = l.clone();
     }
