@@ -131,7 +131,8 @@ impl<'a, const D: usize> Level<'a, D> {
         let radius = support * max_ratio.max(1.0);
         let nl = cell_list(&cloud.points, radius).map_err(|e| {
             format!(
-                "cannot build the neighbour list of the {} cloud ({e}); change --h-over-dp or                  the cloud",
+                "cannot build the neighbour list of the {} cloud ({e}); change --h-over-dp or \
+                 the cloud",
                 cloud.name
             )
         })?;
