@@ -2,7 +2,7 @@
 //! particles plus ghosts), per method: `cargo bench --bench fluid`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use mlsph::fluid::state::water_column;
+use mlsph::cases::dam_break::water_column;
 use mlsph::fluid::{Method, Params, Simulation};
 use mlsph::solve::SolverKind;
 use std::hint::black_box;
@@ -23,14 +23,14 @@ fn fluid(c: &mut Criterion) {
             p.mls.epsilon = Some(1e-2);
             p
         };
-        let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+        let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
         sim.prepare().unwrap();
         g.bench_function(format!("forces_{}_{}", method.name(), solver.name()), |b| {
             b.iter(|| black_box(sim.derivatives().unwrap()))
         });
     }
     let p = Params::default();
-    let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+    let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
     g.bench_function("neighbors_and_ghosts", |b| {
         b.iter(|| sim.prepare().unwrap())
     });

@@ -540,3 +540,84 @@ where
         })
         .collect())
 }
+
+/// The dimension as a type: `Dim<D>` carries the sizes of the MLS bases in `D` dimensions (the
+/// one place where `D → N` is spelled out, used by the fluid and by the convergence study) and
+/// the order-2 gradient-and-Laplacian rows a particle loop needs, for `D = 1, 2, 3`.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Dim<const D: usize>;
+
+/// What a dimension provides to code generic in `D` (implemented by [`Dim<1>`], [`Dim<2>`],
+/// [`Dim<3>`]).
+pub trait MlsDim<const D: usize>: Send + Sync + 'static {
+    /// Size of the order-1 basis (`D`).
+    const LINEAR: usize;
+    /// Size of the order-2 basis, `D + D(D + 1)/2` (2, 5, 9).
+    const QUADRATIC: usize;
+    /// Per-neighbour scratch of an order-2 row (`[T; QUADRATIC]`).
+    type Scratch<T: Real>: Copy + Send;
+    /// A zero scratch entry.
+    fn zero_scratch<T: Real>() -> Self::Scratch<T>;
+    /// The order-2 MLS gradient and Laplacian rows of centre `i` ([`stencil_row_projected`]
+    /// with [`grad_lap_projection`], [`Quadratic`](crate::basis::Quadratic) basis): for each
+    /// neighbour `j` of `nbrs`, `out[j] = (α^∇_ij, α^Δ_ij)`. `scratch` needs `nbrs.len()`
+    /// entries.
+    #[allow(clippy::too_many_arguments)]
+    fn grad_lap_rows<T: Real, K: Kernel, S: SymSolver>(
+        i: usize,
+        nbrs: &[u32],
+        points: &[[T; D]],
+        volumes: &[T],
+        h: T,
+        eps: T,
+        scratch: &mut [Self::Scratch<T>],
+        out: &mut [([T; D], T)],
+    ) -> Result<RowInfo, SolveError>;
+}
+
+macro_rules! mls_dim {
+    ($d:literal, $n:literal) => {
+        impl MlsDim<$d> for Dim<$d> {
+            const LINEAR: usize = $d;
+            const QUADRATIC: usize = $n;
+            type Scratch<T: Real> = [T; $n];
+            #[inline(always)]
+            fn zero_scratch<T: Real>() -> [T; $n] {
+                [T::zero(); $n]
+            }
+            #[inline]
+            fn grad_lap_rows<T: Real, K: Kernel, S: SymSolver>(
+                i: usize,
+                nbrs: &[u32],
+                points: &[[T; $d]],
+                volumes: &[T],
+                h: T,
+                eps: T,
+                scratch: &mut [[T; $n]],
+                out: &mut [([T; $d], T)],
+            ) -> Result<RowInfo, SolveError> {
+                let proj = grad_lap_projection::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic>();
+                let (m, in_support) = assemble::<T, $d, $n, crate::basis::Quadratic, K>(
+                    i, nbrs, points, volumes, h, scratch,
+                );
+                let factor = S::factor(&m, eps)?;
+                let p = projected_inverse::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic>(
+                    &factor.inverse(),
+                    &proj,
+                    h,
+                );
+                for (o, pw) in out.iter_mut().zip(scratch.iter()).take(nbrs.len()) {
+                    let r = mat_vec_rows(&p, pw);
+                    *o = (std::array::from_fn(|a| r[a]), r[$d]);
+                }
+                Ok(RowInfo {
+                    in_support,
+                    fell_back: factor.fell_back(),
+                })
+            }
+        }
+    };
+}
+mls_dim!(1, 2);
+mls_dim!(2, 5);
+mls_dim!(3, 9);

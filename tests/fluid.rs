@@ -1,9 +1,9 @@
 //! The weakly compressible model: hydrostatics, conservation, the coarse dam break, determinism
 //! and failure handling.
 
+use mlsph::cases::dam_break::water_column;
 use mlsph::cases::dam_break::{RunOptions, run};
 use mlsph::fluid::eos::Tait;
-use mlsph::fluid::state::water_column;
 use mlsph::fluid::{DensityDiffusion, FluidError, Method, MlsPressure, Params, Simulation, State};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,7 +27,7 @@ fn the_difference_form_of_direct_mls_blows_up_at_the_free_surface() {
     p.mls.solver = mlsph::solve::SolverKind::Auto;
     p.mls.epsilon = Some(1e-2);
     p.mls.mls_pressure = MlsPressure::Difference;
-    let mut sim = Simulation::new(p.clone(), water_column::<f64>(&p)).unwrap();
+    let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
     let err = loop {
         match sim.step() {
             Ok(_) => assert!(sim.time < 0.2, "still running at t = {} s", sim.time),
@@ -87,7 +87,7 @@ fn hydrostatic(method: Method, solver_eps: Option<f64>) {
 /// and `√(gH)`.
 fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
     let method = p.numerics.method;
-    let mut sim = Simulation::new(p.clone(), water_column::<f64>(p)).unwrap();
+    let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(p)).unwrap();
     while sim.time < p.case.t_end - 1e-12 {
         sim.step().unwrap();
     }
@@ -200,7 +200,7 @@ fn blob(seed: u64) -> (Params, State<f64>) {
         p.output.snapshot_times = vec![];
         p
     };
-    let mut s = water_column::<f64>(&p);
+    let mut s = water_column::<f64, 2>(&p);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for k in 0..s.len() {
         s.pos[k][0] += rng.random_range(-0.2..0.2) * p.numerics.dp + 1.0;

@@ -1,16 +1,16 @@
 //! The dam break's measures (`mlsph::fluid::diagnostics`): the free-surface column gauge on a
 //! flat surface and on thin films, and the density noise.
 
+use mlsph::cases::dam_break::water_column;
 use mlsph::cases::dam_break::{GAUGE_X_OVER_A, measure};
 use mlsph::fluid::diagnostics::{density_noise, main_body, surface_gauge};
-use mlsph::fluid::state::water_column;
 use mlsph::fluid::{Params, State};
 use mlsph::neighbors::cell_list;
 
 /// The paper's column at rest (Δp = 0.0125 m, h = 1.6 Δp), on its lattice.
 fn column() -> (Params, State<f64>) {
     let p = Params::default();
-    let s = water_column::<f64>(&p);
+    let s = water_column::<f64, 2>(&p);
     (p, s)
 }
 
@@ -65,7 +65,7 @@ fn the_gauge_reads_a_flat_surface_within_a_quarter_spacing() {
         p.case.column_height = 0.83 * 2.0;
         p
     };
-    let s = water_column::<f64>(&q);
+    let s = water_column::<f64, 2>(&q);
     let h_true = (q.case.column_height / q.numerics.dp).round() * q.numerics.dp;
     let y = surface_gauge(&s, GAUGE_X_OVER_A, q.numerics.h, q.numerics.dp);
     assert!(

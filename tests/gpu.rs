@@ -11,7 +11,7 @@
 //! diffusion term compared on its own), each with what it measured.
 
 use mlsph::basis::Quadratic;
-use mlsph::fluid::state::water_column;
+use mlsph::cases::dam_break::water_column;
 use mlsph::fluid::walls::BoxWalls;
 use mlsph::fluid::{DensityDiffusion, Method, Params, Simulation, State, WallSlip};
 use mlsph::gpu::device::test_context;
@@ -127,10 +127,7 @@ fn with_ghosts(p: &Params, s: &State<f32>) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, Vec
     let mut vel = s.vel.clone();
     let mut tag: Vec<GhostTag> = (0..s.len() as u32).map(|i| (i, 0, 0)).collect();
     if p.boundary.walls {
-        let w = BoxWalls {
-            width: p.case.box_width as f32,
-            height: p.case.box_height as f32,
-        };
+        let w = BoxWalls::new([p.case.box_width as f32, p.case.box_height as f32]);
         let mut g = vec![];
         w.ghosts(&s.pos, 2.0 * p.numerics.h as f32, &mut g);
         for gh in g {
@@ -141,7 +138,7 @@ fn with_ghosts(p: &Params, s: &State<f32>) -> (Vec<[f32; 2]>, Vec<[f32; 2]>, Vec
                 &s.vel[k],
                 p.boundary.wall_slip,
             ));
-            tag.push((gh.source, gh.mx, gh.my));
+            tag.push((gh.source, gh.mirror[0], gh.mirror[1]));
         }
     }
     (pos, vel, tag)
@@ -451,7 +448,7 @@ fn front(s: &State<f32>, p: &Params) -> f64 {
 fn one_step_and_200_steps_of_the_coarse_dam_break_match_the_cpu() {
     let Some(ctx) = test_context() else { return };
     let p = coarse(Method::Sph);
-    let s0 = water_column::<f32>(&p);
+    let s0 = water_column::<f32, 2>(&p);
     let mut cpu = Simulation::<f32>::new(p.clone(), s0.clone()).unwrap();
     let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
     let dp = p.numerics.dp as f32;
@@ -506,7 +503,7 @@ fn mls_methods_take_steps_like_the_cpu() {
     let Some(ctx) = test_context() else { return };
     for m in [Method::MlsCorr, Method::Mls] {
         let p = coarse(m);
-        let s0 = water_column::<f32>(&p);
+        let s0 = water_column::<f32, 2>(&p);
         let mut cpu = Simulation::<f32>::new(p.clone(), s0.clone()).unwrap();
         let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
         for _ in 0..10 {
@@ -638,7 +635,7 @@ fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
 fn gpu_runs_are_deterministic() {
     let Some(ctx) = test_context() else { return };
     let p = coarse(Method::MlsCorr);
-    let s0 = water_column::<f32>(&p);
+    let s0 = water_column::<f32, 2>(&p);
     let run = || {
         let mut gpu = GpuSimulation::new(&ctx, &p, &s0).unwrap();
         assert_eq!(gpu.run_batch(30, p.case.t_end).unwrap(), 30);
@@ -661,7 +658,7 @@ fn with_diffusion(p: &Params, d: DensityDiffusion) -> Params {
 /// 16 times the hydrostatic difference between two rows), the masses kept: a density that the
 /// diffusion acts on, for both forms, everywhere, walls and free surface included.
 fn perturbed_column(p: &Params, seed: u64) -> State<f32> {
-    let mut s = water_column::<f32>(p);
+    let mut s = water_column::<f32, 2>(p);
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     for r in &mut s.rho {
         *r += rng.random_range(-1.0..1.0f32);
@@ -694,7 +691,7 @@ fn density_diffusion_matches_the_cpu() {
         // collapse has begun, and the pressure waves of the start are in the density).
         let mut after = Simulation::<f32>::new(
             with_diffusion(&p, DensityDiffusion::None),
-            water_column::<f32>(&p),
+            water_column::<f32, 2>(&p),
         )
         .unwrap();
         for _ in 0..30 {
@@ -788,7 +785,7 @@ fn mls_dam_break_with_the_default_diffusion_takes_steps_like_the_cpu() {
         "the default for mls"
     );
     let steps = 40;
-    let s0 = water_column::<f32>(&p);
+    let s0 = water_column::<f32, 2>(&p);
     let mut cpu = Simulation::<f32>::new(p.clone(), s0.clone()).unwrap();
     // The same run without diffusion, to size what the diffusion does in these steps.
     let mut plain =

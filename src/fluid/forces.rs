@@ -1,103 +1,51 @@
-//! The three force evaluations of the paper's Section 4, rayon-parallel over fluid particles.
+//! The force evaluation: one call runs the [`Scheme`]'s pair interactions, then the body forces
+//! once per particle (gravity, and the boundary's, e.g. Lennard-Jones walls), then the density
+//! diffusion term of the continuity equation; rayon-parallel over the fluid particles.
 //!
-//! With `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij = x_ij F_ij` and `η² = 0.01 h²`:
-//!
-//! - **`sph`**: `dρ_i/dt = Σ_j m_j v_ij · ∇_i W_ij`;
-//!   `dv_i/dt = −Σ_j m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇_i W_ij +
-//!   Σ_j m_j 4ν/(ρ_i + ρ_j) F_ij r_ij²/(r_ij² + η²) v_ij + g + f_LJ` (Eq. 14 viscosity), with the
-//!   artificial viscosity `Π_ij = −α c̄_ij μ_ij / ρ̄_ij`, `μ_ij = h v_ij·x_ij/(r_ij² + η²)` for
-//!   approaching pairs (`v_ij·x_ij < 0`), else 0; `c̄`, `ρ̄` pair means of the local sound speed
-//!   and density.
-//! - **`mls-corr`**: the same with `∇_i W_ij` replaced by the order-2 corrected kernel gradient
-//!   `∇̃_i W_ij` (Eq. 18), and the viscous term by `ν (∇²v)_i` from the order-2 MLS Laplacian
-//!   (Eq. 17).
-//! - **`mls`**: `dρ_i/dt = −ρ_i (∇·v)_i`, `dv_i/dt = −(∇P)_i/ρ_i + ν_i (∇²v)_i + g + f_LJ`, all
-//!   derivatives from order-2 MLS, with `ν_i = ν + k_ν α c_s h` where `(∇·v)_i < 0`, else `ν`
-//!   (`k_ν = mls_visc_factor`: 1 is the literal reading of the paper, whose `ν + α c_s h` is eight
-//!   times the effective viscosity `α c_s h/(2(d + 2))` of the artificial term in 2D; the default
-//!   1/8 is that effective viscosity). The pressure gradient, see below.
-//!
-//! # The free surface in direct MLS
-//!
-//! The MLS gradient is the difference form `(∇u)_i = Σ_j α_ij (u_j − u_i)` (Eq. 16), i.e.
-//! `Σ_j α_ij u_j − u_i A_i` with the *anchor vector* `A_i = Σ_j α_ij`. `A_i = 0` for a
-//! neighbourhood symmetric about `i` (the interior, and near walls, whose mirror ghosts complete
-//! the neighbourhood); at a free surface, where the neighbours lie on one side, `A_i` points into
-//! the fluid with `h |A_i| ≈ 0.86` for the top row of a lattice at `h = 1.6 Δp`, ≈ 0.19 for the
-//! second row, below 10⁻³ deeper (measured). Linearising the surface particle's own density and
-//! velocity, `dδρ/dt = −ρ (∂(∇·v)/∂v_i) δv = ρ A_i·δv` and
-//! `dδv/dt = −(c²/ρ) (∂(∇P)/∂P_i) δρ = (c²/ρ) A_i δρ`, so `d²δρ/dt² = c² |A_i|² δρ`: the
-//! difference form makes a free-surface particle a saddle that grows like `exp(c |A_i| t)`
-//! (`c |A_i|` ≈ 2 700 s⁻¹ on the top row at the paper's resolution, c_s = 62.6 m/s, h = 0.02 m;
-//! the coupling to the neighbours slows it, but not by much: the paper's formula as written blows the dam break up
-//! at t ≈ 0.012 s, and a tank at rest at t ≈ 0.06 s, measured). Damping (density diffusion,
-//! viscosity) cannot remove a saddle; the sign of the self-coupling must change. SPH's symmetric
-//! form `Σ_j m_j (P_i/ρ_i² + P_j/ρ_j²) ∇_i W_ij` has the opposite sign there, which is why SPH
-//! and `mls-corr` are stable.
-//!
-//! `mls_pressure = "surface-switch"` (the default) therefore uses
-//!
-//! `(∇P)_i = Σ_j α_ij P_j − (1 − 2θ_i) P_i A_i`,
-//! `θ_i = clamp((h |A_i| − s_lo)/(s_hi − s_lo), 0, 1)`,
-//!
-//! with `s_lo = surface_lo = 0.05`, `s_hi = surface_hi = 0.2`: the difference form (exact for
-//! constant and linear fields) where `θ = 0`, i.e. everywhere but the outer two rows; the
-//! sum form `Σ_j α_ij (P_j + P_i)` where `θ = 1`, which flips the self-coupling to a stable
-//! oscillation and is consistent where `P_i = 0`, the free-surface condition (surface particles
-//! settle at `P_i ≈ −ρ g Δp/2` instead of `+ρ g Δp/2`, a density change of 10⁻⁴ ρ₀). The same
-//! switch is used for SPH by Sun et al. (2017, δ⁺-SPH, "tensile instability control"); here the
-//! indicator is the MLS anchor itself, so no separate surface detection is needed. Measured on
-//! the tank at rest (1 m × 0.5 m, Δp = 0.025): largest speed after 0.5 s 5·10⁻⁴ m/s (0.02 % of
-//! √(gH)), bottom pressure +0.05 %. `mls_pressure = "difference"` keeps the paper's formula.
+//! The schemes' formulas are in [`crate::fluid::schemes`]. With `x_ij = x_i − x_j`,
+//! `∇_i W_ij = x_ij F_ij` and `V_j = m_j/ρ_j`:
 //!
 //! # Density diffusion (δ-SPH)
 //!
-//! With `density_diffusion` on, the continuity equation of every method gains
+//! With `density_diffusion` on, the continuity equation of every scheme gains
 //!
 //! `D_i = δ h c₀ Σ_j ψ_ij (x_ji · ∇_i W_ij)/r_ij² V_j = δ h c₀ Σ_j ψ_ij (−F_ij) V_j`,
 //!
-//! summed over the *fluid* neighbours within `2h` (the mirror ghosts take no part, so no
-//! diffusive flux crosses a wall), with the plain kernel gradient of `h` for all three methods.
+//! summed over the *fluid* neighbours within `2h` (the ghosts take no part, so no diffusive
+//! flux crosses a wall), with the plain kernel gradient of `h` for all schemes.
 //! `δ = diffusion_delta = 0.1`.
 //!
 //! - `molteni` (Molteni & Colagrossi 2009): `ψ_ij = 2 (ρ_j − ρ_i)`. Under gravity the density
 //!   of a fluid at rest is not uniform, and this term diffuses it: the hydrostatic profile drifts.
 //! - `fourtakas` (the default for `mls`): `ψ_ij = 2 (ρ_j − ρ_i − Δρ^H_ij)`, the hydrostatic part
 //!   of the difference subtracted, after Fourtakas et al. (2019). We take
-//!   `Δρ^H_ij = ρ̄_ij g (y_i − y_j)/c̄_ij²` (`ρ̄`, `c̄` the pair means): from `dP = −ρ g dy` and
-//!   `dP = c² dρ`, so the term vanishes for a fluid at rest to second order in `y_ij`, whatever
-//!   the depth, needs no free-surface height, and stays antisymmetric (`Σ_i V_i D_i = 0`).
-//!   Fourtakas et al. write `Δρ^H` with the Tait law from the depth difference alone, which is
-//!   the same to first order. We chose this over Antuono et al. (2010)'s renormalised density
-//!   gradient because it needs no second pass over the particles (one loop, here and on the GPU).
-//!
-//! `sph` evaluates each fluid pair once and applies it to both particles (deterministically,
-//! whatever the thread count); the MLS methods loop per particle.
-//!
-//! The MLS stencils use weights `V_j W(r_ij, h_mls)` with `V_j = m_j/ρ_j` and the Wendland C2
-//! kernel; ghosts take part as neighbours. Only the gradient and Laplacian rows are formed
-//! ([`stencil_row_projected`]), inside the particle loop, so nothing per pair is stored.
+//!   `Δρ^H_ij = ρ̄_ij g (y_i − y_j)/c̄_ij²` (`ρ̄`, `c̄` the pair means, `y` the vertical axis, axis
+//!   1): from `dP = −ρ g dy` and `dP = c² dρ`, so the term vanishes for a fluid at rest to second
+//!   order in `y_ij`, whatever the depth, needs no free-surface height, and stays antisymmetric
+//!   (`Σ_i V_i D_i = 0`). Fourtakas et al. write `Δρ^H` with the Tait law from the depth
+//!   difference alone, which is the same to first order. We chose this over Antuono et al.
+//!   (2010)'s renormalised density gradient because it needs no second pass over the particles
+//!   (one loop, here and on the GPU).
 
+use super::boundary::Boundary;
 use super::eos::Tait;
-use super::params::{DensityDiffusion, Method};
-use super::walls::BoxWalls;
+use super::params::{DensityDiffusion, MlsPressure, Params};
+use super::schemes::Scheme;
 use crate::Real;
-use crate::basis::Quadratic;
 use crate::kernel::{Kernel, WendlandC2};
-use crate::mls::{grad_lap_projection, stencil_row_projected};
 use crate::neighbors::NeighborList;
-use crate::solve::{Auto, Jacobi, Ldlt, SolveError, SolverKind, SymSolver};
+use crate::solve::{Epsilon, SolveError, SolverKind};
 use crate::sph::MORRIS_EPS;
 use rayon::prelude::*;
 
 /// The kernel of the fluid model (the paper's).
 pub type FluidKernel = WendlandC2;
 
-/// Everything the force evaluation needs besides the particles.
-#[derive(Clone, Copy, Debug)]
+/// The run constants of the force evaluation, in the working precision: every number the
+/// schemes, the body forces and the GPU's uniform block take from [`Params`], derived in one
+/// place ([`ForceParams::from_params`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ForceParams<T> {
-    /// Force evaluation.
-    pub method: Method,
     /// Smoothing length.
     pub h: T,
     /// MLS support length.
@@ -106,19 +54,17 @@ pub struct ForceParams<T> {
     pub alpha: T,
     /// Kinematic viscosity.
     pub nu: T,
-    /// Gravity (m/s², pointing down).
+    /// Gravity (m/s², along −y, axis 1).
     pub gravity: T,
     /// Equation of state.
     pub tait: Tait<T>,
-    /// Walls (None: free space).
-    pub walls: Option<BoxWalls<T>>,
-    /// Lennard-Jones strength `D_LJ`.
+    /// Lennard-Jones strength `D_LJ = lj_strength · g H_0`.
     pub lj_strength: T,
-    /// Lennard-Jones cut-off `r_0`.
+    /// Lennard-Jones cut-off `r_0 = lj_r0 · Δp`.
     pub lj_r0: T,
     /// MLS solver.
     pub solver: SolverKind,
-    /// MLS zero threshold.
+    /// MLS zero threshold (given, or the paper's `d_M ε_M` with `d_M = 5`).
     pub eps: T,
     /// Fewer MLS neighbours than this: plain SPH for that particle.
     pub min_mls_neighbors: usize,
@@ -127,21 +73,64 @@ pub struct ForceParams<T> {
     pub surface: Option<(T, T)>,
     /// Direct MLS: the factor on `α c_s h` in `ν_i`.
     pub mls_visc_factor: T,
-    /// Density diffusion (resolved: never `Auto`).
+    /// Density diffusion (resolved: never `Auto`; `None` also when `δ = 0`).
     pub diffusion: DensityDiffusion,
     /// Its coefficient `δ`.
     pub diffusion_delta: T,
 }
 
+impl<T: Real> ForceParams<T> {
+    /// The run constants of `p` (validated or not) in precision `T`.
+    pub fn from_params(p: &Params) -> Self {
+        let eps = p
+            .mls
+            .epsilon
+            .map(Epsilon::Value)
+            .unwrap_or(Epsilon::Paper)
+            .value::<T>(5);
+        let diffusion = if p.numerics.diffusion_delta > 0.0 {
+            p.diffusion()
+        } else {
+            DensityDiffusion::None
+        };
+        ForceParams {
+            h: T::c(p.numerics.h),
+            h_mls: T::c(p.h_mls()),
+            alpha: T::c(p.numerics.alpha),
+            nu: T::c(p.physics.nu),
+            gravity: T::c(p.physics.gravity),
+            tait: Tait {
+                rho0: T::c(p.physics.rho0),
+                c0: T::c(p.sound_speed()),
+                gamma: T::c(p.physics.gamma),
+            },
+            lj_strength: T::c(p.boundary.lj_strength * p.physics.gravity * p.case.column_height),
+            lj_r0: T::c(p.boundary.lj_r0 * p.numerics.dp),
+            solver: p.mls.solver,
+            eps,
+            min_mls_neighbors: p.mls.min_mls_neighbors,
+            surface: match p.mls.mls_pressure {
+                MlsPressure::SurfaceSwitch => {
+                    Some((T::c(p.mls.surface_lo), T::c(p.mls.surface_hi)))
+                }
+                MlsPressure::Difference => None,
+            },
+            mls_visc_factor: T::c(p.mls.mls_visc_factor),
+            diffusion,
+            diffusion_delta: T::c(p.numerics.diffusion_delta),
+        }
+    }
+}
+
 /// Fluid particles followed by ghosts, with the per-particle quantities the pair loop reads.
 #[derive(Clone, Debug, Default)]
-pub struct Particles<T> {
+pub struct Particles<T, const D: usize = 2> {
     /// Number of fluid particles (the first ones).
     pub n_fluid: usize,
     /// Positions.
-    pub pos: Vec<[T; 2]>,
+    pub pos: Vec<[T; D]>,
     /// Velocities.
-    pub vel: Vec<[T; 2]>,
+    pub vel: Vec<[T; D]>,
     /// Densities.
     pub rho: Vec<T>,
     /// Masses.
@@ -156,7 +145,7 @@ pub struct Particles<T> {
     pub vol: Vec<T>,
 }
 
-impl<T: Real> Particles<T> {
+impl<T: Real, const D: usize> Particles<T, D> {
     /// Clears and reserves room for `n` particles.
     pub fn clear(&mut self, n_fluid: usize) {
         self.n_fluid = n_fluid;
@@ -191,16 +180,16 @@ impl<T: Real> Particles<T> {
 
 /// Time derivatives of the fluid particles and what the time step needs.
 #[derive(Clone, Debug, Default)]
-pub struct Derivs<T> {
+pub struct Derivs<T, const D: usize = 2> {
     /// Accelerations `dv/dt`.
-    pub acc: Vec<[T; 2]>,
+    pub acc: Vec<[T; D]>,
     /// `dρ/dt`.
     pub drho: Vec<T>,
     /// Largest `|dv/dt|` (the CFL's `f_M`).
     pub max_acc: T,
     /// Largest `|μ_ij|` over approaching pairs.
     pub max_mu: T,
-    /// Largest kinematic viscosity used (`ν`, or `ν + α c_s h` in MLS).
+    /// Largest kinematic viscosity used (`ν`, or `ν + k α c_s h` in MLS).
     pub max_nu: T,
     /// Largest local sound speed.
     pub max_sound: T,
@@ -233,33 +222,81 @@ pub enum ForceError {
     },
 }
 
-#[derive(Clone, Copy, Default)]
-struct One<T> {
-    acc: [T; 2],
-    drho: T,
-    mu: T,
-    nu: T,
-    fallback: bool,
-    sph_fallback: bool,
+/// An acceleration field acting on each fluid particle on its own (no pairs), applied once per
+/// evaluation after the scheme's interactions: the Lennard-Jones walls, or any force a user
+/// adds. Gravity is the model's own ([`ForceParams::gravity`]).
+pub trait BodyForce<T: Real, const D: usize>: Send + Sync {
+    /// The acceleration at `x`.
+    fn accel(&self, x: &[T; D]) -> [T; D];
+}
+
+/// What an evaluation runs: the scheme, the boundary (ghosts, containment and its body force)
+/// and any further body forces.
+pub struct Model<T: Real, const D: usize> {
+    /// The pair interactions.
+    pub scheme: Box<dyn Scheme<T, D>>,
+    /// The walls (`None`: free space).
+    pub boundary: Option<Box<dyn Boundary<T, D>>>,
+    /// Body forces besides gravity and the boundary's.
+    pub body: Vec<Box<dyn BodyForce<T, D>>>,
+}
+
+/// `a · b`, summed from the first component (so that `D = 2` rounds as `a₀b₀ + a₁b₁`).
+#[inline(always)]
+pub fn dot<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> T {
+    let mut s = a[0] * b[0];
+    for k in 1..D {
+        s += a[k] * b[k];
+    }
+    s
+}
+
+/// `a − b`.
+#[inline(always)]
+pub fn diff<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> [T; D] {
+    std::array::from_fn(|k| a[k] - b[k])
 }
 
 /// Evaluates the time derivatives of the fluid particles of `parts` (neighbour list over all
-/// of `parts`, centre included, radius ≥ 2h).
-pub fn evaluate<T: Real>(
+/// of `parts`, centre included, radius ≥ 2h): the scheme's interactions, then gravity, the
+/// boundary's body force and the model's other body forces, then the density diffusion.
+pub fn evaluate<T: Real, const D: usize>(
     fp: &ForceParams<T>,
-    parts: &Particles<T>,
+    model: &Model<T, D>,
+    parts: &Particles<T, D>,
     nl: &NeighborList,
-    out: &mut Derivs<T>,
+    out: &mut Derivs<T, D>,
 ) -> Result<(), ForceError> {
-    if fp.method == Method::Sph {
-        sph_pairs(fp, parts, nl, out);
-    } else {
-        match fp.solver {
-            SolverKind::Ldlt => evaluate_with::<T, Ldlt>(fp, parts, nl, out)?,
-            SolverKind::Jacobi => evaluate_with::<T, Jacobi>(fp, parts, nl, out)?,
-            SolverKind::Auto => evaluate_with::<T, Auto>(fp, parts, nl, out)?,
+    let n = parts.n_fluid;
+    out.acc.resize(n, [T::zero(); D]);
+    out.drho.resize(n, T::zero());
+    out.max_mu = T::zero();
+    out.max_nu = fp.nu;
+    out.fallbacks = 0;
+    out.sph_fallbacks = 0;
+    model.scheme.interactions(fp, parts, nl, out)?;
+    let boundary = model.boundary.as_deref();
+    out.acc.par_iter_mut().enumerate().for_each(|(i, a)| {
+        a[1] -= fp.gravity;
+        let x = &parts.pos[i];
+        if let Some(b) = boundary {
+            let f = b.body_force(x);
+            for k in 0..D {
+                a[k] += f[k];
+            }
         }
-    }
+        for bf in &model.body {
+            let f = bf.accel(x);
+            for k in 0..D {
+                a[k] += f[k];
+            }
+        }
+    });
+    out.max_acc = out
+        .acc
+        .iter()
+        .fold(T::zero(), |m, a| m.max(dot(a, a).sqrt()));
+    out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
     if fp.diffusion != DensityDiffusion::None && fp.diffusion_delta > T::zero() {
         add_density_diffusion(fp, parts, nl, &mut out.drho);
     }
@@ -272,14 +309,14 @@ pub fn evaluate<T: Real>(
 /// `ψ_ij = 2 (ρ_j − ρ_i − ρ̄_ij g (y_i − y_j)/c̄_ij²)` (hydrostatic part subtracted). `ψ` is
 /// antisymmetric in the pair, so `Σ_i V_i D_i = 0`. Each particle sums its own neighbours
 /// serially: the result does not depend on the thread count.
-fn add_density_diffusion<T: Real>(
+fn add_density_diffusion<T: Real, const D: usize>(
     fp: &ForceParams<T>,
-    parts: &Particles<T>,
+    parts: &Particles<T, D>,
     nl: &NeighborList,
     drho: &mut [T],
 ) {
     let n = parts.n_fluid;
-    let c = SphConsts::new(fp);
+    let c = SphConsts::new::<D>(fp);
     let coef = fp.diffusion_delta * fp.h * fp.tait.c0 * T::c(2.0);
     let hydro = fp.diffusion == DensityDiffusion::Fourtakas;
     let (g, half) = (fp.gravity, T::c(0.5));
@@ -291,9 +328,8 @@ fn add_density_diffusion<T: Real>(
             if j >= n || j == i {
                 continue;
             }
-            let xj = parts.pos[j];
-            let x = [xi[0] - xj[0], xi[1] - xj[1]];
-            let r2 = x[0] * x[0] + x[1] * x[1];
+            let x = diff(&xi, &parts.pos[j]);
+            let r2 = dot(&x, &x);
             if !(r2 < c.r2max) {
                 continue;
             }
@@ -310,160 +346,46 @@ fn add_density_diffusion<T: Real>(
     });
 }
 
-fn evaluate_with<T: Real, S: SymSolver>(
-    fp: &ForceParams<T>,
-    parts: &Particles<T>,
-    nl: &NeighborList,
-    out: &mut Derivs<T>,
-) -> Result<(), ForceError> {
-    let n = parts.n_fluid;
-    let results: Vec<Result<One<T>, ForceError>> = (0..n)
-        .into_par_iter()
-        .map_init(
-            || {
-                (
-                    vec![[T::zero(); 5]; 128],
-                    vec![[T::zero(); 3]; 128],
-                    Vec::<u32>::with_capacity(128),
-                )
-            },
-            |(scratch, rows, close), i| {
-                let mut one = match fp.method {
-                    Method::Sph => sph_particle(fp, parts, nl, i),
-                    Method::MlsCorr | Method::Mls => {
-                        mls_particle::<T, S>(fp, parts, nl, i, scratch, rows, close)?
-                    }
-                };
-                one.acc[1] -= fp.gravity;
-                if let Some(w) = &fp.walls {
-                    let f = w.lennard_jones(&parts.pos[i], fp.lj_strength, fp.lj_r0);
-                    one.acc[0] += f[0];
-                    one.acc[1] += f[1];
-                }
-                Ok(one)
-            },
-        )
-        .collect();
-    out.acc.resize(n, [T::zero(); 2]);
-    out.drho.resize(n, T::zero());
-    out.max_acc = T::zero();
-    out.max_mu = T::zero();
-    out.max_nu = fp.nu;
-    out.fallbacks = 0;
-    out.sph_fallbacks = 0;
-    for (i, r) in results.into_iter().enumerate() {
-        let one = r?;
-        out.acc[i] = one.acc;
-        out.drho[i] = one.drho;
-        let a = (one.acc[0] * one.acc[0] + one.acc[1] * one.acc[1]).sqrt();
-        out.max_acc = out.max_acc.max(a);
-        out.max_mu = out.max_mu.max(one.mu);
-        out.max_nu = out.max_nu.max(one.nu);
-        out.fallbacks += one.fallback as usize;
-        out.sph_fallbacks += one.sph_fallback as usize;
-    }
-    out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
-    Ok(())
+/// The per-run constants of the SPH pair terms.
+#[derive(Clone, Copy, Debug)]
+pub struct SphConsts<T> {
+    /// `η² = 0.01 h²`.
+    pub eta2: T,
+    /// `(2h)²`.
+    pub r2max: T,
+    /// `σ_D / h^(D+2)`: `F_ij = fnorm · f(r/h)`.
+    pub fnorm: T,
+    /// `1/h`.
+    pub inv_h: T,
+    /// `4ν`.
+    pub four_nu: T,
 }
 
-/// Fixed chunks of the pair-once SPH evaluation (independent of the thread count, so that the
-/// sums, and the runs, are reproducible).
-const SPH_CHUNKS: usize = 8;
-
-/// Plain SPH with each fluid–fluid pair evaluated once and applied to both particles (the pair
-/// terms are antisymmetric in `x_ij`, `v_ij`; `dρ` is symmetric), fluid–ghost pairs from the
-/// fluid side. The fluid particles are cut into [`SPH_CHUNKS`] fixed ranges, each accumulating
-/// into its own buffer in a fixed order, and the buffers are summed in chunk order: the result
-/// does not depend on the scheduling. Equal to [`sph_particle`] for every particle up to
-/// rounding (tests/fluid.rs).
-fn sph_pairs<T: Real>(
-    fp: &ForceParams<T>,
-    parts: &Particles<T>,
-    nl: &NeighborList,
-    out: &mut Derivs<T>,
-) {
-    let n = parts.n_fluid;
-    let c = SphConsts::new(fp);
-    let chunk = n.div_ceil(SPH_CHUNKS).max(1);
-    // Per chunk: [a_x, a_y, dρ] for every fluid particle, and the largest |μ|.
-    let bufs: Vec<(Vec<[T; 3]>, T)> = (0..n.div_ceil(chunk))
-        .into_par_iter()
-        .map(|ck| {
-            let mut b = vec![[T::zero(); 3]; n];
-            let mut mu_max = T::zero();
-            for i in ck * chunk..((ck + 1) * chunk).min(n) {
-                let mi = parts.mass[i];
-                let mut ai = [T::zero(); 3];
-                for &j in nl.neighbors(i) {
-                    let j = j as usize;
-                    // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i.
-                    if j <= i {
-                        continue;
-                    }
-                    let Some(t) = sph_pair(fp, &c, parts, i, j) else {
-                        continue;
-                    };
-                    mu_max = mu_max.max(t.mu);
-                    let mj = parts.mass[j];
-                    ai[0] += mj * (t.k * t.v[0] - t.g * t.x[0]);
-                    ai[1] += mj * (t.k * t.v[1] - t.g * t.x[1]);
-                    ai[2] += mj * t.fd;
-                    if j < n {
-                        let bj = &mut b[j];
-                        bj[0] += mi * (t.g * t.x[0] - t.k * t.v[0]);
-                        bj[1] += mi * (t.g * t.x[1] - t.k * t.v[1]);
-                        bj[2] += mi * t.fd;
-                    }
-                }
-                let bi = &mut b[i];
-                bi[0] += ai[0];
-                bi[1] += ai[1];
-                bi[2] += ai[2];
-            }
-            (b, mu_max)
-        })
-        .collect();
-    out.acc.resize(n, [T::zero(); 2]);
-    out.drho.resize(n, T::zero());
-    let walls = fp.walls;
-    out.acc
-        .par_iter_mut()
-        .zip(out.drho.par_iter_mut())
-        .enumerate()
-        .for_each(|(i, (a, d))| {
-            let mut s = [T::zero(); 3];
-            for (b, _) in &bufs {
-                s[0] += b[i][0];
-                s[1] += b[i][1];
-                s[2] += b[i][2];
-            }
-            s[1] -= fp.gravity;
-            if let Some(w) = &walls {
-                let f = w.lennard_jones(&parts.pos[i], fp.lj_strength, fp.lj_r0);
-                s[0] += f[0];
-                s[1] += f[1];
-            }
-            *a = [s[0], s[1]];
-            *d = s[2];
-        });
-    out.max_acc = out
-        .acc
-        .iter()
-        .fold(T::zero(), |m, a| m.max((a[0] * a[0] + a[1] * a[1]).sqrt()));
-    out.max_mu = bufs.iter().fold(T::zero(), |m, b| m.max(b.1));
-    out.max_nu = fp.nu;
-    out.fallbacks = 0;
-    out.sph_fallbacks = 0;
-    out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
+impl<T: Real> SphConsts<T> {
+    /// The constants of `fp` in `D` dimensions.
+    pub fn new<const D: usize>(fp: &ForceParams<T>) -> Self {
+        let h = fp.h;
+        let mut hp = h;
+        for _ in 1..D + 2 {
+            hp *= h;
+        }
+        SphConsts {
+            eta2: T::c(MORRIS_EPS) * h * h,
+            r2max: FluidKernel::radius(h) * FluidKernel::radius(h),
+            fnorm: T::c(FluidKernel::sigma(D)) / hp,
+            inv_h: T::one() / h,
+            four_nu: T::c(4.0) * fp.nu,
+        }
+    }
 }
 
 /// The artificial viscosity `Π_ij = −α c̄ μ_ij / ρ̄` and `|μ_ij|` of a pair, branch-free:
 /// `μ_ij = h min(v_ij·x_ij, 0)/(r² + η²)` vanishes for receding pairs. `inv_e = 1/(r² + η²)`,
 /// `inv_rs = 1/(ρ_i + ρ_j)` (so `c̄/ρ̄ = (c_i + c_j) inv_rs`).
 #[inline(always)]
-fn artificial<T: Real>(
+pub fn artificial<T: Real, const D: usize>(
     fp: &ForceParams<T>,
-    parts: &Particles<T>,
+    parts: &Particles<T, D>,
     i: usize,
     j: usize,
     vdx: T,
@@ -477,59 +399,43 @@ fn artificial<T: Real>(
     )
 }
 
-/// The per-run constants of the SPH pair terms.
-struct SphConsts<T> {
-    eta2: T,
-    r2max: T,
-    fnorm: T,
-    inv_h: T,
-    four_nu: T,
-}
-
-impl<T: Real> SphConsts<T> {
-    fn new(fp: &ForceParams<T>) -> Self {
-        let h = fp.h;
-        SphConsts {
-            eta2: T::c(MORRIS_EPS) * h * h,
-            r2max: FluidKernel::radius(h) * FluidKernel::radius(h),
-            fnorm: T::c(FluidKernel::sigma(2)) / (h * h * h * h),
-            inv_h: T::one() / h,
-            four_nu: T::c(4.0) * fp.nu,
-        }
-    }
-}
-
 /// The SPH terms of one pair, per unit mass of the other particle: `dv_i/dt` gains
 /// `m_j (k v − g x)` and `dρ_i/dt` gains `m_j fd`, with `x = x_ij`, `v = v_ij`,
 /// `g = F_ij (P_i/ρ_i² + P_j/ρ_j² + Π_ij)`, `k = F_ij 4ν/(ρ_i + ρ_j) r²/(r² + η²)`,
-/// `fd = F_ij v_ij·x_ij`; `mu = |μ_ij|`. `None` outside the support.
-struct PairTerms<T> {
-    x: [T; 2],
-    v: [T; 2],
-    g: T,
-    k: T,
-    fd: T,
-    mu: T,
+/// `fd = F_ij v_ij·x_ij`; `mu = |μ_ij|`.
+#[derive(Clone, Copy, Debug)]
+pub struct PairTerms<T, const D: usize> {
+    /// `x_ij`.
+    pub x: [T; D],
+    /// `v_ij`.
+    pub v: [T; D],
+    /// Pressure and artificial-viscosity factor.
+    pub g: T,
+    /// Morris viscosity factor.
+    pub k: T,
+    /// Continuity factor.
+    pub fd: T,
+    /// `|μ_ij|`.
+    pub mu: T,
 }
 
+/// The SPH pair terms of `(i, j)` ([`PairTerms`]); `None` outside the support.
 #[inline(always)]
-fn sph_pair<T: Real>(
+pub fn sph_pair<T: Real, const D: usize>(
     fp: &ForceParams<T>,
     c: &SphConsts<T>,
-    parts: &Particles<T>,
+    parts: &Particles<T, D>,
     i: usize,
     j: usize,
-) -> Option<PairTerms<T>> {
-    let (xi, xj) = (parts.pos[i], parts.pos[j]);
-    let x = [xi[0] - xj[0], xi[1] - xj[1]];
-    let r2 = x[0] * x[0] + x[1] * x[1];
+) -> Option<PairTerms<T, D>> {
+    let x = diff(&parts.pos[i], &parts.pos[j]);
+    let r2 = dot(&x, &x);
     if !(r2 < c.r2max) {
         return None;
     }
     let f = c.fnorm * FluidKernel::f(r2.sqrt() * c.inv_h);
-    let (vi, vj) = (parts.vel[i], parts.vel[j]);
-    let v = [vi[0] - vj[0], vi[1] - vj[1]];
-    let vdx = v[0] * x[0] + v[1] * x[1];
+    let v = diff(&parts.vel[i], &parts.vel[j]);
+    let vdx = dot(&v, &x);
     let inv_e = T::one() / (r2 + c.eta2);
     let inv_rs = T::one() / (parts.rho[i] + parts.rho[j]);
     let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
@@ -543,14 +449,45 @@ fn sph_pair<T: Real>(
     })
 }
 
+/// What one fluid particle's interactions give (per-particle schemes).
+#[derive(Clone, Copy, Debug)]
+pub struct One<T, const D: usize> {
+    /// `dv_i/dt` from the interactions.
+    pub acc: [T; D],
+    /// `dρ_i/dt`.
+    pub drho: T,
+    /// Largest `|μ_ij|`.
+    pub mu: T,
+    /// The kinematic viscosity used.
+    pub nu: T,
+    /// The MLS solve fell back to the pseudo-inverse.
+    pub fallback: bool,
+    /// Too few MLS neighbours: plain SPH was used.
+    pub sph_fallback: bool,
+}
+
+impl<T: Real, const D: usize> Default for One<T, D> {
+    fn default() -> Self {
+        One {
+            acc: [T::zero(); D],
+            drho: T::zero(),
+            mu: T::zero(),
+            nu: T::zero(),
+            fallback: false,
+            sph_fallback: false,
+        }
+    }
+}
+
+/// Plain SPH for particle `i` over all its neighbours (each pair from `i`'s side).
 #[inline]
-fn sph_particle<T: Real>(
+pub fn sph_particle<T: Real, const D: usize>(
     fp: &ForceParams<T>,
-    parts: &Particles<T>,
+    parts: &Particles<T, D>,
     nl: &NeighborList,
     i: usize,
-) -> One<T> {
-    let c = SphConsts::new(fp);
+) -> One<T, D> {
+    let c = SphConsts::new::<D>(fp);
     let mut one = One {
         nu: fp.nu,
         ..Default::default()
@@ -562,158 +499,38 @@ fn sph_particle<T: Real>(
         };
         one.mu = one.mu.max(t.mu);
         let mj = parts.mass[j as usize];
-        one.acc[0] += mj * (t.k * t.v[0] - t.g * t.x[0]);
-        one.acc[1] += mj * (t.k * t.v[1] - t.g * t.x[1]);
+        for k in 0..D {
+            one.acc[k] += mj * (t.k * t.v[k] - t.g * t.x[k]);
+        }
         one.drho += mj * t.fd;
     }
     one
 }
 
-#[inline]
-fn mls_particle<T: Real, S: SymSolver>(
-    fp: &ForceParams<T>,
-    parts: &Particles<T>,
-    nl: &NeighborList,
-    i: usize,
-    scratch: &mut Vec<[T; 5]>,
-    rows: &mut Vec<[T; 3]>,
-    close: &mut Vec<u32>,
-) -> Result<One<T>, ForceError> {
-    // The Verlet list reaches 2h (1 + skin): keep the neighbours within 2h (≥ the MLS support
-    // 2 h_mls), which is all the stencil and the pair terms use.
-    let r2max = FluidKernel::radius(fp.h) * FluidKernel::radius(fp.h);
-    let xi = parts.pos[i];
-    close.clear();
-    close.extend(nl.neighbors(i).iter().copied().filter(|&j| {
-        let xj = parts.pos[j as usize];
-        let d = [xj[0] - xi[0], xj[1] - xi[1]];
-        d[0] * d[0] + d[1] * d[1] < r2max
-    }));
-    let nb = &close[..];
-    if scratch.len() < nb.len() {
-        scratch.resize(nb.len(), [T::zero(); 5]);
-        rows.resize(nb.len(), [T::zero(); 3]);
+/// Runs `f` for every fluid particle in parallel (with per-thread scratch from `init`) and
+/// writes the results into `out` (`acc`, `drho`, the maxima of `μ` and `ν`, the fallback
+/// counts), in particle order: the building block of per-particle schemes.
+pub fn per_particle<T, const D: usize, S, I, F>(
+    n: usize,
+    out: &mut Derivs<T, D>,
+    init: I,
+    f: F,
+) -> Result<(), ForceError>
+where
+    T: Real,
+    I: Fn() -> S + Sync + Send,
+    F: Fn(&mut S, usize) -> Result<One<T, D>, ForceError> + Sync + Send,
+{
+    let results: Vec<Result<One<T, D>, ForceError>> =
+        (0..n).into_par_iter().map_init(init, f).collect();
+    for (i, r) in results.into_iter().enumerate() {
+        let one = r?;
+        out.acc[i] = one.acc;
+        out.drho[i] = one.drho;
+        out.max_mu = out.max_mu.max(one.mu);
+        out.max_nu = out.max_nu.max(one.nu);
+        out.fallbacks += one.fallback as usize;
+        out.sph_fallbacks += one.sph_fallback as usize;
     }
-    let proj = grad_lap_projection::<T, 2, 5, 3, Quadratic>();
-    let info = stencil_row_projected::<T, 2, 5, 3, Quadratic, FluidKernel, S>(
-        i,
-        nb,
-        &parts.pos,
-        &parts.vol,
-        fp.h_mls,
-        fp.eps,
-        &proj,
-        scratch,
-        &mut rows[..nb.len()],
-    )
-    .map_err(|source| ForceError::Singular {
-        particle: i,
-        x: parts.pos[i][0].f64(),
-        y: parts.pos[i][1].f64(),
-        neighbors: nb.len() - 1,
-        source,
-    })?;
-    if info.in_support < fp.min_mls_neighbors {
-        // A splash or a thin sheet: too few neighbours for a trustworthy quadratic fit.
-        let mut one = sph_particle(fp, parts, nl, i);
-        one.sph_fallback = true;
-        return Ok(one);
-    }
-    let h = fp.h;
-    let eta2 = T::c(MORRIS_EPS) * h * h;
-    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
-    let (xi, vi, pi, pri, rhoi) = (
-        parts.pos[i],
-        parts.vel[i],
-        parts.press[i],
-        parts.p_rho2[i],
-        parts.rho[i],
-    );
-    let mut one: One<T> = One {
-        fallback: info.fell_back,
-        ..Default::default()
-    };
-    let mut lap = [T::zero(); 2];
-    let mut grad_p = [T::zero(); 2];
-    let mut div = T::zero();
-    // Σ_j α_ij, the anchor vector of the difference form.
-    let mut anchor = [T::zero(); 2];
-    for (&j, a) in nb.iter().zip(rows.iter()) {
-        let j = j as usize;
-        if j == i {
-            continue;
-        }
-        let xj = parts.pos[j];
-        let x = [xi[0] - xj[0], xi[1] - xj[1]];
-        let r2 = x[0] * x[0] + x[1] * x[1];
-        let vj = parts.vel[j];
-        let v = [vi[0] - vj[0], vi[1] - vj[1]];
-        let (pi_ij, mu) = if r2 < r2max {
-            let inv_rs = T::one() / (rhoi + parts.rho[j]);
-            artificial(
-                fp,
-                parts,
-                i,
-                j,
-                v[0] * x[0] + v[1] * x[1],
-                T::one() / (r2 + eta2),
-                inv_rs,
-            )
-        } else {
-            (T::zero(), T::zero())
-        };
-        one.mu = one.mu.max(mu);
-        // u_ji = u_j − u_i = −v_ij.
-        lap[0] -= a[2] * v[0];
-        lap[1] -= a[2] * v[1];
-        match fp.method {
-            Method::MlsCorr => {
-                // m_j ∇̃_i W_ij = m_j α_ij / V_j = ρ_j α_ij.
-                let rj = parts.rho[j];
-                let pc = -rj * (pri + parts.p_rho2[j] + pi_ij);
-                one.acc[0] += pc * a[0];
-                one.acc[1] += pc * a[1];
-                one.drho += rj * (v[0] * a[0] + v[1] * a[1]);
-            }
-            _ => {
-                let pj = parts.press[j];
-                grad_p[0] += a[0] * pj;
-                grad_p[1] += a[1] * pj;
-                anchor[0] += a[0];
-                anchor[1] += a[1];
-                div -= a[0] * v[0] + a[1] * v[1];
-            }
-        }
-    }
-    match fp.method {
-        Method::MlsCorr => {
-            one.nu = fp.nu;
-            one.acc[0] += fp.nu * lap[0];
-            one.acc[1] += fp.nu * lap[1];
-        }
-        _ => {
-            // (∇P)_i = Σ_j α_ij P_j − (1 − 2θ_i) P_i Σ_j α_ij: the difference form at θ = 0,
-            // the sum form at θ = 1.
-            let theta = match fp.surface {
-                Some((lo, hi)) => {
-                    let s = h * (anchor[0] * anchor[0] + anchor[1] * anchor[1]).sqrt();
-                    ((s - lo) / (hi - lo)).max(T::zero()).min(T::one())
-                }
-                None => T::zero(),
-            };
-            let self_p = pi * (T::one() - T::c(2.0) * theta);
-            grad_p[0] -= self_p * anchor[0];
-            grad_p[1] -= self_p * anchor[1];
-            let nu = if div < T::zero() {
-                fp.nu + fp.mls_visc_factor * fp.alpha * fp.tait.c0 * h
-            } else {
-                fp.nu
-            };
-            one.nu = nu;
-            one.acc[0] += -grad_p[0] / rhoi + nu * lap[0];
-            one.acc[1] += -grad_p[1] / rhoi + nu * lap[1];
-            one.drho = -rhoi * div;
-        }
-    }
-    Ok(one)
+    Ok(())
 }

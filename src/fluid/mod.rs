@@ -1,12 +1,17 @@
-//! A weakly compressible SPH model of a 2D fluid in a closed box, with the paper's three force
-//! evaluations (`sph`, `mls-corr`, `mls`), and its dam break (Section 4).
+//! A weakly compressible SPH model of a fluid in 2D or 3D, built from composable parts: a
+//! [`schemes::Scheme`] (the paper's three force evaluations `sph`, `mls-corr`, `mls`), a
+//! [`boundary::Boundary`] (the mirror box with Lennard-Jones walls) and body forces.
 //!
 //! - [`params`]: run parameters and their validation (`experiments/dam_break.toml`);
 //! - [`eos`]: the Tait equation of state (Eq. 20);
-//! - [`state`]: particles and the initial water column (hydrostatic densities);
-//! - [`walls`]: mirror ghosts (no-slip or free-slip, corner ghosts) and Lennard-Jones wall
-//!   particles at the particle's projection on the wall;
-//! - [`forces`]: the three force evaluations, artificial and Morris viscosity;
+//! - [`state`]: the particles;
+//! - [`walls`]: the mirror box (mirror ghosts, no-slip or free-slip, edge and corner ghosts) and
+//!   Lennard-Jones wall particles at the particle's projection on the wall;
+//! - [`schemes`]: the [`schemes::Scheme`] trait and the paper's three (`sph`, `mls-corr`,
+//!   `mls`), one file each, with their formulas;
+//! - [`boundary`]: the [`boundary::Boundary`] trait (ghosts, containment, body force);
+//! - [`forces`]: one evaluation — scheme, body forces, density diffusion — and the run
+//!   constants ([`forces::ForceParams::from_params`]);
 //! - [`sim`]: the CFL time step and the predictor/corrector, rayon-parallel;
 //! - [`diagnostics`]: measures any case can use (main body, free-surface gauge, density noise);
 //! - [`backend`]: the [`Backend`] trait a case's driver runs a simulation through (the CPU
@@ -14,13 +19,16 @@
 //!
 //! Cases (geometry, validation data, outputs) are in `crate::cases`; file output in `crate::io`.
 //!
-//! The model is two-dimensional (the paper's case); the MLS operators it uses are generic.
+//! Everything is generic over the dimension `D` (2 by default; 3 for the extruded dam break)
+//! through [`crate::mls::Dim`], which also carries the MLS basis sizes.
 
 pub mod backend;
+pub mod boundary;
 pub mod diagnostics;
 pub mod eos;
 pub mod forces;
 pub mod params;
+pub mod schemes;
 pub mod sim;
 pub mod state;
 pub mod walls;

@@ -366,6 +366,16 @@ pub const KEY_TABLES: &[(&str, &str)] = &[
     ("vtk_interval", "output"),
 ];
 
+/// The box's extent along each axis: `(W, H)` in 2D, `(W, H, a)` in 3D (the column extruded
+/// across a channel as wide as the column).
+pub fn box_size<const D: usize>(p: &Params) -> [f64; D] {
+    std::array::from_fn(|a| match a {
+        0 => p.case.box_width,
+        1 => p.case.box_height,
+        _ => p.case.column_width,
+    })
+}
+
 /// A configuration value out of range (one sentence naming the key).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[error("config key `{key}`{}: {message}", table_suffix(.key))]

@@ -15,14 +15,15 @@
 //! evaluation. Particles are re-sorted by cell for memory locality at the first rebuild after
 //! `sort_every` steps.
 
-use super::eos::Tait;
-use super::forces::{Derivs, ForceError, ForceParams, Particles, evaluate};
-use super::params::{MlsPressure, Params};
+use super::boundary::Ghost;
+use super::forces::{Derivs, ForceError, ForceParams, Model, Particles, evaluate};
+use super::params::{Params, box_size};
+use super::schemes::scheme_of;
 use super::state::State;
-use super::walls::{BoxWalls, Ghost};
+use super::walls::{BoxWalls, LennardJones, MirrorBox};
 use crate::Real;
+use crate::mls::{Dim, MlsDim};
 use crate::neighbors::{CellGrid, NeighborError, NeighborList, cell_list};
-use crate::solve::Epsilon;
 use std::time::Instant;
 
 /// Why a run stopped early.
@@ -90,14 +91,17 @@ pub struct Timings {
     pub integrate: f64,
 }
 
-/// A running simulation.
-pub struct Simulation<T: Real> {
+/// A running simulation in `D` dimensions (2 by default): the state, the [`Model`] (scheme,
+/// boundary, body forces) and the time loop.
+pub struct Simulation<T: Real, const D: usize = 2> {
     /// The parameters it was built from.
     pub params: Params,
-    /// Force parameters in the working precision.
+    /// The run constants in the working precision.
     pub fp: ForceParams<T>,
+    /// The scheme, boundary and body forces.
+    pub model: Model<T, D>,
     /// The fluid particles.
-    pub state: State<T>,
+    pub state: State<T, D>,
     /// Simulated time (s).
     pub time: f64,
     /// Steps taken.
@@ -109,70 +113,67 @@ pub struct Simulation<T: Real> {
     /// The current neighbour list (over fluid followed by ghosts).
     pub nl: NeighborList,
     /// Fluid + ghosts at the start of the last step.
-    pub parts: Particles<T>,
+    pub parts: Particles<T, D>,
     /// MLS fallbacks to the pseudo-inverse, summed over all evaluations.
     pub fallbacks: usize,
     /// Particle evaluations that used plain SPH for too few MLS neighbours, summed.
     pub sph_fallbacks: usize,
-    ghosts: Vec<Ghost>,
-    x_build: Vec<[T; 2]>,
+    ghosts: Vec<Ghost<D>>,
+    x_build: Vec<[T; D]>,
     stale: bool,
     last_sort: Option<usize>,
     /// Neighbour-list builds so far.
     pub builds: usize,
-    d1: Derivs<T>,
-    d2: Derivs<T>,
-    pred: State<T>,
-    tmp: Particles<T>,
+    d1: Derivs<T, D>,
+    d2: Derivs<T, D>,
+    pred: State<T, D>,
+    tmp: Particles<T, D>,
 }
 
-impl<T: Real> Simulation<T> {
-    /// A simulation of the given initial state (validates the parameters).
-    pub fn new(params: Params, state: State<T>) -> Result<Self, FluidError> {
+impl<T: Real, const D: usize> Simulation<T, D>
+where
+    Dim<D>: MlsDim<D>,
+{
+    /// A simulation of the given initial state with the model `params` names (validates the
+    /// parameters): the scheme of `method`, the mirror box with Lennard-Jones walls when
+    /// `walls` is on.
+    pub fn new(params: Params, state: State<T, D>) -> Result<Self, FluidError> {
         params.validate()?;
-        let tait = Tait {
-            rho0: T::c(params.physics.rho0),
-            c0: T::c(params.sound_speed()),
-            gamma: T::c(params.physics.gamma),
+        let fp = ForceParams::<T>::from_params(&params);
+        let boundary = params.boundary.walls.then(|| {
+            let walls = BoxWalls::new(box_size::<D>(&params).map(T::c));
+            Box::new(MirrorBox {
+                walls,
+                slip: params.boundary.wall_slip,
+                lj: LennardJones {
+                    walls,
+                    strength: fp.lj_strength,
+                    r0: fp.lj_r0,
+                },
+            }) as Box<dyn super::boundary::Boundary<T, D>>
+        });
+        let model = Model {
+            scheme: scheme_of::<T, D>(params.numerics.method, params.mls.solver),
+            boundary,
+            body: vec![],
         };
-        let eps = params
-            .mls
-            .epsilon
-            .map(Epsilon::Value)
-            .unwrap_or(Epsilon::Paper)
-            .value::<T>(5);
-        let fp = ForceParams {
-            method: params.numerics.method,
-            h: T::c(params.numerics.h),
-            h_mls: T::c(params.h_mls()),
-            alpha: T::c(params.numerics.alpha),
-            nu: T::c(params.physics.nu),
-            gravity: T::c(params.physics.gravity),
-            tait,
-            walls: params.boundary.walls.then(|| BoxWalls {
-                width: T::c(params.case.box_width),
-                height: T::c(params.case.box_height),
-            }),
-            lj_strength: T::c(
-                params.boundary.lj_strength * params.physics.gravity * params.case.column_height,
-            ),
-            lj_r0: T::c(params.boundary.lj_r0 * params.numerics.dp),
-            solver: params.mls.solver,
-            eps,
-            min_mls_neighbors: params.mls.min_mls_neighbors,
-            surface: match params.mls.mls_pressure {
-                MlsPressure::SurfaceSwitch => {
-                    Some((T::c(params.mls.surface_lo), T::c(params.mls.surface_hi)))
-                }
-                MlsPressure::Difference => None,
-            },
-            mls_visc_factor: T::c(params.mls.mls_visc_factor),
-            diffusion: params.diffusion(),
-            diffusion_delta: T::c(params.numerics.diffusion_delta),
-        };
+        Self::with_model(params, state, model)
+    }
+
+    /// A simulation of the given initial state with any model: a scheme, a boundary and body
+    /// forces of the caller's (validates the parameters, which still give the run constants,
+    /// the time step and the neighbour list).
+    pub fn with_model(
+        params: Params,
+        state: State<T, D>,
+        model: Model<T, D>,
+    ) -> Result<Self, FluidError> {
+        params.validate()?;
+        let fp = ForceParams::<T>::from_params(&params);
         Ok(Simulation {
             params,
             fp,
+            model,
             state,
             time: 0.0,
             step: 0,
@@ -201,21 +202,22 @@ impl<T: Real> Simulation<T> {
     /// Fills `out` with the fluid particles of `s` followed by the ghosts of `ghosts`.
     fn assemble(
         fp: &ForceParams<T>,
-        s: &State<T>,
-        ghosts: &[Ghost],
-        slip: super::params::WallSlip,
-        out: &mut Particles<T>,
+        model: &Model<T, D>,
+        s: &State<T, D>,
+        ghosts: &[Ghost<D>],
+        out: &mut Particles<T, D>,
     ) {
         out.clear(s.len());
         out.pos.extend_from_slice(&s.pos);
         out.vel.extend_from_slice(&s.vel);
         out.rho.extend_from_slice(&s.rho);
         out.mass.extend_from_slice(&s.mass);
-        if let Some(w) = &fp.walls {
+        if let Some(b) = &model.boundary {
             for g in ghosts {
                 let k = g.source as usize;
-                out.pos.push(w.ghost_position(g, &s.pos[k]));
-                out.vel.push(BoxWalls::ghost_velocity(g, &s.vel[k], slip));
+                let (x, v) = b.ghost_state(g, &s.pos[k], &s.vel[k]);
+                out.pos.push(x);
+                out.vel.push(v);
                 out.rho.push(s.rho[k]);
                 out.mass.push(s.mass[k]);
             }
@@ -223,7 +225,7 @@ impl<T: Real> Simulation<T> {
         out.derive(&fp.tait);
     }
 
-    fn dt_of(&self, d: &Derivs<T>) -> f64 {
+    fn dt_of(&self, d: &Derivs<T, D>) -> f64 {
         let h = self.params.numerics.h;
         let fm = d.max_acc.f64();
         let a = if fm > 0.0 {
@@ -253,16 +255,16 @@ impl<T: Real> Simulation<T> {
             self.state.permute(&grid.order);
             self.last_sort = Some(self.step);
         }
-        if let Some(w) = &self.fp.walls {
-            w.ghosts(&self.state.pos, self.search_radius(), &mut self.ghosts);
+        if let Some(b) = &self.model.boundary {
+            b.ghosts(&self.state.pos, self.search_radius(), &mut self.ghosts);
         } else {
             self.ghosts.clear();
         }
         Self::assemble(
             &self.fp,
+            &self.model,
             &self.state,
             &self.ghosts,
-            self.params.boundary.wall_slip,
             &mut self.parts,
         );
         self.nl = cell_list(&self.parts.pos, self.search_radius()).map_err(nerr)?;
@@ -274,10 +276,10 @@ impl<T: Real> Simulation<T> {
     }
 
     /// The largest displacement of `pos` from the positions at the last list build.
-    fn max_displacement(&self, pos: &[[T; 2]]) -> f64 {
+    fn max_displacement(&self, pos: &[[T; D]]) -> f64 {
         pos.iter()
             .zip(&self.x_build)
-            .map(|(a, b)| (a[0] - b[0]).f64().hypot((a[1] - b[1]).f64()))
+            .map(|(a, b)| (0..D).fold(0.0f64, |s, k| s.hypot((a[k] - b[k]).f64())))
             .fold(0.0, f64::max)
     }
 
@@ -295,9 +297,9 @@ impl<T: Real> Simulation<T> {
         let t0 = Instant::now();
         Self::assemble(
             &self.fp,
+            &self.model,
             &self.state,
             &self.ghosts,
-            self.params.boundary.wall_slip,
             &mut self.parts,
         );
         self.timings.neighbors += t0.elapsed().as_secs_f64();
@@ -306,9 +308,9 @@ impl<T: Real> Simulation<T> {
 
     /// The time derivatives at the current state (for tests and diagnostics); call
     /// [`prepare`](Self::prepare) first.
-    pub fn derivatives(&self) -> Result<Derivs<T>, ForceError> {
+    pub fn derivatives(&self) -> Result<Derivs<T, D>, ForceError> {
         let mut d = Derivs::default();
-        evaluate(&self.fp, &self.parts, &self.nl, &mut d)?;
+        evaluate(&self.fp, &self.model, &self.parts, &self.nl, &mut d)?;
         Ok(d)
     }
 
@@ -337,7 +339,7 @@ impl<T: Real> Simulation<T> {
         };
 
         let t0 = Instant::now();
-        evaluate(&self.fp, &self.parts, &self.nl, &mut self.d1).map_err(ferr)?;
+        evaluate(&self.fp, &self.model, &self.parts, &self.nl, &mut self.d1).map_err(ferr)?;
         self.timings.forces += t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
@@ -353,8 +355,12 @@ impl<T: Real> Simulation<T> {
         self.pred.rho.clear();
         for i in 0..s.len() {
             let (x, v, a) = (s.pos[i], s.vel[i], self.d1.acc[i]);
-            self.pred.pos.push([x[0] + dt1t * v[0], x[1] + dt1t * v[1]]);
-            self.pred.vel.push([v[0] + dt1t * a[0], v[1] + dt1t * a[1]]);
+            self.pred
+                .pos
+                .push(std::array::from_fn(|k| x[k] + dt1t * v[k]));
+            self.pred
+                .vel
+                .push(std::array::from_fn(|k| v[k] + dt1t * a[k]));
             self.pred.rho.push(s.rho[i] + dt1t * self.d1.drho[i]);
         }
         self.pred.mass.clone_from(&s.mass);
@@ -363,9 +369,9 @@ impl<T: Real> Simulation<T> {
         let t2 = Instant::now();
         Self::assemble(
             &self.fp,
+            &self.model,
             &self.pred,
             &self.ghosts,
-            self.params.boundary.wall_slip,
             &mut self.tmp,
         );
         if self.max_displacement(&self.pred.pos)
@@ -379,7 +385,7 @@ impl<T: Real> Simulation<T> {
         self.timings.neighbors += t2.elapsed().as_secs_f64();
 
         let t3 = Instant::now();
-        evaluate(&self.fp, &self.tmp, &self.nl, &mut self.d2).map_err(ferr)?;
+        evaluate(&self.fp, &self.model, &self.tmp, &self.nl, &mut self.d2).map_err(ferr)?;
         self.timings.forces += t3.elapsed().as_secs_f64();
 
         let t4 = Instant::now();
@@ -394,12 +400,10 @@ impl<T: Real> Simulation<T> {
             let a1 = self.d1.acc[i];
             let a2 = self.d2.acc[i];
             let v0 = s.vel[i];
-            let v1 = [
-                v0[0] + dtt * half * (a1[0] + a2[0]),
-                v0[1] + dtt * half * (a1[1] + a2[1]),
-            ];
-            s.pos[i][0] += dtt * half * (v0[0] + v1[0]);
-            s.pos[i][1] += dtt * half * (v0[1] + v1[1]);
+            let v1: [T; D] = std::array::from_fn(|k| v0[k] + dtt * half * (a1[k] + a2[k]));
+            for k in 0..D {
+                s.pos[i][k] += dtt * half * (v0[k] + v1[k]);
+            }
             s.vel[i] = v1;
             s.rho[i] += dtt * half * (self.d1.drho[i] + self.d2.drho[i]);
         }
@@ -425,8 +429,8 @@ impl<T: Real> Simulation<T> {
         if !(dt.is_finite() && dt > 1e-12) {
             let k = (0..s.len())
                 .max_by(|&a, &b| {
-                    let na = self.d1.acc[a][0].f64().hypot(self.d1.acc[a][1].f64());
-                    let nb = self.d1.acc[b][0].f64().hypot(self.d1.acc[b][1].f64());
+                    let norm = |v: &[T; D]| v.iter().fold(0.0f64, |s, c| s.hypot(c.f64()));
+                    let (na, nb) = (norm(&self.d1.acc[a]), norm(&self.d1.acc[b]));
                     na.partial_cmp(&nb).unwrap_or(std::cmp::Ordering::Equal)
                 })
                 .unwrap_or(0);
@@ -437,13 +441,13 @@ impl<T: Real> Simulation<T> {
         }
         for k in 0..s.len() {
             let (x, v, r) = (s.pos[k], s.vel[k], s.rho[k]);
-            if !(x[0].is_finite() && x[1].is_finite()) {
+            if !x.iter().all(|c| c.is_finite()) {
                 return Err(blow(
                     k,
                     format!("has a non-finite position {:?}", x.map(|c| c.f64())),
                 ));
             }
-            if !(v[0].is_finite() && v[1].is_finite()) {
+            if !v.iter().all(|c| c.is_finite()) {
                 return Err(blow(
                     k,
                     format!("has a non-finite velocity {:?}", v.map(|c| c.f64())),
@@ -455,11 +459,12 @@ impl<T: Real> Simulation<T> {
                     format!("has density {} (not finite and positive)", r.f64()),
                 ));
             }
-            if let Some(w) = &self.fp.walls {
-                if !w.contains(&x) {
+            if let Some(b) = &self.model.boundary {
+                if !b.contains(&x) {
+                    let at: Vec<String> = x.iter().map(|c| format!("{:.4}", c.f64())).collect();
                     return Err(blow(
                         k,
-                        format!("left the box at ({:.4}, {:.4}) m", x[0].f64(), x[1].f64()),
+                        format!("left the {} at ({}) m", b.name(), at.join(", ")),
                     ));
                 }
             }

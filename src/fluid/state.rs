@@ -1,17 +1,15 @@
-//! Particle state and initial conditions.
+//! The state of the fluid particles, in `D` dimensions (2 by default).
 
-use super::eos::Tait;
-use super::params::Params;
 use crate::Real;
 
 /// The fluid particles (structure of arrays). Particles may be re-sorted for memory locality;
 /// `id` keeps each particle's original index.
 #[derive(Clone, Debug, Default, PartialEq)]
-pub struct State<T> {
+pub struct State<T, const D: usize = 2> {
     /// Positions (m).
-    pub pos: Vec<[T; 2]>,
+    pub pos: Vec<[T; D]>,
     /// Velocities (m/s).
-    pub vel: Vec<[T; 2]>,
+    pub vel: Vec<[T; D]>,
     /// Densities (kg/m³).
     pub rho: Vec<T>,
     /// Masses (kg).
@@ -20,7 +18,7 @@ pub struct State<T> {
     pub id: Vec<u32>,
 }
 
-impl<T: Real> State<T> {
+impl<T: Real, const D: usize> State<T, D> {
     /// Number of particles.
     pub fn len(&self) -> usize {
         self.pos.len()
@@ -38,12 +36,18 @@ impl<T: Real> State<T> {
         }
         by_id.iter().sum()
     }
-    /// Total kinetic energy `Σ m |v|² / 2` (J per metre of depth).
+    /// Total kinetic energy `Σ m |v|² / 2` (J, or J per metre of depth in 2D).
     pub fn kinetic_energy(&self) -> f64 {
         self.mass
             .iter()
             .zip(&self.vel)
-            .map(|(m, v)| 0.5 * m.f64() * (v[0].f64().powi(2) + v[1].f64().powi(2)))
+            .map(|(m, v)| {
+                let mut v2 = v[0].f64().powi(2);
+                for c in &v[1..] {
+                    v2 += c.f64().powi(2);
+                }
+                0.5 * m.f64() * v2
+            })
             .sum()
     }
     /// Reorders all arrays: element `k` becomes the old element `order[k]`.
@@ -58,7 +62,7 @@ impl<T: Real> State<T> {
         self.id = p(&self.id, order);
     }
     /// The state in another precision.
-    pub fn cast<U: Real>(&self) -> State<U> {
+    pub fn cast<U: Real>(&self) -> State<U, D> {
         State {
             pos: self.pos.iter().map(|x| x.map(|c| U::c(c.f64()))).collect(),
             vel: self.vel.iter().map(|x| x.map(|c| U::c(c.f64()))).collect(),
@@ -67,33 +71,4 @@ impl<T: Real> State<T> {
             id: self.id.clone(),
         }
     }
-}
-
-/// A water column of `column_width × column_height` at the left of the box, on a square lattice
-/// of spacing `Δp` with the first row and column at `Δp/2` from the walls (so that mirror ghosts
-/// continue the lattice). Densities are hydrostatic through the Tait law, `P = ρ_0 g (H_0 − y)`,
-/// and each particle's mass is `ρ_i Δp²`, so the initial SPH density is consistent with its
-/// volume `Δp²`.
-pub fn water_column<T: Real>(p: &Params) -> State<T> {
-    let nx = (p.case.column_width / p.numerics.dp).round() as usize;
-    let ny = (p.case.column_height / p.numerics.dp).round() as usize;
-    let tait = Tait {
-        rho0: p.physics.rho0,
-        c0: p.sound_speed(),
-        gamma: p.physics.gamma,
-    };
-    let mut s = State::default();
-    for j in 0..ny {
-        for i in 0..nx {
-            let x = (i as f64 + 0.5) * p.numerics.dp;
-            let y = (j as f64 + 0.5) * p.numerics.dp;
-            let rho = tait.density(p.physics.rho0 * p.physics.gravity * (p.case.column_height - y));
-            s.pos.push([T::c(x), T::c(y)]);
-            s.vel.push([T::zero(); 2]);
-            s.rho.push(T::c(rho));
-            s.mass.push(T::c(rho * p.numerics.dp * p.numerics.dp));
-            s.id.push(s.id.len() as u32);
-        }
-    }
-    s
 }

@@ -12,11 +12,12 @@
 
 use super::device::{GpuContext, GpuError};
 use super::sim::{GpuSimulation, GpuTimings};
+use crate::cases::dam_break::geometry::water_column;
 use crate::cases::dam_break::{RunOptions, RunResult, drive};
 use crate::fluid::backend::{Backend, Counters};
 use crate::fluid::params::Params;
 use crate::fluid::sim::FluidError;
-use crate::fluid::state::{State, water_column};
+use crate::fluid::state::State;
 use crate::io::{IoFailure, write_file};
 use crate::neighbors::NeighborList;
 use crate::report::timing::write_timings;
@@ -46,7 +47,7 @@ pub struct GpuBackend {
 impl GpuBackend {
     /// A backend for `params` on the device of `ctx`, at the initial water column.
     pub fn new(ctx: &GpuContext, params: &Params, batch: u32) -> Result<Self, GpuError> {
-        let state = water_column::<f32>(params);
+        let state = water_column::<f32, 2>(params);
         let gpu = GpuSimulation::new(ctx, params, &state)?;
         Ok(GpuBackend {
             gpu,

@@ -7,11 +7,12 @@ use super::summary::{
     RunRecord, Summary, WallProfiles, summary_of, write_outputs, write_wall_profile,
 };
 use crate::Real;
+use crate::cases::dam_break::geometry::water_column;
 use crate::fluid::backend::Backend;
 use crate::fluid::eos::Tait;
 use crate::fluid::params::{Method, Params};
 use crate::fluid::sim::{FluidError, Simulation, Timings};
-use crate::fluid::state::{State, water_column};
+use crate::fluid::state::State;
 use crate::io::vtk::write_pvd;
 use crate::io::{IoFailure, create_dir};
 use crate::neighbors::cell_list;
@@ -51,7 +52,7 @@ pub struct RunResult {
 /// a run that fails later writes its outputs and returns them with the error.
 pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, FluidError> {
     params.validate()?;
-    let state = water_column::<T>(params);
+    let state = water_column::<T, 2>(params);
     let mut sim = Simulation::new(params.clone(), state)?;
     drive(&mut sim, params, opts)
 }

@@ -30,12 +30,14 @@
 
 pub mod driver;
 pub mod gauges;
+pub mod geometry;
 pub mod snapshots;
 pub mod summary;
 pub mod validation;
 
 pub use driver::{RunOptions, RunResult, drive, methods_of, run};
 pub use gauges::{GAUGE_X_OVER_A, Sample, layer_thickness, measure, reference_speed, wall_profile};
+pub use geometry::{box_size, water_column};
 pub use snapshots::{
     DENSITY_SCALE, DEVIATION_SCALE, hydrostatic_deviation, snapshot_png, write_snapshots,
     write_vtu_state,

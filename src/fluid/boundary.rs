@@ -1,0 +1,40 @@
+//! The boundary of the fluid as one pluggable part: the ghosts it adds around the fluid and
+//! their state, what counts as inside, and the body force it exerts. The mirror box of
+//! [`crate::fluid::walls`] ([`MirrorBox`](crate::fluid::walls::MirrorBox): mirror ghosts, and
+//! Lennard-Jones wall particles as its body force) is the first implementation; a
+//! dummy-particle or Adami-style wall, a periodic channel or a user's own (tests/extend.rs)
+//! implements the same trait and is passed to
+//! [`Simulation::with_model`](crate::fluid::Simulation::with_model).
+
+use crate::Real;
+
+/// A ghost: which fluid particle it images, and how (`mirror[a]`: −1 across the low wall of
+/// axis `a`, +1 across the high wall, 0 not mirrored along it; a boundary may use the tag as it
+/// likes).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Ghost<const D: usize = 2> {
+    /// The fluid particle it images.
+    pub source: u32,
+    /// The image's tag per axis.
+    pub mirror: [i8; D],
+}
+
+/// A boundary of the fluid domain.
+pub trait Boundary<T: Real, const D: usize>: Send + Sync {
+    /// A short name, as in "left the box" (`box` for the mirror box).
+    fn name(&self) -> &'static str;
+    /// Replaces `out` with the ghosts of the fluid particles at `pos` that a particle within
+    /// `reach` of them needs (called at every neighbour-list build; the ghost set is kept while
+    /// the list is, and its state refreshed with [`ghost_state`](Self::ghost_state)).
+    fn ghosts(&self, pos: &[[T; D]], reach: T, out: &mut Vec<Ghost<D>>);
+    /// The position and velocity of ghost `g`, from its source's position `x` and velocity
+    /// `v` (it takes the source's mass and density).
+    fn ghost_state(&self, g: &Ghost<D>, x: &[T; D], v: &[T; D]) -> ([T; D], [T; D]);
+    /// True when `x` is inside the domain (a particle outside stops the run).
+    fn contains(&self, x: &[T; D]) -> bool;
+    /// The acceleration the boundary exerts on a fluid particle at `x` (zero by default).
+    fn body_force(&self, x: &[T; D]) -> [T; D] {
+        let _ = x;
+        [T::zero(); D]
+    }
+}

@@ -1,0 +1,127 @@
+//! Direct MLS (`method = "mls"`): `dρ_i/dt = −ρ_i (∇·v)_i`,
+//! `dv_i/dt = −(∇P)_i/ρ_i + ν_i (∇²v)_i`, all derivatives from order-2 MLS, with the
+//! free-surface switch of the pressure gradient and the adaptive viscosity `ν_i`. Formulas in
+//! [`super`].
+
+use super::{MlsScratch, Scheme, mls_rows};
+use crate::Real;
+use crate::fluid::forces::{
+    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial, diff, dot,
+    per_particle, sph_particle,
+};
+use crate::kernel::Kernel;
+use crate::mls::{Dim, MlsDim};
+use crate::neighbors::NeighborList;
+use crate::solve::SymSolver;
+use crate::sph::MORRIS_EPS;
+use std::marker::PhantomData;
+
+/// Direct order-2 MLS with the solver `S` for the MLS systems.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct DirectMls<S> {
+    _s: PhantomData<S>,
+}
+
+impl<T: Real, const D: usize, S: SymSolver> Scheme<T, D> for DirectMls<S>
+where
+    Dim<D>: MlsDim<D>,
+{
+    fn name(&self) -> &'static str {
+        "mls"
+    }
+
+    fn interactions(
+        &self,
+        fp: &ForceParams<T>,
+        parts: &Particles<T, D>,
+        nl: &NeighborList,
+        out: &mut Derivs<T, D>,
+    ) -> Result<(), ForceError> {
+        per_particle(parts.n_fluid, out, MlsScratch::<T, D>::default, |sc, i| {
+            particle::<T, D, S>(fp, parts, nl, i, sc)
+        })
+    }
+}
+
+#[inline]
+fn particle<T: Real, const D: usize, S: SymSolver>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T, D>,
+    nl: &NeighborList,
+    i: usize,
+    sc: &mut MlsScratch<T, D>,
+) -> Result<One<T, D>, ForceError>
+where
+    Dim<D>: MlsDim<D>,
+{
+    let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
+    if info.in_support < fp.min_mls_neighbors {
+        // A splash or a thin sheet: too few neighbours for a trustworthy quadratic fit.
+        let mut one = sph_particle(fp, parts, nl, i);
+        one.sph_fallback = true;
+        return Ok(one);
+    }
+    let h = fp.h;
+    let eta2 = T::c(MORRIS_EPS) * h * h;
+    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
+    let (xi, vi, pi, rhoi) = (parts.pos[i], parts.vel[i], parts.press[i], parts.rho[i]);
+    let mut one: One<T, D> = One {
+        fallback: info.fell_back,
+        ..Default::default()
+    };
+    let mut lap = [T::zero(); D];
+    let mut grad_p = [T::zero(); D];
+    let mut div = T::zero();
+    // Σ_j α_ij, the anchor vector of the difference form.
+    let mut anchor = [T::zero(); D];
+    for (&j, (grad, alap)) in sc.close.iter().zip(sc.rows.iter()) {
+        let j = j as usize;
+        if j == i {
+            continue;
+        }
+        let x = diff(&xi, &parts.pos[j]);
+        let r2 = dot(&x, &x);
+        let v = diff(&vi, &parts.vel[j]);
+        let mu = if r2 < r2max {
+            let inv_rs = T::one() / (rhoi + parts.rho[j]);
+            artificial(fp, parts, i, j, dot(&v, &x), T::one() / (r2 + eta2), inv_rs).1
+        } else {
+            T::zero()
+        };
+        one.mu = one.mu.max(mu);
+        // u_ji = u_j − u_i = −v_ij.
+        for k in 0..D {
+            lap[k] -= *alap * v[k];
+        }
+        let pj = parts.press[j];
+        for k in 0..D {
+            grad_p[k] += grad[k] * pj;
+            anchor[k] += grad[k];
+        }
+        div -= dot(grad, &v);
+    }
+    // (∇P)_i = Σ_j α_ij P_j − (1 − 2θ_i) P_i Σ_j α_ij: the difference form at θ = 0, the sum
+    // form at θ = 1.
+    let theta = match fp.surface {
+        Some((lo, hi)) => {
+            let s = h * dot(&anchor, &anchor).sqrt();
+            ((s - lo) / (hi - lo)).max(T::zero()).min(T::one())
+        }
+        None => T::zero(),
+    };
+    let self_p = pi * (T::one() - T::c(2.0) * theta);
+    for k in 0..D {
+        grad_p[k] -= self_p * anchor[k];
+    }
+    let nu = if div < T::zero() {
+        fp.nu + fp.mls_visc_factor * fp.alpha * fp.tait.c0 * h
+    } else {
+        fp.nu
+    };
+    one.nu = nu;
+    for k in 0..D {
+        one.acc[k] += -grad_p[k] / rhoi + nu * lap[k];
+    }
+    one.drho = -rhoi * div;
+    Ok(one)
+}

@@ -1,0 +1,200 @@
+//! The force schemes: the pair interactions of the momentum and continuity equations. A
+//! [`Scheme`] fills `dv/dt` and `dρ/dt` of the fluid particles from their neighbours (ghosts
+//! included); [`crate::fluid::forces::evaluate`] then adds the body forces and the density
+//! diffusion. The paper's three (Section 4) are [`sph::Sph`], [`mls_corr::MlsCorrected`] and
+//! [`mls::DirectMls`]; [`scheme_of`] maps the config's `method` to them. A new scheme is a type
+//! implementing [`Scheme`] (in a new file here, plus one line in [`scheme_of`], or in user code:
+//! tests/extend.rs defines one) and is run with
+//! [`Simulation::with_model`](crate::fluid::Simulation::with_model).
+//!
+//! With `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij = x_ij F_ij` and `η² = 0.01 h²`:
+//!
+//! - **`sph`**: `dρ_i/dt = Σ_j m_j v_ij · ∇_i W_ij`;
+//!   `dv_i/dt = −Σ_j m_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij) ∇_i W_ij +
+//!   Σ_j m_j 4ν/(ρ_i + ρ_j) F_ij r_ij²/(r_ij² + η²) v_ij + g + f_LJ` (Eq. 14 viscosity), with the
+//!   artificial viscosity `Π_ij = −α c̄_ij μ_ij / ρ̄_ij`, `μ_ij = h v_ij·x_ij/(r_ij² + η²)` for
+//!   approaching pairs (`v_ij·x_ij < 0`), else 0; `c̄`, `ρ̄` pair means of the local sound speed
+//!   and density.
+//! - **`mls-corr`**: the same with `∇_i W_ij` replaced by the order-2 corrected kernel gradient
+//!   `∇̃_i W_ij` (Eq. 18), and the viscous term by `ν (∇²v)_i` from the order-2 MLS Laplacian
+//!   (Eq. 17).
+//! - **`mls`**: `dρ_i/dt = −ρ_i (∇·v)_i`, `dv_i/dt = −(∇P)_i/ρ_i + ν_i (∇²v)_i + g + f_LJ`, all
+//!   derivatives from order-2 MLS, with `ν_i = ν + k_ν α c_s h` where `(∇·v)_i < 0`, else `ν`
+//!   (`k_ν = mls_visc_factor`: 1 is the literal reading of the paper, whose `ν + α c_s h` is eight
+//!   times the effective viscosity `α c_s h/(2(d + 2))` of the artificial term in 2D; the default
+//!   1/8 is that effective viscosity). The pressure gradient, see below.
+//!
+//! # The free surface in direct MLS
+//!
+//! The MLS gradient is the difference form `(∇u)_i = Σ_j α_ij (u_j − u_i)` (Eq. 16), i.e.
+//! `Σ_j α_ij u_j − u_i A_i` with the *anchor vector* `A_i = Σ_j α_ij`. `A_i = 0` for a
+//! neighbourhood symmetric about `i` (the interior, and near walls, whose mirror ghosts complete
+//! the neighbourhood); at a free surface, where the neighbours lie on one side, `A_i` points into
+//! the fluid with `h |A_i| ≈ 0.86` for the top row of a lattice at `h = 1.6 Δp`, ≈ 0.19 for the
+//! second row, below 10⁻³ deeper (measured). Linearising the surface particle's own density and
+//! velocity, `dδρ/dt = −ρ (∂(∇·v)/∂v_i) δv = ρ A_i·δv` and
+//! `dδv/dt = −(c²/ρ) (∂(∇P)/∂P_i) δρ = (c²/ρ) A_i δρ`, so `d²δρ/dt² = c² |A_i|² δρ`: the
+//! difference form makes a free-surface particle a saddle that grows like `exp(c |A_i| t)`
+//! (`c |A_i|` ≈ 2 700 s⁻¹ on the top row at the paper's resolution, c_s = 62.6 m/s, h = 0.02 m;
+//! the coupling to the neighbours slows it, but not by much: the paper's formula as written blows the dam break up
+//! at t ≈ 0.012 s, and a tank at rest at t ≈ 0.06 s, measured). Damping (density diffusion,
+//! viscosity) cannot remove a saddle; the sign of the self-coupling must change. SPH's symmetric
+//! form `Σ_j m_j (P_i/ρ_i² + P_j/ρ_j²) ∇_i W_ij` has the opposite sign there, which is why SPH
+//! and `mls-corr` are stable.
+//!
+//! `mls_pressure = "surface-switch"` (the default) therefore uses
+//!
+//! `(∇P)_i = Σ_j α_ij P_j − (1 − 2θ_i) P_i A_i`,
+//! `θ_i = clamp((h |A_i| − s_lo)/(s_hi − s_lo), 0, 1)`,
+//!
+//! with `s_lo = surface_lo = 0.05`, `s_hi = surface_hi = 0.2`: the difference form (exact for
+//! constant and linear fields) where `θ = 0`, i.e. everywhere but the outer two rows; the
+//! sum form `Σ_j α_ij (P_j + P_i)` where `θ = 1`, which flips the self-coupling to a stable
+//! oscillation and is consistent where `P_i = 0`, the free-surface condition (surface particles
+//! settle at `P_i ≈ −ρ g Δp/2` instead of `+ρ g Δp/2`, a density change of 10⁻⁴ ρ₀). The same
+//! switch is used for SPH by Sun et al. (2017, δ⁺-SPH, "tensile instability control"); here the
+//! indicator is the MLS anchor itself, so no separate surface detection is needed. Measured on
+//! the tank at rest (1 m × 0.5 m, Δp = 0.025): largest speed after 0.5 s 5·10⁻⁴ m/s (0.02 % of
+//! √(gH)), bottom pressure +0.05 %. `mls_pressure = "difference"` keeps the paper's formula.
+//!
+//! `sph` evaluates each fluid pair once and applies it to both particles (deterministically,
+//! whatever the thread count); the MLS methods loop per particle.
+//!
+//! The MLS stencils use weights `V_j W(r_ij, h_mls)` with `V_j = m_j/ρ_j` and the Wendland C2
+//! kernel; ghosts take part as neighbours. Only the gradient and Laplacian rows are formed
+//! ([`crate::mls::MlsDim::grad_lap_rows`]), inside the particle loop, so nothing per pair is stored.
+
+pub mod mls;
+pub mod mls_corr;
+pub mod sph;
+
+use super::forces::{Derivs, FluidKernel, ForceError, ForceParams, Particles};
+use super::params::Method;
+use crate::Real;
+use crate::kernel::Kernel;
+use crate::mls::{Dim, MlsDim, RowInfo};
+use crate::neighbors::NeighborList;
+use crate::solve::{SolverKind, SolverVisitor, SymSolver};
+
+/// A discretisation of the momentum and continuity equations' pair terms.
+pub trait Scheme<T: Real, const D: usize>: Send + Sync {
+    /// The name in configs, summaries and file names.
+    fn name(&self) -> &'static str;
+    /// Fills `out.acc` and `out.drho` of the `parts.n_fluid` fluid particles (sized and zeroed
+    /// by the caller) from their neighbours in `nl` (fluid and ghosts, centre included, radius
+    /// ≥ 2h), and raises `out.max_mu`, `out.max_nu` and the fallback counts. No body forces,
+    /// no density diffusion: [`crate::fluid::forces::evaluate`] adds them.
+    fn interactions(
+        &self,
+        fp: &ForceParams<T>,
+        parts: &Particles<T, D>,
+        nl: &NeighborList,
+        out: &mut Derivs<T, D>,
+    ) -> Result<(), ForceError>;
+}
+
+struct MakeScheme<T, const D: usize> {
+    method: Method,
+    _t: std::marker::PhantomData<T>,
+}
+
+impl<T: Real, const D: usize> SolverVisitor for MakeScheme<T, D>
+where
+    Dim<D>: MlsDim<D>,
+{
+    type Output = Box<dyn Scheme<T, D>>;
+    fn visit<S: SymSolver>(self) -> Self::Output {
+        match self.method {
+            Method::Sph => Box::new(sph::Sph),
+            Method::MlsCorr => Box::new(mls_corr::MlsCorrected::<S>::default()),
+            Method::Mls => Box::new(mls::DirectMls::<S>::default()),
+        }
+    }
+}
+
+/// The scheme a config's `method` names, with the MLS solver `solver`: the one place where
+/// names map to schemes.
+pub fn scheme_of<T: Real, const D: usize>(
+    method: Method,
+    solver: SolverKind,
+) -> Box<dyn Scheme<T, D>>
+where
+    Dim<D>: MlsDim<D>,
+{
+    solver.dispatch(MakeScheme::<T, D> {
+        method,
+        _t: std::marker::PhantomData,
+    })
+}
+
+/// Per-thread scratch of the MLS schemes.
+pub struct MlsScratch<T: Real, const D: usize>
+where
+    Dim<D>: MlsDim<D>,
+{
+    /// Per-neighbour `w_ij p(x_ji)`.
+    pub pw: Vec<<Dim<D> as MlsDim<D>>::Scratch<T>>,
+    /// Per-neighbour `(α^∇_ij, α^Δ_ij)`.
+    pub rows: Vec<([T; D], T)>,
+    /// The neighbours within `2h`.
+    pub close: Vec<u32>,
+}
+
+impl<T: Real, const D: usize> Default for MlsScratch<T, D>
+where
+    Dim<D>: MlsDim<D>,
+{
+    fn default() -> Self {
+        MlsScratch {
+            pw: vec![<Dim<D> as MlsDim<D>>::zero_scratch(); 128],
+            rows: vec![([T::zero(); D], T::zero()); 128],
+            close: Vec::with_capacity(128),
+        }
+    }
+}
+
+/// The order-2 MLS gradient and Laplacian rows of fluid particle `i` over its neighbours
+/// within `2h` (the Verlet list reaches `2h (1 + skin)`; `2h` ≥ the MLS support `2 h_mls`):
+/// afterwards `sc.close` holds those neighbours and `sc.rows[..sc.close.len()]` their rows.
+pub fn mls_rows<T: Real, const D: usize, S: SymSolver>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T, D>,
+    nl: &NeighborList,
+    i: usize,
+    sc: &mut MlsScratch<T, D>,
+) -> Result<RowInfo, ForceError>
+where
+    Dim<D>: MlsDim<D>,
+{
+    let r2max = FluidKernel::radius(fp.h) * FluidKernel::radius(fp.h);
+    let xi = parts.pos[i];
+    sc.close.clear();
+    sc.close
+        .extend(nl.neighbors(i).iter().copied().filter(|&j| {
+            let d = super::forces::diff(&parts.pos[j as usize], &xi);
+            super::forces::dot(&d, &d) < r2max
+        }));
+    let nb = &sc.close[..];
+    if sc.pw.len() < nb.len() {
+        sc.pw
+            .resize(nb.len(), <Dim<D> as MlsDim<D>>::zero_scratch());
+        sc.rows.resize(nb.len(), ([T::zero(); D], T::zero()));
+    }
+    <Dim<D> as MlsDim<D>>::grad_lap_rows::<T, FluidKernel, S>(
+        i,
+        nb,
+        &parts.pos,
+        &parts.vol,
+        fp.h_mls,
+        fp.eps,
+        &mut sc.pw,
+        &mut sc.rows[..nb.len()],
+    )
+    .map_err(|source| ForceError::Singular {
+        particle: i,
+        x: parts.pos[i][0].f64(),
+        y: parts.pos[i].get(1).map_or(0.0, |y| y.f64()),
+        neighbors: nb.len() - 1,
+        source,
+    })
+}
