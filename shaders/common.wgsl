@@ -1,5 +1,7 @@
 // Shared declarations of the fluid pipelines (prepended to each of them by src/gpu/shaders.rs,
-// after a header that defines `WG`, the workgroup size, and `METHOD`).
+// after the generated header: `WG` the workgroup size, `METHOD`, and the constants of
+// src/gpu/shared.rs: flag slots FLAG_*, error codes ERROR_*, the codes METHOD_*, SOLVER_*,
+// DIFFUSION_* of the uniform, SIGMA2, MORRIS_EPS, ...).
 // The structs mirror src/gpu/layout.rs; tests/gpu.rs checks their sizes and offsets.
 
 struct SimParams {
@@ -28,16 +30,16 @@ struct SimParams {
     lj_strength: f32,
     lj_r0: f32,
     eps: f32,
-    solver: u32,
+    solver: u32,       // SOLVER_*
     cfl: f32,
     t_end: f32,
     t_stop: f32,
-    method: u32,
+    method: u32,       // METHOD_* (informative: METHOD specialises the shader)
     surface_lo: f32,
     surface_hi: f32,
     mls_visc: f32,
     min_mls: u32,
-    diffusion: u32,    // density diffusion: 0 none, 1 molteni, 2 fourtakas
+    diffusion: u32,    // density diffusion: DIFFUSION_*
     delta: f32,        // its coefficient δ
     pad1: u32,
     pad2: u32,
@@ -75,28 +77,8 @@ struct Control {
     batch_step: u32,
 }
 
-// Slots of the `flags` buffer (atomics).
-const F_ERRORS: u32 = 0u;      // number of errors raised (the first one is recorded)
-const F_CODE: u32 = 1u;        // error code (E_*)
-const F_PARTICLE: u32 = 2u;    // particle id
-const F_STEP: u32 = 3u;        // step at which it happened
-const F_A: u32 = 4u;           // f32 bits: x / pivot value / dt
-const F_B: u32 = 5u;           // f32 bits: y
-const F_C: u32 = 6u;           // f32 bits: pivot value
-const F_D: u32 = 7u;           // pivot index
-const F_E: u32 = 8u;           // neighbours
-const F_FALLBACKS: u32 = 9u;   // MLS rows solved by the pseudo-inverse (auto)
-const F_SPH: u32 = 10u;        // particle evaluations that used plain SPH (min_mls)
-const E_SINGULAR: u32 = 1u;
-const E_POSITION: u32 = 2u;
-const E_VELOCITY: u32 = 3u;
-const E_DENSITY: u32 = 4u;
-const E_LEFT_BOX: u32 = 5u;
-const E_DT: u32 = 6u;
-const E_NONFINITE_MATRIX: u32 = 7u;
-
-const SIGMA2: f32 = 0.5570423008216338;   // 7 / (4π)
-const MORRIS_EPS: f32 = 0.01;
+// Flag slots (FLAG_*), error codes (ERROR_*), SIGMA2 = 7/(4π) and MORRIS_EPS come from the
+// generated header.
 const BIG: f32 = 3.0e38;
 
 @group(0) @binding(0) var<uniform> params: SimParams;

@@ -1,6 +1,6 @@
-// Density and momentum rates of every fluid particle for the method METHOD (0 sph, 1 mls-corr,
-// 2 mls), as src/fluid/forces.rs, plus gravity, Lennard-Jones walls and the density diffusion
-// (every method, where params.diffusion != 0), and the maxima the CFL step needs (workgroup
+// Density and momentum rates of every fluid particle for the method METHOD (METHOD_SPH,
+// METHOD_MLS_CORR or METHOD_MLS), as src/fluid/forces.rs, plus gravity, Lennard-Jones walls and the density diffusion
+// (every method, where params.diffusion != DIFFUSION_NONE), and the maxima the CFL step needs (workgroup
 // reduction, then one atomicMax on the f32 bits per workgroup).
 // Threads run over the particles in cell order; results go to the original index.
 
@@ -9,8 +9,8 @@
 @group(0) @binding(3) var<storage, read> sorted: array<Sorted>;
 @group(0) @binding(4) var<storage, read> sorted_id: array<u32>;
 @group(0) @binding(5) var<storage, read_write> derivs: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> red: array<atomic<u32>, 4>;
-@group(0) @binding(7) var<storage, read_write> flags: array<atomic<u32>, 16>;
+@group(0) @binding(6) var<storage, read_write> red: array<atomic<u32>, RED_SLOTS>;
+@group(0) @binding(7) var<storage, read_write> flags: array<atomic<u32>, FLAG_SLOTS>;
 
 struct One {
     acc: vec2<f32>,
@@ -79,14 +79,14 @@ fn sph_particle(ks: u32) -> One {
 // add_density_diffusion: D_i = 2 δ h c₀ Σ_j ψ_ij (−F_ij) V_j over the fluid neighbours j ≠ i
 // within 2h (image 0 only: the mirror ghosts take no part, no diffusive flux through a wall),
 // ψ_ij = ρ_j − ρ_i (Molteni), minus ρ̄ g (y_i − y_j)/c̄² with the pair means ρ̄, c̄ (Fourtakas,
-// params.diffusion == 2).
+// params.diffusion == DIFFUSION_FOURTAKAS).
 fn density_diffusion(ks: u32) -> f32 {
     let ci = sorted[ks];
     let h = params.h;
     let r2max = (2.0 * h) * (2.0 * h);
     let fnorm = SIGMA2 / (h * h * h * h);
     let inv_h = 1.0 / h;
-    let hydro = params.diffusion == 2u;
+    let hydro = params.diffusion == DIFFUSION_FOURTAKAS;
     let g = params.gravity;
     let xi = ci.pos;
     let rhoi = ci.rho;
@@ -115,23 +115,23 @@ fn density_diffusion(ks: u32) -> f32 {
 }
 
 fn raise_singular(ks: u32, r: MlsRows) {
-    if (atomicAdd(&flags[F_ERRORS], 1u) == 0u) {
+    if (atomicAdd(&flags[FLAG_ERRORS], 1u) == 0u) {
         let ci = sorted[ks];
-        atomicStore(&flags[F_CODE], select(E_SINGULAR, E_NONFINITE_MATRIX, r.status == 4u));
-        atomicStore(&flags[F_PARTICLE], sorted_id[ks]);
-        atomicStore(&flags[F_STEP], control.step);
-        atomicStore(&flags[F_A], bitcast<u32>(ci.pos.x));
-        atomicStore(&flags[F_B], bitcast<u32>(ci.pos.y));
-        atomicStore(&flags[F_C], bitcast<u32>(r.pivot_value));
-        atomicStore(&flags[F_D], r.pivot);
-        atomicStore(&flags[F_E], r.in_support);
+        atomicStore(&flags[FLAG_CODE], select(ERROR_SINGULAR, ERROR_NONFINITE_MATRIX, r.status == MLS_NONFINITE));
+        atomicStore(&flags[FLAG_PARTICLE], sorted_id[ks]);
+        atomicStore(&flags[FLAG_STEP], control.step);
+        atomicStore(&flags[FLAG_X], bitcast<u32>(ci.pos.x));
+        atomicStore(&flags[FLAG_Y], bitcast<u32>(ci.pos.y));
+        atomicStore(&flags[FLAG_PIVOT_VALUE], bitcast<u32>(r.pivot_value));
+        atomicStore(&flags[FLAG_PIVOT], r.pivot);
+        atomicStore(&flags[FLAG_NEIGHBORS], r.in_support);
     }
 }
 
 fn mls_particle(ks: u32) -> One {
     var one = One(vec2<f32>(0.0, 0.0), 0.0, 0.0, params.nu);
     let rows = mls_rows(ks);
-    if (rows.status >= 3u) {
+    if (rows.status >= MLS_SINGULAR) {
         raise_singular(ks, rows);
         return one;
     }
@@ -140,7 +140,7 @@ fn mls_particle(ks: u32) -> One {
         atomicAdd(&wg_sph, 1u);
         return sph_particle(ks);
     }
-    if (rows.status == 1u) { atomicAdd(&wg_fallbacks, 1u); }
+    if (rows.status == MLS_FALLBACK) { atomicAdd(&wg_fallbacks, 1u); }
     let ci = sorted[ks];
     let h = params.h;
     let eta2 = MORRIS_EPS * h * h;
@@ -178,7 +178,7 @@ fn mls_particle(ks: u32) -> One {
                     let pi_ij = -params.alpha * (ci.sound + nb.sound) * inv_rs * mu;
                     one.mu = max(one.mu, -mu);
                     lap -= a.z * v;
-                    if (METHOD == 1u) {
+                    if (METHOD == METHOD_MLS_CORR) {
                         let rj = nb.rho;
                         let pc = -rj * (pri + nb.press / (rj * rj) + pi_ij);
                         one.acc.x += pc * a.x;
@@ -193,7 +193,7 @@ fn mls_particle(ks: u32) -> One {
             }
         }
     }
-    if (METHOD == 1u) {
+    if (METHOD == METHOD_MLS_CORR) {
         one.nu = params.nu;
         one.acc += params.nu * lap;
     } else {
@@ -229,8 +229,8 @@ fn forces(
     var c = 0.0;
     if (control.idle == 0u && ks < params.n_fluid) {
         var one: One;
-        if (METHOD == 0u) { one = sph_particle(ks); } else { one = mls_particle(ks); }
-        if (params.diffusion != 0u) { one.drho += density_diffusion(ks); }
+        if (METHOD == METHOD_SPH) { one = sph_particle(ks); } else { one = mls_particle(ks); }
+        if (params.diffusion != DIFFUSION_NONE) { one.drho += density_diffusion(ks); }
         let ci = sorted[ks];
         one.acc.y -= params.gravity;
         one.acc += lennard_jones(ci.pos);
@@ -255,13 +255,13 @@ fn forces(
         workgroupBarrier();
     }
     if (lid.x == 0u) {
-        atomicMax(&red[0], r_acc[0]);
-        atomicMax(&red[1], r_mu[0]);
-        atomicMax(&red[2], r_nu[0]);
-        atomicMax(&red[3], r_c[0]);
+        atomicMax(&red[RED_ACC], r_acc[0]);
+        atomicMax(&red[RED_MU], r_mu[0]);
+        atomicMax(&red[RED_NU], r_nu[0]);
+        atomicMax(&red[RED_SOUND], r_c[0]);
         let fb = atomicLoad(&wg_fallbacks);
-        if (fb != 0u) { atomicAdd(&flags[F_FALLBACKS], fb); }
+        if (fb != 0u) { atomicAdd(&flags[FLAG_FALLBACKS], fb); }
         let ns = atomicLoad(&wg_sph);
-        if (ns != 0u) { atomicAdd(&flags[F_SPH], ns); }
+        if (ns != 0u) { atomicAdd(&flags[FLAG_SPH], ns); }
     }
 }

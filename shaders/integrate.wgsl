@@ -7,8 +7,8 @@
 @group(0) @binding(3) var<storage, read_write> pred: array<Particle>;
 @group(0) @binding(4) var<storage, read> d1: array<vec4<f32>>;
 @group(0) @binding(5) var<storage, read> d2: array<vec4<f32>>;
-@group(0) @binding(6) var<storage, read_write> red: array<atomic<u32>, 4>;
-@group(0) @binding(7) var<storage, read_write> flags: array<atomic<u32>, 16>;
+@group(0) @binding(6) var<storage, read_write> red: array<atomic<u32>, RED_SLOTS>;
+@group(0) @binding(7) var<storage, read_write> flags: array<atomic<u32>, FLAG_SLOTS>;
 @group(0) @binding(8) var<storage, read_write> dt_log: array<f32>;
 
 // Time left to t_end in the compensated clock.
@@ -19,11 +19,11 @@ fn remaining(t: f32) -> f32 {
 // The CFL step of the maxima in `red` (as Simulation::dt_of), which are then reset.
 fn cfl_dt() -> f32 {
     let h = params.h;
-    let fm = bitcast<f32>(atomicLoad(&red[0]));
-    let mu = bitcast<f32>(atomicLoad(&red[1]));
-    let nu = max(bitcast<f32>(atomicLoad(&red[2])), params.nu);
-    let cmax = bitcast<f32>(atomicLoad(&red[3]));
-    for (var k = 0u; k < 4u; k++) { atomicStore(&red[k], 0u); }
+    let fm = bitcast<f32>(atomicLoad(&red[RED_ACC]));
+    let mu = bitcast<f32>(atomicLoad(&red[RED_MU]));
+    let nu = max(bitcast<f32>(atomicLoad(&red[RED_NU])), params.nu);
+    let cmax = bitcast<f32>(atomicLoad(&red[RED_SOUND]));
+    for (var k = 0u; k < RED_SLOTS; k++) { atomicStore(&red[k], 0u); }
     var a = BIG;
     if (fm > 0.0) { a = sqrt(h / fm); }
     let b = h / (cmax + mu);
@@ -36,12 +36,12 @@ fn cfl_dt() -> f32 {
 }
 
 fn raise(code: u32, particle: u32, a: f32, b: f32) {
-    if (atomicAdd(&flags[F_ERRORS], 1u) == 0u) {
-        atomicStore(&flags[F_CODE], code);
-        atomicStore(&flags[F_PARTICLE], particle);
-        atomicStore(&flags[F_STEP], control.step);
-        atomicStore(&flags[F_A], bitcast<u32>(a));
-        atomicStore(&flags[F_B], bitcast<u32>(b));
+    if (atomicAdd(&flags[FLAG_ERRORS], 1u) == 0u) {
+        atomicStore(&flags[FLAG_CODE], code);
+        atomicStore(&flags[FLAG_PARTICLE], particle);
+        atomicStore(&flags[FLAG_STEP], control.step);
+        atomicStore(&flags[FLAG_X], bitcast<u32>(a));
+        atomicStore(&flags[FLAG_Y], bitcast<u32>(b));
     }
 }
 
@@ -58,7 +58,7 @@ fn dt1() {
     let rem = remaining(params.t_end);
     if (rem > 0.0) { dt = min(dt, rem); }
     control.dt1 = dt;
-    if (atomicLoad(&flags[F_ERRORS]) != 0u) {
+    if (atomicLoad(&flags[FLAG_ERRORS]) != 0u) {
         control.halted = 1u;
         control.idle = 1u;
     }
@@ -81,14 +81,14 @@ fn dt2() {
     let rem = remaining(params.t_end);
     if (rem > 0.0) { dt = min(dt, rem); }
     control.dt = dt;
-    if (atomicLoad(&flags[F_ERRORS]) != 0u) {
+    if (atomicLoad(&flags[FLAG_ERRORS]) != 0u) {
         control.halted = 1u;
         control.idle = 1u;
         return;
     }
     if (!(is_finite(dt) && dt > 1e-12)) {
         // The host names the particle with the largest acceleration.
-        raise(E_DT, 0xffffffffu, dt, 0.0);
+        raise(ERROR_DT, 0xffffffffu, dt, 0.0);
         control.halted = 1u;
         control.idle = 1u;
     }
@@ -110,21 +110,21 @@ fn correct(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroup
     s.rho += dt * half * (a1.z + a2.z);
     state[i] = s;
     if (!(is_finite(s.pos.x) && is_finite(s.pos.y))) {
-        raise(E_POSITION, i, s.pos.x, s.pos.y);
+        raise(ERROR_POSITION, i, s.pos.x, s.pos.y);
     } else if (!(is_finite(s.vel.x) && is_finite(s.vel.y))) {
-        raise(E_VELOCITY, i, s.vel.x, s.vel.y);
+        raise(ERROR_VELOCITY, i, s.vel.x, s.vel.y);
     } else if (!(is_finite(s.rho) && s.rho > 0.0)) {
-        raise(E_DENSITY, i, s.rho, 0.0);
+        raise(ERROR_DENSITY, i, s.rho, 0.0);
     } else if (params.walls != 0u
         && !(s.pos.x >= 0.0 && s.pos.x <= params.box_w && s.pos.y >= 0.0 && s.pos.y <= params.box_h)) {
-        raise(E_LEFT_BOX, i, s.pos.x, s.pos.y);
+        raise(ERROR_LEFT_BOX, i, s.pos.x, s.pos.y);
     }
 }
 
 @compute @workgroup_size(1)
 fn finish() {
     if (control.idle != 0u) { return; }
-    if (atomicLoad(&flags[F_ERRORS]) != 0u) {
+    if (atomicLoad(&flags[FLAG_ERRORS]) != 0u) {
         control.halted = 1u;
         control.idle = 1u;
         return;

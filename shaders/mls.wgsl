@@ -8,8 +8,8 @@ struct MlsRows {
     gx: array<f32, 5>,
     gy: array<f32, 5>,
     lap: array<f32, 5>,
-    // 0 LDLᵀ, 1 pseudo-inverse after an LDLᵀ failure (auto), 2 pseudo-inverse (jacobi),
-    // 3 singular (ldlt), 4 non-finite matrix.
+    // MLS_LDLT, MLS_FALLBACK (pseudo-inverse after an LDLᵀ failure, auto), MLS_JACOBI
+    // (pseudo-inverse), MLS_SINGULAR (ldlt), MLS_NONFINITE (non-finite matrix).
     status: u32,
     pivot: u32,
     pivot_value: f32,
@@ -53,7 +53,7 @@ fn jacobi_pinv(m: array<array<f32, 5>, 5>, eps: f32) -> array<array<f32, 5>, 5> 
     for (var i = 0u; i < 5u; i++) {
         for (var j = 0u; j < 5u; j++) { v[i][j] = select(0.0, 1.0, i == j); }
     }
-    let tiny = 1.1920929e-7 * 1.1920929e-7;
+    let tiny = F32_EPSILON * F32_EPSILON;
     for (var sweep = 0u; sweep < 60u; sweep++) {
         var off = 0.0;
         var diag = 0.0;
@@ -123,7 +123,7 @@ fn jacobi_pinv(m: array<array<f32, 5>, 5>, eps: f32) -> array<array<f32, 5>, 5> 
 // The stencil rows of the centre at cell-order index ks.
 fn mls_rows(ks: u32) -> MlsRows {
     var out: MlsRows;
-    out.status = 0u;
+    out.status = MLS_LDLT;
     out.pivot = 0u;
     out.pivot_value = 0.0;
     out.in_support = 0u;
@@ -165,7 +165,7 @@ fn mls_rows(ks: u32) -> MlsRows {
     for (var a = 0u; a < 5u; a++) {
         for (var b = 0u; b <= a; b++) {
             if (!is_finite(m[a][b])) {
-                out.status = 4u;
+                out.status = MLS_NONFINITE;
                 out.pivot = a * 8u + b;
                 return out;
             }
@@ -173,7 +173,7 @@ fn mls_rows(ks: u32) -> MlsRows {
     }
     let eps = params.eps;
     var inv: array<array<f32, 5>, 5>;
-    var use_jacobi = params.solver == 1u;
+    var use_jacobi = params.solver == SOLVER_JACOBI;
     if (!use_jacobi) {
         // LDLᵀ (as solve::ldlt).
         var l: array<array<f32, 5>, 5>;
@@ -203,12 +203,12 @@ fn mls_rows(ks: u32) -> MlsRows {
             }
         }
         if (failed) {
-            if (params.solver == 0u) {
-                out.status = 3u;
+            if (params.solver == SOLVER_LDLT) {
+                out.status = MLS_SINGULAR;
                 return out;
             }
             use_jacobi = true;
-            out.status = 1u;
+            out.status = MLS_FALLBACK;
         } else {
             for (var c = 0u; c < 5u; c++) {
                 var x: array<f32, 5>;
@@ -235,7 +235,7 @@ fn mls_rows(ks: u32) -> MlsRows {
             }
         }
     } else {
-        out.status = 2u;
+        out.status = MLS_JACOBI;
     }
     if (use_jacobi) { inv = jacobi_pinv(m, eps); }
     let s1 = inv_h;

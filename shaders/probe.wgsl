@@ -6,12 +6,10 @@
 @group(0) @binding(3) var<storage, read> sorted: array<Sorted>;
 @group(0) @binding(4) var<storage, read> sorted_id: array<u32>;
 @group(0) @binding(5) var<storage, read_write> out_count: array<u32>;
-// Entry c of particle i at i * MAX_NB + c: neighbour id | image << 30.
+// Entry c of particle i at i * PROBE_MAX_NB + c: neighbour id | image << PROBE_IMAGE_SHIFT.
 @group(0) @binding(6) var<storage, read_write> out_list: array<u32>;
 // Per particle: (∂x u, ∂y u, ∇²u, status) and (∂x v, ∂y v, ∇²v, in_support) of vel = (u, v).
 @group(0) @binding(7) var<storage, read_write> out_mls: array<vec4<f32>>;
-
-const MAX_NB: u32 = 128u;
 
 @compute @workgroup_size(WG)
 fn neighbors(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgroups) nwg: vec3<u32>) {
@@ -33,7 +31,7 @@ fn neighbors(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgro
                     let x = xi - mirror(im.xy, sorted[k].pos);
                     if (!(x.x * x.x + x.y * x.y < r2max)) { continue; }
                     let nb = nb_load(k, im.xy);
-                    if (n < MAX_NB) { out_list[id * MAX_NB + n] = sorted_id[k] | (img << 30u); }
+                    if (n < PROBE_MAX_NB) { out_list[id * PROBE_MAX_NB + n] = sorted_id[k] | (img << PROBE_IMAGE_SHIFT); }
                     n += 1u;
                 }
             }
@@ -55,7 +53,7 @@ fn stencils(@builtin(global_invocation_id) gid: vec3<u32>, @builtin(num_workgrou
     let r2max = (2.0 * params.h) * (2.0 * params.h);
     var du = vec3<f32>(0.0, 0.0, 0.0);
     var dv = vec3<f32>(0.0, 0.0, 0.0);
-    if (rows.status < 3u) {
+    if (rows.status < MLS_SINGULAR) {
         let side = wall_side(xi);
         for (var img = 0u; img < 4u; img++) {
             let im = image_of(img, side);

@@ -16,10 +16,14 @@ use mlsph::fluid::walls::BoxWalls;
 use mlsph::fluid::{DensityDiffusion, Method, Params, Simulation, State, WallSlip};
 use mlsph::gpu::device::test_context;
 use mlsph::gpu::layout::{host_layouts, wgsl_layouts};
-use mlsph::gpu::shaders::{Shader, source};
-use mlsph::gpu::sim::GhostTag;
+use mlsph::gpu::shaders::{
+    CELLS_COUNT, CELLS_SCAN, CELLS_SCATTER, COMMON, FORCES, INTEGRATE, MLS, PROBE, Shader,
+    WORKGROUP_SIZE, header_constants, source,
+};
+use mlsph::gpu::shared::{self, Value, diffusion, error, flag, red};
+use mlsph::gpu::sim::{GhostTag, PROBE_MAX_NB};
 use mlsph::gpu::{GpuError, GpuSimulation};
-use mlsph::kernel::WendlandC2;
+use mlsph::kernel::{Kernel, WendlandC2};
 use mlsph::mls::{grad_lap_projection, stencil_row_projected};
 use mlsph::neighbors::NeighborList;
 use mlsph::solve::{Auto, SolverKind};
@@ -70,6 +74,175 @@ fn every_shader_validates() {
             .unwrap_or_else(|e| panic!("{s:?} ({}): {e:?}", m.name()));
         }
     }
+}
+
+/// The named constants of a parsed module with a `u32` or `f32` literal value.
+fn wgsl_constants(module: &naga::Module) -> Vec<(String, Value)> {
+    module
+        .constants
+        .iter()
+        .filter_map(|(_, c)| {
+            let v = match module.global_expressions[c.init] {
+                naga::Expression::Literal(naga::Literal::U32(v)) => Value::U32(v),
+                naga::Expression::Literal(naga::Literal::F32(v)) => Value::F32(v),
+                _ => return None,
+            };
+            Some((c.name.clone()?, v))
+        })
+        .collect()
+}
+
+/// The length of the fixed-size array global `name` of a parsed module.
+fn wgsl_array_len(module: &naga::Module, name: &str) -> Option<u32> {
+    let (_, var) = module
+        .global_variables
+        .iter()
+        .find(|(_, v)| v.name.as_deref() == Some(name))?;
+    match module.types[var.ty].inner {
+        naga::TypeInner::Array {
+            size: naga::ArraySize::Constant(n),
+            ..
+        } => Some(n.get()),
+        _ => None,
+    }
+}
+
+#[test]
+fn the_generated_header_holds_the_host_values_in_every_shader() {
+    for m in Method::ALL {
+        for s in Shader::ALL {
+            let src = source(s, m);
+            let module = naga::front::wgsl::parse_str(&src)
+                .unwrap_or_else(|e| panic!("{s:?}: {}", e.emit_to_string(&src)));
+            let wgsl = wgsl_constants(&module);
+            let get = |name: &str| {
+                let found: Vec<Value> = wgsl
+                    .iter()
+                    .filter(|(n, _)| n == name)
+                    .map(|(_, v)| *v)
+                    .collect();
+                assert_eq!(found.len(), 1, "{s:?} ({}): const {name}", m.name());
+                found[0]
+            };
+            // Every generated constant, with the Rust value (f32 compared bit for bit).
+            let header = header_constants(m);
+            for &(name, v) in &header {
+                match (v, get(name)) {
+                    (Value::U32(a), Value::U32(b)) => assert_eq!(a, b, "{s:?}: {name}"),
+                    (Value::F32(a), Value::F32(b)) => {
+                        assert_eq!(
+                            a.to_bits(),
+                            b.to_bits(),
+                            "{s:?}: {name} = {b:e}, host {a:e}"
+                        )
+                    }
+                    (a, b) => panic!("{s:?}: {name} is {b:?} in WGSL, {a:?} on the host"),
+                }
+            }
+            // The slots and codes the host reads, by their Rust names.
+            let host_slots = [
+                ("FLAG_ERRORS", flag::ERRORS),
+                ("FLAG_CODE", flag::CODE),
+                ("FLAG_PARTICLE", flag::PARTICLE),
+                ("FLAG_STEP", flag::STEP),
+                ("FLAG_X", flag::X),
+                ("FLAG_Y", flag::Y),
+                ("FLAG_PIVOT_VALUE", flag::PIVOT_VALUE),
+                ("FLAG_PIVOT", flag::PIVOT),
+                ("FLAG_NEIGHBORS", flag::NEIGHBORS),
+                ("FLAG_FALLBACKS", flag::FALLBACKS),
+                ("FLAG_SPH", flag::SPH),
+                ("FLAG_SLOTS", flag::SLOTS),
+                ("ERROR_SINGULAR", error::SINGULAR),
+                ("ERROR_POSITION", error::POSITION),
+                ("ERROR_VELOCITY", error::VELOCITY),
+                ("ERROR_DENSITY", error::DENSITY),
+                ("ERROR_LEFT_BOX", error::LEFT_BOX),
+                ("ERROR_DT", error::DT),
+                ("ERROR_NONFINITE_MATRIX", error::NONFINITE_MATRIX),
+                ("RED_ACC", red::ACC),
+                ("RED_MU", red::MU),
+                ("RED_NU", red::NU),
+                ("RED_SOUND", red::SOUND),
+                ("RED_SLOTS", red::SLOTS),
+                ("PROBE_MAX_NB", PROBE_MAX_NB as u32),
+                ("WG", WORKGROUP_SIZE),
+                ("METHOD", shared::method_code(m)),
+            ];
+            for (name, v) in host_slots {
+                assert_eq!(get(name), Value::U32(v), "{s:?}: {name}");
+            }
+            // The uniform's codes, from the host's encoders.
+            for (name, v) in [
+                ("METHOD_SPH", shared::method_code(Method::Sph)),
+                ("METHOD_MLS_CORR", shared::method_code(Method::MlsCorr)),
+                ("METHOD_MLS", shared::method_code(Method::Mls)),
+                ("SOLVER_LDLT", shared::solver_code(SolverKind::Ldlt)),
+                ("SOLVER_JACOBI", shared::solver_code(SolverKind::Jacobi)),
+                ("SOLVER_AUTO", shared::solver_code(SolverKind::Auto)),
+            ] {
+                assert_eq!(get(name), Value::U32(v), "{s:?}: {name}");
+            }
+            // The f32 constants: the Rust definitions, and the same f32 as the literals the WGSL
+            // carried before the header was generated.
+            assert_eq!(get("SIGMA2"), Value::F32(WendlandC2::sigma(2) as f32));
+            assert_eq!(get("SIGMA2"), Value::F32(0.5570423008216338f64 as f32));
+            assert_eq!(get("MORRIS_EPS"), Value::F32(mlsph::sph::MORRIS_EPS as f32));
+            assert_eq!(get("MORRIS_EPS"), Value::F32(0.01f64 as f32));
+            assert_eq!(get("F32_EPSILON"), Value::F32(f32::EPSILON));
+            // The buffers sized by the header.
+            for (buf, len) in [("flags", flag::SLOTS), ("red", red::SLOTS)] {
+                if let Some(n) = wgsl_array_len(&module, buf) {
+                    assert_eq!(n, len, "{s:?}: length of {buf}");
+                }
+            }
+            // Nothing but the header defines them.
+            assert_eq!(wgsl.iter().filter(|(n, _)| n == "FLAG_SLOTS").count(), 1);
+            assert!(header.len() > 40);
+        }
+    }
+    // No bare slot index into `flags` or `red` in the WGSL files, no retyped constant.
+    for (k, part) in [
+        COMMON,
+        MLS,
+        CELLS_COUNT,
+        CELLS_SCAN,
+        CELLS_SCATTER,
+        FORCES,
+        INTEGRATE,
+        PROBE,
+    ]
+    .iter()
+    .enumerate()
+    {
+        for buf in ["flags[", "red["] {
+            for (at, _) in part.match_indices(buf) {
+                let next = part[at + buf.len()..].chars().next().unwrap();
+                assert!(
+                    !next.is_ascii_digit(),
+                    "part {k}: bare index {buf}{next}..."
+                );
+            }
+        }
+        for (name, _) in header_constants(Method::Sph) {
+            assert!(
+                !part.contains(&format!("const {name}:")),
+                "part {k} defines {name}"
+            );
+        }
+    }
+    // The uniform's diffusion code, as the CPU decides it.
+    let p = Params {
+        density_diffusion: DensityDiffusion::Fourtakas,
+        diffusion_delta: 0.1,
+        ..Params::default()
+    };
+    assert_eq!(shared::diffusion_code(&p), diffusion::FOURTAKAS);
+    let off = Params {
+        diffusion_delta: 0.0,
+        ..p.clone()
+    };
+    assert_eq!(shared::diffusion_code(&off), diffusion::NONE);
 }
 
 /// A small box case: `n` random particles in a 0.6 m × 0.5 m box, some pinned at a wall and a

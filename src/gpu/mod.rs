@@ -24,7 +24,10 @@
 //!   the adapter report of `dam_break --gpu-info` ([`device::AdapterReport`], software or not),
 //!   the no-adapter error, the `MLSPH_REQUIRE_GPU` rule of the tests;
 //! - [`layout`]: `#[repr(C)]` host mirrors of the WGSL structs;
-//! - [`shaders`]: the WGSL sources, with the workgroup size injected;
+//! - [`shared`]: the numbers host and shaders share (flag slots, error codes, the uniform's
+//!   method, solver and diffusion codes, `SIGMA2`, `MORRIS_EPS`), written once in Rust;
+//! - [`shaders`]: the WGSL sources, behind a header generated from [`shared`] and the
+//!   workgroup size;
 //! - [`sim`]: [`GpuSimulation`], buffers, pipelines, batches of steps, readback, timestamps;
 //! - [`dam_break`]: the `--gpu` driver (same outputs as the CPU one) and the timing figure.
 
@@ -32,6 +35,7 @@ pub mod dam_break;
 pub mod device;
 pub mod layout;
 pub mod shaders;
+pub mod shared;
 pub mod sim;
 
 pub use device::{GpuContext, GpuError};

@@ -1,7 +1,13 @@
-//! The WGSL sources (`shaders/*.wgsl`, one per pipeline family) and their composition: a header
-//! with the workgroup size [`WORKGROUP_SIZE`] (written once, here) and the method, then
-//! `common.wgsl`, `mls.wgsl` (pair loops and order-2 MLS) where needed, then the pipeline.
+//! The WGSL sources (`shaders/*.wgsl`, one per pipeline family) and their composition: a
+//! generated [`header`], then `common.wgsl`, `mls.wgsl` (pair loops and order-2 MLS) where
+//! needed, then the pipeline.
+//!
+//! The header holds the workgroup size [`WORKGROUP_SIZE`] (`WG`), the method (`METHOD`) and
+//! every constant of [`shared`](super::shared) (flag slots, error and uniform codes, `SIGMA2`,
+//! `MORRIS_EPS`, ...), written from their Rust values: the WGSL files use these names and
+//! define none of them.
 
+use super::shared::{self, Value};
 use crate::fluid::Method;
 
 /// Threads per workgroup of every pipeline (and the block size of the prefix scan).
@@ -41,30 +47,57 @@ pub enum Shader {
     Probe,
 }
 
-fn method_code(m: Method) -> u32 {
-    match m {
-        Method::Sph => 0,
-        Method::MlsCorr => 1,
-        Method::Mls => 2,
+impl Shader {
+    /// Every shader module.
+    pub const ALL: [Shader; 6] = [
+        Shader::CellsCount,
+        Shader::CellsScan,
+        Shader::CellsScatter,
+        Shader::Forces,
+        Shader::Integrate,
+        Shader::Probe,
+    ];
+
+    /// The sources after the header, in order.
+    pub fn parts(self) -> &'static [&'static str] {
+        match self {
+            Shader::CellsCount => &[COMMON, CELLS_COUNT],
+            Shader::CellsScan => &[CELLS_SCAN],
+            Shader::CellsScatter => &[COMMON, CELLS_SCATTER],
+            Shader::Forces => &[COMMON, MLS, FORCES],
+            Shader::Integrate => &[COMMON, INTEGRATE],
+            Shader::Probe => &[COMMON, MLS, PROBE],
+        }
     }
+}
+
+/// Every constant of the generated header as `(name, value)`: `WG`, `METHOD` and
+/// [`shared::constants`].
+pub fn header_constants(method: Method) -> Vec<(&'static str, Value)> {
+    let mut c = vec![
+        ("WG", Value::U32(WORKGROUP_SIZE)),
+        ("METHOD", Value::U32(shared::method_code(method))),
+    ];
+    c.extend(shared::constants());
+    c
+}
+
+/// The generated header of every shader for a method: one WGSL `const` per
+/// [`header_constants`] entry.
+pub fn header(method: Method) -> String {
+    let mut s = String::from("// Generated header (src/gpu/shaders.rs, from src/gpu/shared.rs).\n");
+    for (name, value) in header_constants(method) {
+        s.push_str(&shared::wgsl_const(name, value));
+        s.push('\n');
+    }
+    s.push('\n');
+    s
 }
 
 /// The full source of a shader for a method.
 pub fn source(shader: Shader, method: Method) -> String {
-    let header = format!(
-        "// Generated header (src/gpu/shaders.rs).\nconst WG: u32 = {WORKGROUP_SIZE}u;\nconst METHOD: u32 = {}u;\n\n",
-        method_code(method)
-    );
-    let parts: &[&str] = match shader {
-        Shader::CellsCount => &[COMMON, CELLS_COUNT],
-        Shader::CellsScan => &[CELLS_SCAN],
-        Shader::CellsScatter => &[COMMON, CELLS_SCATTER],
-        Shader::Forces => &[COMMON, MLS, FORCES],
-        Shader::Integrate => &[COMMON, INTEGRATE],
-        Shader::Probe => &[COMMON, MLS, PROBE],
-    };
-    let mut s = header;
-    for p in parts {
+    let mut s = header(method);
+    for p in shader.parts() {
         s.push_str(p);
         s.push('\n');
     }

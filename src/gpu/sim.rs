@@ -3,11 +3,12 @@
 use super::device::{GpuContext, GpuError};
 use super::layout::{Control, GpuParticle, GpuSorted, ScanLevel, SimParams};
 use super::shaders::{Shader, WORKGROUP_SIZE, source};
+use super::shared::{self, error, flag, probe, red};
 use crate::fluid::forces::ForceError;
-use crate::fluid::params::{DensityDiffusion, Method, MlsPressure, Params, WallSlip};
+use crate::fluid::params::{Method, MlsPressure, Params, WallSlip};
 use crate::fluid::sim::{FluidError, Timings};
 use crate::fluid::state::State;
-use crate::solve::{SolveError, SolverKind};
+use crate::solve::SolveError;
 use std::borrow::Cow;
 use std::time::Instant;
 use wgpu::util::DeviceExt;
@@ -15,7 +16,7 @@ use wgpu::util::DeviceExt;
 /// Most steps in one submission (12 timestamps per step in one query set of ≤ 4096).
 pub const MAX_BATCH: u32 = 256;
 /// Neighbours kept per particle by the neighbour-list probe.
-pub const PROBE_MAX_NB: usize = 128;
+pub const PROBE_MAX_NB: usize = probe::MAX_NB as usize;
 
 /// A neighbour as `(id, mx, my)`: the particle and the walls its ghost is mirrored through
 /// (`0, 0` for the particle itself), as `fluid::walls::Ghost`.
@@ -302,19 +303,11 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
         lj_strength: (p.lj_strength * p.gravity * p.column_height) as f32,
         lj_r0: (p.lj_r0 * p.dp) as f32,
         eps: p.epsilon.map(|e| e as f32).unwrap_or(5.0 * f32::EPSILON),
-        solver: match p.solver {
-            SolverKind::Ldlt => 0,
-            SolverKind::Jacobi => 1,
-            SolverKind::Auto => 2,
-        },
+        solver: shared::solver_code(p.solver),
         cfl: p.cfl as f32,
         t_end: p.t_end as f32,
         t_stop: p.t_end as f32,
-        method: match p.method {
-            Method::Sph => 0,
-            Method::MlsCorr => 1,
-            Method::Mls => 2,
-        },
+        method: shared::method_code(p.method),
         // The difference form everywhere: an indicator threshold no particle reaches.
         surface_lo: match p.mls_pressure {
             MlsPressure::SurfaceSwitch => p.surface_lo as f32,
@@ -326,18 +319,35 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
         },
         mls_visc: p.mls_visc_factor as f32,
         min_mls: p.min_mls_neighbors.min(u32::MAX as usize) as u32,
-        // As the CPU's `forces::evaluate`: off unless a diffusion is chosen and δ > 0.
-        diffusion: match p.diffusion() {
-            _ if !(p.diffusion_delta > 0.0) => 0,
-            DensityDiffusion::None | DensityDiffusion::Auto => 0,
-            DensityDiffusion::Molteni => 1,
-            DensityDiffusion::Fourtakas => 2,
-        },
+        diffusion: shared::diffusion_code(p),
         delta: p.diffusion_delta as f32,
         pad1: 0,
         pad2: 0,
         pad3: 0,
     })
+}
+
+/// Bytes of the `flags` buffer.
+const FLAG_BYTES: u64 = flag::SLOTS as u64 * 4;
+/// Bytes of the `red` buffer.
+const RED_BYTES: u64 = red::SLOTS as u64 * 4;
+/// Bytes of the `control` buffer.
+const CONTROL_BYTES: u64 = std::mem::size_of::<Control>() as u64;
+
+/// The recorded error and the counters of the `flags` buffer, by slot ([`flag`]).
+struct Flags(Vec<u32>);
+
+impl Flags {
+    fn get(&self, slot: u32) -> u32 {
+        self.0[slot as usize]
+    }
+    /// A slot holding `f32` bits.
+    fn float(&self, slot: u32) -> f64 {
+        f32::from_bits(self.get(slot)) as f64
+    }
+    fn failed(&self) -> bool {
+        self.get(flag::ERRORS) != 0
+    }
 }
 
 const STORAGE: wgpu::BufferUsages = wgpu::BufferUsages::STORAGE
@@ -407,8 +417,8 @@ impl GpuSimulation {
         let nb = n as u64;
         let b_d1 = zeroed("d1", nb * 16);
         let b_d2 = zeroed("d2", nb * 16);
-        let b_red = zeroed("red", 16);
-        let b_flags = zeroed("flags", 64);
+        let b_red = zeroed("red", RED_BYTES);
+        let b_flags = zeroed("flags", FLAG_BYTES);
         let b_dt_log = zeroed("dt_log", MAX_BATCH as u64 * 4);
         let n_cells = sp.n_cells as u64;
         let b_cells = zeroed("cells", (n_cells + 1) * 4);
@@ -777,17 +787,19 @@ impl GpuSimulation {
         let t0 = Instant::now();
         let k = max_steps.clamp(1, MAX_BATCH);
         self.set_stop(t_stop.min(self.params.t_end));
-        // Reset the batch's step counter (the last field of Control).
-        self.ctx
-            .queue
-            .write_buffer(&self.b_control, 28, bytemuck::bytes_of(&0u32));
+        // Reset the batch's step counter.
+        self.ctx.queue.write_buffer(
+            &self.b_control,
+            std::mem::offset_of!(Control, batch_step) as u64,
+            bytemuck::bytes_of(&0u32),
+        );
         let mut enc = self.encoder();
         for s in 0..k {
             self.encode_step(&mut enc, self.queries.as_ref().map(|_| 12 * s));
         }
         let mut bufs: Vec<(&wgpu::Buffer, u64)> = vec![
-            (&self.b_control, 32),
-            (&self.b_flags, 64),
+            (&self.b_control, CONTROL_BYTES),
+            (&self.b_flags, FLAG_BYTES),
             (&self.b_dt_log, k as u64 * 4),
         ];
         if with_state {
@@ -802,8 +814,8 @@ impl GpuSimulation {
             let parts: Vec<GpuParticle> = bytemuck::pod_collect_to_vec(&out.remove(3));
             self.last_state = Some(state_of(&parts));
         }
-        let control: Control = bytemuck::pod_read_unaligned(&out[0][..32]);
-        let flags: Vec<u32> = bytemuck::pod_collect_to_vec(&out[1]);
+        let control: Control = bytemuck::pod_read_unaligned(&out[0][..CONTROL_BYTES as usize]);
+        let flags = Flags(bytemuck::pod_collect_to_vec(&out[1]));
         let dts: Vec<f32> = bytemuck::pod_collect_to_vec(&out[2]);
         let taken = control.batch_step as usize;
         for &dt in &dts[..taken.min(dts.len())] {
@@ -812,8 +824,8 @@ impl GpuSimulation {
         }
         self.step = control.step as usize;
         self.builds += 2 * taken;
-        self.fallbacks = flags[9] as usize;
-        self.sph_fallbacks = flags[10] as usize;
+        self.fallbacks = flags.get(flag::FALLBACKS) as usize;
+        self.sph_fallbacks = flags.get(flag::SPH) as usize;
         let mut bt = GpuTimings {
             t: self.time,
             steps: taken,
@@ -824,7 +836,7 @@ impl GpuSimulation {
             let period = self.ctx.queue.get_timestamp_period() as f64 * 1e-9;
             // Steps after the last one taken were idle: count the taken ones (and the failing
             // one, if any).
-            let counted = (taken + (flags[0] != 0) as usize).min(k as usize);
+            let counted = (taken + flags.failed() as usize).min(k as usize);
             for s in 0..counted {
                 let span = |p: usize| {
                     let a = ticks[12 * s + 2 * p];
@@ -841,48 +853,57 @@ impl GpuSimulation {
         self.timings.forces += bt.forces;
         self.timings.integrate += bt.integrate;
         self.batches.push(bt);
-        if flags[0] != 0 {
+        if flags.failed() {
             return Err(GpuError::Fluid(self.error_of(&flags)?));
         }
         Ok(taken)
     }
 
-    fn error_of(&self, flags: &[u32]) -> Result<FluidError, GpuError> {
-        let f = |k: usize| f32::from_bits(flags[k]) as f64;
-        let (step, time, particle) = (flags[3] as usize, self.time, flags[2]);
+    fn error_of(&self, flags: &Flags) -> Result<FluidError, GpuError> {
+        let f = |slot: u32| flags.float(slot);
+        let (x, y) = (f(flag::X), f(flag::Y));
+        let (step, time, particle) = (
+            flags.get(flag::STEP) as usize,
+            self.time,
+            flags.get(flag::PARTICLE),
+        );
         let blow = |cause: String| FluidError::BlowUp {
             step,
             time,
             particle,
             cause,
         };
-        Ok(match flags[1] {
-            1 | 7 => FluidError::Force {
-                step,
-                time,
-                source: ForceError::Singular {
-                    particle: particle as usize,
-                    x: f(4),
-                    y: f(5),
-                    neighbors: flags[8] as usize,
-                    source: if flags[1] == 1 {
-                        SolveError::ZeroPivot {
-                            index: flags[7] as usize,
-                            value: f(6),
-                            epsilon: self.sp.eps as f64,
-                        }
-                    } else {
-                        SolveError::NonFinite {
-                            row: (flags[7] / 8) as usize,
-                            col: (flags[7] % 8) as usize,
-                        }
+        let code = flags.get(flag::CODE);
+        Ok(match code {
+            error::SINGULAR | error::NONFINITE_MATRIX => {
+                let pivot = flags.get(flag::PIVOT);
+                FluidError::Force {
+                    step,
+                    time,
+                    source: ForceError::Singular {
+                        particle: particle as usize,
+                        x,
+                        y,
+                        neighbors: flags.get(flag::NEIGHBORS) as usize,
+                        source: if code == error::SINGULAR {
+                            SolveError::ZeroPivot {
+                                index: pivot as usize,
+                                value: f(flag::PIVOT_VALUE),
+                                epsilon: self.sp.eps as f64,
+                            }
+                        } else {
+                            SolveError::NonFinite {
+                                row: (pivot / 8) as usize,
+                                col: (pivot % 8) as usize,
+                            }
+                        },
                     },
-                },
-            },
-            2 => blow(format!("has a non-finite position {:?}", [f(4), f(5)])),
-            3 => blow(format!("has a non-finite velocity {:?}", [f(4), f(5)])),
-            4 => blow(format!("has density {} (not finite and positive)", f(4))),
-            5 => blow(format!("left the box at ({:.4}, {:.4}) m", f(4), f(5))),
+                }
+            }
+            error::POSITION => blow(format!("has a non-finite position {:?}", [x, y])),
+            error::VELOCITY => blow(format!("has a non-finite velocity {:?}", [x, y])),
+            error::DENSITY => blow(format!("has density {x} (not finite and positive)")),
+            error::LEFT_BOX => blow(format!("left the box at ({x:.4}, {y:.4}) m")),
             _ => {
                 let acc = self.read_derivs()?;
                 let k = (0..acc.len())
@@ -897,8 +918,7 @@ impl GpuSimulation {
                     time,
                     particle: k as u32,
                     cause: format!(
-                        "has the largest acceleration and the time step collapsed to {:e} s",
-                        f(4)
+                        "has the largest acceleration and the time step collapsed to {x:e} s"
                     ),
                 }
             }
@@ -935,22 +955,22 @@ impl GpuSimulation {
             enc,
             &[
                 (&self.b_d1, self.n as u64 * 16),
-                (&self.b_red, 16),
-                (&self.b_flags, 64),
+                (&self.b_red, RED_BYTES),
+                (&self.b_flags, FLAG_BYTES),
             ],
         )?;
         self.ctx
             .queue
-            .write_buffer(&self.b_red, 0, bytemuck::bytes_of(&[0u32; 4]));
+            .write_buffer(&self.b_red, 0, &[0u8; RED_BYTES as usize]);
         let d: Vec<[f32; 4]> = bytemuck::pod_collect_to_vec(&out[0]);
         let red: Vec<u32> = bytemuck::pod_collect_to_vec(&out[1]);
-        let flags: Vec<u32> = bytemuck::pod_collect_to_vec(&out[2]);
-        if flags[0] != 0 {
+        let flags = Flags(bytemuck::pod_collect_to_vec(&out[2]));
+        if flags.failed() {
             return Err(GpuError::Fluid(self.error_of(&flags)?));
         }
         Ok((
             d.iter().map(|v| [v[0], v[1], v[2]]).collect(),
-            [0, 1, 2, 3].map(|k| f32::from_bits(red[k])),
+            [red::ACC, red::MU, red::NU, red::SOUND].map(|k| f32::from_bits(red[k as usize])),
         ))
     }
 
@@ -1053,14 +1073,14 @@ impl GpuSimulation {
                 list[i * PROBE_MAX_NB..i * PROBE_MAX_NB + c]
                     .iter()
                     .map(|&e| {
-                        let img = e >> 30;
+                        let img = e >> probe::IMAGE_SHIFT;
                         let (mx, my) = match img {
                             0 => (0, 0),
                             1 => (sx, 0),
                             2 => (0, sy),
                             _ => (sx, sy),
                         };
-                        (e & 0x3fff_ffff, mx, my)
+                        (e & ((1 << probe::IMAGE_SHIFT) - 1), mx, my)
                     })
                     .collect()
             })
@@ -1068,8 +1088,8 @@ impl GpuSimulation {
     }
 
     /// The MLS stencil of every particle applied to the velocity components `u`, `v`:
-    /// `[∂x u, ∂y u, ∇²u, status, ∂x v, ∂y v, ∇²v, in_support]` in id order (status 0 LDLᵀ,
-    /// 1 fallback, 2 Jacobi, 3 singular, 4 non-finite).
+    /// `[∂x u, ∂y u, ∇²u, status, ∂x v, ∂y v, ∇²v, in_support]` in id order (status as
+    /// [`shared::mls_status`]: 0 LDLᵀ, 1 fallback, 2 Jacobi, 3 singular, 4 non-finite).
     pub fn probe_stencils(&mut self) -> Result<Vec<[f32; 8]>, GpuError> {
         let out = self.run_probe(true)?;
         Ok(bytemuck::pod_collect_to_vec(&out[0]))
