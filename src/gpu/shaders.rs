@@ -3,7 +3,7 @@
 //! needed, then the pipeline.
 //!
 //! The header holds the workgroup size [`WORKGROUP_SIZE`] (`WG`), the method (`METHOD`) and
-//! every constant of [`shared`](super::shared) (flag slots, error and uniform codes, `SIGMA2`,
+//! every constant of [`shared`] (flag slots, error and uniform codes, `SIGMA2`,
 //! `MORRIS_EPS`, ...), written from their Rust values: the WGSL files use these names and
 //! define none of them.
 

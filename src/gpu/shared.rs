@@ -164,6 +164,9 @@ shared_u32! {
     }
 }
 
+// Every slot inside its buffer.
+const _: () = assert!(flag::SPH < flag::SLOTS && red::SOUND < red::SLOTS);
+
 /// The method's code ([`method`]).
 pub fn method_code(m: Method) -> u32 {
     match m {
@@ -266,6 +269,5 @@ mod tests {
                 .unwrap();
             assert_eq!(lit.parse::<f32>().unwrap().to_bits(), v.to_bits(), "{line}");
         }
-        assert!(flag::SPH < flag::SLOTS && red::SOUND < red::SLOTS);
     }
 }
