@@ -1,6 +1,8 @@
 // Neighbour search, part 1: the cell of every fluid particle and the particle count per cell
 // (atomic; the return value is the particle's rank inside its cell).
 
+// Host side: src/gpu/pipelines/cells.rs, `CountBuffers` (one field per binding, in order;
+// binding 0, `params`, is declared in common.wgsl).
 @group(0) @binding(1) var<storage, read> control: Control;
 @group(0) @binding(2) var<storage, read> parts: array<Particle>;
 @group(0) @binding(3) var<storage, read_write> cell_count: array<atomic<u32>>;

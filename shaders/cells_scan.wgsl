@@ -8,6 +8,7 @@ struct ScanLevel {
     pad2: u32,
 }
 
+// Host side: src/gpu/pipelines/cells.rs, `ScanBuffers` (one field per binding, in this order).
 @group(0) @binding(0) var<uniform> level: ScanLevel;
 @group(0) @binding(1) var<storage, read_write> data: array<u32>;
 @group(0) @binding(2) var<storage, read_write> sums: array<u32>;

@@ -1,6 +1,8 @@
 // Neighbour search, part 3: every fluid particle goes to its slot in cell order, with its
 // pressure and sound speed (the per-particle quantities the pair loops read).
 
+// Host side: src/gpu/pipelines/cells.rs, `ScatterBuffers` (one field per binding, in order;
+// binding 0, `params`, is declared in common.wgsl).
 @group(0) @binding(1) var<storage, read> control: Control;
 @group(0) @binding(2) var<storage, read> parts: array<Particle>;
 @group(0) @binding(3) var<storage, read> cell_start: array<u32>;

@@ -1,9 +1,11 @@
 // Density and momentum rates of every fluid particle for the method METHOD (METHOD_SPH,
-// METHOD_MLS_CORR or METHOD_MLS), as src/fluid/forces.rs, plus gravity, Lennard-Jones walls and the density diffusion
-// (every method, where params.diffusion != DIFFUSION_NONE), and the maxima the CFL step needs (workgroup
-// reduction, then one atomicMax on the f32 bits per workgroup).
+// METHOD_MLS_CORR or METHOD_MLS), as src/fluid/forces.rs, plus gravity, Lennard-Jones walls and
+// the density diffusion (every method, where params.diffusion != DIFFUSION_NONE), and the maxima
+// the CFL step needs (workgroup reduction, then one atomicMax on the f32 bits per workgroup).
 // Threads run over the particles in cell order; results go to the original index.
 
+// Host side: src/gpu/pipelines/forces.rs, `ForcesBuffers` (one field per binding, in order;
+// binding 0, `params`, is declared in common.wgsl).
 @group(0) @binding(1) var<storage, read> control: Control;
 @group(0) @binding(2) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(3) var<storage, read> sorted: array<Sorted>;

@@ -2,6 +2,8 @@
 // evaluation), `predict`, `dt2` (Δt = min(Δt*, Δt**)), `correct` (with the blow-up checks of
 // Simulation::check) and `finish` (advance the compensated f32 clock, log Δt), as src/fluid/sim.rs.
 
+// Host side: src/gpu/pipelines/integrate.rs, `IntegrateBuffers` (one field per binding, in order;
+// binding 0, `params`, is declared in common.wgsl).
 @group(0) @binding(1) var<storage, read_write> control: Control;
 @group(0) @binding(2) var<storage, read_write> state: array<Particle>;
 @group(0) @binding(3) var<storage, read_write> pred: array<Particle>;

@@ -1,6 +1,8 @@
 // Test probes (not used by the time loop): the neighbour list of every fluid particle as the
 // pair loops see it, and the MLS stencil applied to the velocity components.
 
+// Host side: src/gpu/pipelines/probe.rs, `ProbeBuffers` (one field per binding, in order;
+// binding 0, `params`, is declared in common.wgsl).
 @group(0) @binding(1) var<storage, read> control: Control;
 @group(0) @binding(2) var<storage, read> cell_start: array<u32>;
 @group(0) @binding(3) var<storage, read> sorted: array<Sorted>;

@@ -16,6 +16,7 @@ use mlsph::fluid::walls::BoxWalls;
 use mlsph::fluid::{DensityDiffusion, Method, Params, Simulation, State, WallSlip};
 use mlsph::gpu::device::test_context;
 use mlsph::gpu::layout::{host_layouts, wgsl_layouts};
+use mlsph::gpu::pipelines::{Access, bindings};
 use mlsph::gpu::shaders::{
     CELLS_COUNT, CELLS_SCAN, CELLS_SCATTER, COMMON, FORCES, INTEGRATE, MLS, PROBE, Shader,
     WORKGROUP_SIZE, header_constants, source,
@@ -243,6 +244,43 @@ fn the_generated_header_holds_the_host_values_in_every_shader() {
         ..p.clone()
     };
     assert_eq!(shared::diffusion_code(&off), diffusion::NONE);
+}
+
+#[test]
+fn the_host_binding_tables_are_the_wgsl_bindings() {
+    for m in Method::ALL {
+        for s in Shader::ALL {
+            let src = source(s, m);
+            let module = naga::front::wgsl::parse_str(&src)
+                .unwrap_or_else(|e| panic!("{s:?}: {}", e.emit_to_string(&src)));
+            let mut wgsl: Vec<(u32, String, Access)> = module
+                .global_variables
+                .iter()
+                .filter_map(|(_, v)| {
+                    let b = v.binding.as_ref()?;
+                    assert_eq!(b.group, 0, "{s:?}: {:?}", v.name);
+                    let access = match v.space {
+                        naga::AddressSpace::Uniform => Access::Uniform,
+                        naga::AddressSpace::Storage { access }
+                            if access.contains(naga::StorageAccess::STORE) =>
+                        {
+                            Access::Write
+                        }
+                        naga::AddressSpace::Storage { .. } => Access::Read,
+                        other => panic!("{s:?}: binding in {other:?}"),
+                    };
+                    Some((b.binding, v.name.clone().unwrap_or_default(), access))
+                })
+                .collect();
+            wgsl.sort_by_key(|w| w.0);
+            let host: Vec<(u32, String, Access)> = bindings(s)
+                .iter()
+                .enumerate()
+                .map(|(k, b)| (k as u32, b.name.to_string(), b.access))
+                .collect();
+            assert_eq!(wgsl, host, "{s:?} ({}): bindings", m.name());
+        }
+    }
 }
 
 /// A small box case: `n` random particles in a 0.6 m × 0.5 m box, some pinned at a wall and a

@@ -26,17 +26,27 @@
 //! - [`layout`]: `#[repr(C)]` host mirrors of the WGSL structs;
 //! - [`shared`]: the numbers host and shaders share (flag slots, error codes, the uniform's
 //!   method, solver and diffusion codes, `SIGMA2`, `MORRIS_EPS`), written once in Rust;
-//! - [`shaders`]: the WGSL sources, behind a header generated from [`shared`] and the
-//!   workgroup size;
-//! - [`sim`]: [`GpuSimulation`], buffers, pipelines, batches of steps, readback, timestamps;
+//! - [`shaders`]: the WGSL sources and their composition, behind a header generated from
+//!   [`shared`] (and the workgroup size);
+//! - [`uniform`]: the run's constants [`SimParams`](layout::SimParams) ([`sim_params`](sim::sim_params));
+//! - [`buffers`]: the buffers the pipelines share, the copy back to the host;
+//! - [`pipelines`]: one module per pipeline family (`cells`, `forces`, `integrate`, `probe`),
+//!   each owning its bind-group layout, pipelines and named bindings;
+//! - `flags` (private): the `flags` buffer read back (counters, the recorded error as a
+//!   [`FluidError`](crate::fluid::FluidError));
+//! - [`sim`]: [`GpuSimulation`], the orchestration: batches of steps, readback, timestamps;
 //! - [`dam_break`]: the `--gpu` driver (same outputs as the CPU one) and the timing figure.
 
+pub mod buffers;
 pub mod dam_break;
 pub mod device;
+mod flags;
 pub mod layout;
+pub mod pipelines;
 pub mod shaders;
 pub mod shared;
 pub mod sim;
+pub mod uniform;
 
 pub use device::{GpuContext, GpuError};
 pub use sim::{GpuSimulation, GpuTimings};
