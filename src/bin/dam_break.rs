@@ -43,9 +43,13 @@ struct Cli {
     /// A TOML configuration replacing experiments/dam_break.toml.
     #[arg(long)]
     config: Option<PathBuf>,
-    /// A coarse case: Δp = 0.025, h = 0.04, to t = 0.7 s.
+    /// A coarse case: Δp = 0.025, h = 0.04, to t = 0.7 s (with --dim 3: Δp = 0.05, h = 0.08).
     #[arg(long)]
     quick: bool,
+    /// Dimension: 2 (the paper) or 3 (the column extruded across a walled channel as wide as the
+    /// column; CPU only).
+    #[arg(long)]
+    dim: Option<usize>,
     /// Write a VTU series with a .pvd index (ParaView).
     #[arg(long)]
     vtk: bool,
@@ -75,10 +79,20 @@ fn params_of(cli: &Cli) -> Result<Params, String> {
         None => DEFAULT_CONFIG.to_string(),
     };
     let mut p = Params::from_toml(&text).map_err(|e| e.to_string())?;
+    if let Some(d) = cli.dim {
+        p.case.dim = d;
+    }
     if cli.quick {
-        p.numerics.dp = 0.025;
-        p.numerics.h = 0.04;
+        let coarse = if p.case.dim == 3 { 2.0 } else { 1.0 };
+        p.numerics.dp = 0.025 * coarse;
+        p.numerics.h = 0.04 * coarse;
         p.case.t_end = 0.7;
+    }
+    if cli.gpu && p.case.dim != 2 {
+        return Err(format!(
+            "the GPU runs the 2D case only (dim = {}): drop --gpu, or use --dim 2",
+            p.case.dim
+        ));
     }
     if let Some(dp) = cli.dp {
         p.numerics.dp = dp;
@@ -161,10 +175,13 @@ fn main() -> ExitCode {
         let mut p = base.clone();
         p.numerics.method = m;
         eprintln!(
-            "{}: {} fluid particles, dp = {} m, h = {} m, to t = {} s ({})",
+            "{}: {} fluid particles ({}D), dp = {} m, h = {} m, to t = {} s ({})",
             m.name(),
-            (p.case.column_width / p.numerics.dp).round()
+            (p.case.column_width / p.numerics.dp)
+                .round()
+                .powi(p.case.dim as i32 - 1)
                 * (p.case.column_height / p.numerics.dp).round(),
+            p.case.dim,
             p.numerics.dp,
             p.numerics.h,
             p.case.t_end,

@@ -10,6 +10,7 @@
 use super::sim::{FluidError, Simulation, Timings};
 use super::state::State;
 use crate::Real;
+use crate::mls::{Dim, MlsDim};
 use crate::neighbors::NeighborList;
 
 /// Counters of a run, for its summary.
@@ -25,8 +26,8 @@ pub struct Counters {
     pub neighbor_builds: usize,
 }
 
-/// A simulation a driver can advance and observe.
-pub trait Backend {
+/// A simulation in `D` dimensions a driver can advance and observe.
+pub trait Backend<const D: usize = 2> {
     /// The scalar of its state (`f64` or `f32`).
     type Scalar: Real;
     /// `cpu` or `gpu` (in `summary.json`).
@@ -55,7 +56,7 @@ pub trait Backend {
     /// The last step's Δt (s).
     fn last_dt(&self) -> f64;
     /// The current state of the fluid particles.
-    fn state(&self) -> &State<Self::Scalar>;
+    fn state(&self) -> &State<Self::Scalar, D>;
     /// A neighbour list over the state's particles (ghosts after them, if any) reaching at least
     /// `2h`, when the backend has one at hand.
     fn neighbor_list(&self) -> Option<&NeighborList>;
@@ -63,7 +64,10 @@ pub trait Backend {
     fn counters(&self) -> Counters;
 }
 
-impl<T: Real> Backend for Simulation<T> {
+impl<T: Real, const D: usize> Backend<D> for Simulation<T, D>
+where
+    Dim<D>: MlsDim<D>,
+{
     type Scalar = T;
     fn name(&self) -> &'static str {
         "cpu"
@@ -94,7 +98,7 @@ impl<T: Real> Backend for Simulation<T> {
     fn last_dt(&self) -> f64 {
         self.last_dt
     }
-    fn state(&self) -> &State<T> {
+    fn state(&self) -> &State<T, D> {
         &self.state
     }
     fn neighbor_list(&self) -> Option<&NeighborList> {

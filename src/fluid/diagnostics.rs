@@ -35,20 +35,37 @@ use crate::neighbors::NeighborList;
 /// The threshold of the free-surface gauge: half the kernel's support filled.
 pub const GAUGE_THRESHOLD: f64 = 0.5;
 
-/// The free-surface gauge on the vertical line `x = x_g` (see the module docs): the height (m)
-/// where `s(y) = Σ_j V_j W(|(x_g, y) − x_j|, h)` first falls below [`GAUGE_THRESHOLD`] after
-/// having been at or above it, scanning upwards from `y = 0` in steps of `Δp/4`; 0 when `s`
-/// never reaches the threshold (no fluid on the line).
-pub fn surface_gauge<T: Real>(state: &State<T>, x_g: f64, h: f64, dp: f64) -> f64 {
+/// The free-surface gauge on the vertical line `x = x_g` of a 2D state (see the module docs):
+/// [`surface_gauge_at`] on that line.
+pub fn surface_gauge<T: Real>(state: &State<T, 2>, x_g: f64, h: f64, dp: f64) -> f64 {
+    surface_gauge_at(state, &[x_g, 0.0], h, dp)
+}
+
+/// The free-surface gauge on the vertical line through `line` (its `y`, axis 1, is ignored; in
+/// 3D the line stands at `(line[0], ·, line[2])`): the height (m) where
+/// `s(y) = Σ_j V_j W(|(x_g, y) − x_j|, h)` first falls below [`GAUGE_THRESHOLD`] after having
+/// been at or above it, scanning upwards from `y = 0` in steps of `Δp/4`; 0 when `s` never
+/// reaches the threshold (no fluid on the line).
+pub fn surface_gauge_at<T: Real, const D: usize>(
+    state: &State<T, D>,
+    line: &[f64; D],
+    h: f64,
+    dp: f64,
+) -> f64 {
     let r = FluidKernel::radius(h);
     // The particles within the support of the line, binned by height (bins of one support).
     let mut y_top = 0.0f64;
     let mut band: Vec<(f64, f64, f64)> = vec![];
     for k in 0..state.len() {
-        let (x, y) = (state.pos[k][0].f64(), state.pos[k][1].f64());
-        let dx = x - x_g;
-        if dx.abs() < r && y.is_finite() {
-            band.push((dx * dx, y, (state.mass[k] / state.rho[k]).f64()));
+        let x = &state.pos[k];
+        let y = x[1].f64();
+        let mut dx2 = 0.0;
+        for a in (0..D).filter(|&a| a != 1) {
+            let d = x[a].f64() - line[a];
+            dx2 += d * d;
+        }
+        if dx2.sqrt() < r && y.is_finite() {
+            band.push((dx2, y, (state.mass[k] / state.rho[k]).f64()));
             y_top = y_top.max(y);
         }
     }
@@ -68,7 +85,7 @@ pub fn surface_gauge<T: Real>(state: &State<T>, x_g: f64, h: f64, dp: f64) -> f6
             for &(dx2, yj, v) in &bins[bb as usize] {
                 let d = (dx2 + (y - yj) * (y - yj)).sqrt();
                 if d < r {
-                    s += v * FluidKernel::value::<f64, 2>(d, h);
+                    s += v * FluidKernel::value::<f64, D>(d, h);
                 }
             }
         }
@@ -95,8 +112,8 @@ pub fn surface_gauge<T: Real>(state: &State<T>, x_g: f64, h: f64, dp: f64) -> f6
 /// RMS over the particles of `mask` of `(ρ_i − ρ̄_i)/ρ_0`, `ρ̄_i` the Shepard-smoothed density
 /// over the fluid neighbours within `2h` (rows of `nl` beyond `state.len()`, and neighbours
 /// `j ≥ state.len()`, i.e. ghosts, are ignored; the list must reach `2h`).
-pub fn density_noise<T: Real>(
-    state: &State<T>,
+pub fn density_noise<T: Real, const D: usize>(
+    state: &State<T, D>,
     nl: &NeighborList,
     mask: &[bool],
     h: f64,
@@ -123,15 +140,15 @@ pub fn density_noise<T: Real>(
                 }
                 self_seen |= j == i;
                 let xj = state.pos[j];
-                let d2 = (xi[0] - xj[0]).f64().powi(2) + (xi[1] - xj[1]).f64().powi(2);
+                let d2 = dist2_f64(&xi, &xj);
                 if d2 < r2 {
-                    let w = FluidKernel::value::<f64, 2>(d2.sqrt(), h);
+                    let w = FluidKernel::value::<f64, D>(d2.sqrt(), h);
                     num += state.mass[j].f64() * w;
                     den += (state.mass[j] / state.rho[j]).f64() * w;
                 }
             }
             if !self_seen {
-                let w = FluidKernel::value::<f64, 2>(0.0, h);
+                let w = FluidKernel::value::<f64, D>(0.0, h);
                 num += state.mass[i].f64() * w;
                 den += (state.mass[i] / state.rho[i]).f64() * w;
             }
@@ -150,6 +167,15 @@ pub fn density_noise<T: Real>(
     }
 }
 
+/// `|a − b|²` in f64, summed from the first component (`D = 2`: `dx² + dy²`).
+fn dist2_f64<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> f64 {
+    let mut s = (a[0] - b[0]).f64().powi(2);
+    for k in 1..D {
+        s += (a[k] - b[k]).f64().powi(2);
+    }
+    s
+}
+
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
         let p = parent[i as usize];
@@ -162,7 +188,11 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 /// Labels of the largest connected cluster (links shorter than `link`), using the pairs of a
 /// neighbour list whose first `state.len()` rows are the fluid particles (ghosts, if any, are
 /// ignored). Returns a mask.
-pub fn main_body<T: Real>(state: &State<T>, nl: &NeighborList, link: f64) -> Vec<bool> {
+pub fn main_body<T: Real, const D: usize>(
+    state: &State<T, D>,
+    nl: &NeighborList,
+    link: f64,
+) -> Vec<bool> {
     let n = state.len();
     let mut parent: Vec<u32> = (0..n as u32).collect();
     let l2 = link * link;
@@ -172,8 +202,7 @@ pub fn main_body<T: Real>(state: &State<T>, nl: &NeighborList, link: f64) -> Vec
             if j <= i || j >= n {
                 continue;
             }
-            let (a, b) = (state.pos[i], state.pos[j]);
-            let d2 = (a[0] - b[0]).f64().powi(2) + (a[1] - b[1]).f64().powi(2);
+            let d2 = dist2_f64(&state.pos[i], &state.pos[j]);
             if d2 < l2 {
                 let (ri, rj) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
                 if ri != rj {

@@ -124,6 +124,9 @@ impl DensityDiffusion {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct CaseParams {
+    /// The dimension: 2 (the paper's case) or 3 (the column extruded across a walled channel
+    /// of width `column_width`; CPU only).
+    pub dim: usize,
     /// Box width (m).
     pub box_width: f64,
     /// Box height (m).
@@ -139,6 +142,7 @@ pub struct CaseParams {
 impl Default for CaseParams {
     fn default() -> Self {
         CaseParams {
+            dim: 2,
             box_width: 4.0,
             box_height: 4.0,
             column_width: 1.0,
@@ -330,6 +334,7 @@ pub struct Params {
 /// The table of every key (`(key, table)`), for the error that tells an old flat file what
 /// moved where.
 pub const KEY_TABLES: &[(&str, &str)] = &[
+    ("dim", "case"),
     ("box_width", "case"),
     ("box_height", "case"),
     ("column_width", "case"),
@@ -626,8 +631,11 @@ impl Params {
                 ),
             ));
         }
-        let n = (self.case.column_width / self.numerics.dp).round()
+        let mut n = (self.case.column_width / self.numerics.dp).round()
             * (self.case.column_height / self.numerics.dp).round();
+        if self.case.dim == 3 {
+            n *= (self.case.column_width / self.numerics.dp).round();
+        }
         if n > 5e7 {
             return Err(bad(
                 "dp",
@@ -635,6 +643,12 @@ impl Params {
                     "{} gives {n:.0} particles, more than 5·10⁷",
                     self.numerics.dp
                 ),
+            ));
+        }
+        if !(self.case.dim == 2 || self.case.dim == 3) {
+            return Err(bad(
+                "dim",
+                format!("must be 2 or 3, got {}", self.case.dim),
             ));
         }
         if self.output.diag_every == 0 {

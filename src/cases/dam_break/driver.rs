@@ -7,12 +7,12 @@ use super::summary::{
     RunRecord, Summary, WallProfiles, summary_of, write_outputs, write_wall_profile,
 };
 use crate::Real;
+use crate::mls::{Dim, MlsDim};
 use crate::cases::dam_break::geometry::water_column;
 use crate::fluid::backend::Backend;
 use crate::fluid::eos::Tait;
 use crate::fluid::params::{Method, Params};
 use crate::fluid::sim::{FluidError, Simulation, Timings};
-use crate::fluid::state::State;
 use crate::io::vtk::write_pvd;
 use crate::io::{IoFailure, create_dir};
 use crate::neighbors::cell_list;
@@ -39,8 +39,6 @@ pub struct RunResult {
     pub summary: Summary,
     /// The diagnostic series.
     pub series: Vec<Sample>,
-    /// The final state.
-    pub state: State<f64>,
     /// The error that stopped the run early, if any (outputs are written all the same).
     pub error: Option<FluidError>,
     /// `(t, step, cumulative timings)` at every diagnostic sample (the CPU's Figure 4).
@@ -52,8 +50,23 @@ pub struct RunResult {
 /// a run that fails later writes its outputs and returns them with the error.
 pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, FluidError> {
     params.validate()?;
-    let state = water_column::<T, 2>(params);
-    let mut sim = Simulation::new(params.clone(), state)?;
+    match params.case.dim {
+        3 => run_in::<T, 3>(params, opts),
+        _ => run_in::<T, 2>(params, opts),
+    }
+}
+
+/// [`run`] in `D` dimensions.
+pub fn run_in<T: Real, const D: usize>(
+    params: &Params,
+    opts: &RunOptions,
+) -> Result<RunResult, FluidError>
+where
+    Dim<D>: MlsDim<D>,
+{
+    params.validate()?;
+    let state = water_column::<T, D>(params);
+    let mut sim = Simulation::<T, D>::new(params.clone(), state)?;
     drive(&mut sim, params, opts)
 }
 
@@ -73,7 +86,7 @@ fn progress_bar(params: &Params, backend: &str) -> indicatif::ProgressBar {
 
 /// The diagnostics of the backend's current state (the backend's own neighbour list when it
 /// has one, else a fluid-only list reaching `2h`, as [`measure`] needs).
-fn sample_of<B: Backend>(b: &B, p: &Params) -> Sample {
+fn sample_of<B: Backend<D>, const D: usize>(b: &B, p: &Params) -> Sample {
     let s = b.state();
     let own;
     let nl = match b.neighbor_list() {
@@ -96,7 +109,7 @@ fn sample_of<B: Backend>(b: &B, p: &Params) -> Sample {
 /// that fails on the way (blow-up, singular matrix, a device error) writes its outputs up to
 /// the failure and returns them with the error; a file that cannot be written stops the run
 /// with [`FluidError::Io`].
-pub fn drive<B: Backend>(
+pub fn drive<B: Backend<D>, const D: usize>(
     backend: &mut B,
     params: &Params,
     opts: &RunOptions,
@@ -252,7 +265,6 @@ pub fn drive<B: Backend>(
     Ok(RunResult {
         summary,
         series,
-        state: backend.state().cast::<f64>(),
         error,
         timing_samples,
     })

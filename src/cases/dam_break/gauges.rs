@@ -3,7 +3,7 @@
 //! - **Surge front** `Z`: the largest `x` of the main body plus `Δp/2` (a particle stands for a
 //!   cell of width `Δp`, so `Z = a` at `t = 0`).
 //! - **Column height** `H` (Table 2) from the free-surface gauge
-//!   ([`surface_gauge`]):
+//!   ([`surface_gauge_at`]; in 3D on the channel's centre line `z = a/2`, [`gauge_line`]):
 //!   - `column` places the line at `x_g = 0.2 a` from the left wall (the placement of
 //!     DualSPHysics's validation of this case): outside the numerical boundary layer that the
 //!     no-slip wall and the artificial viscosity grow, `δ ≈ √(ν_art t)` with
@@ -15,13 +15,13 @@
 //! - **Density noise** ([`density_noise`]) over the main body.
 //! - **Wall layer**: the profile `v_y(x)` next to the left wall, the mean vertical velocity of
 //!   the main body's particles in strips of width `Δp` from the wall out to `0.3 a`, over the
-//!   middle of the column (`0.3 H < y < 0.7 H`, `H` the gauge's height). The wall holds the fluid
+//!   middle of the column (`0.3 H < y < 0.7 H`, across the whole channel in 3D, `H` the gauge's height). The wall holds the fluid
 //!   back (no-slip ghosts and viscosity); its thickness is where `|v_y|` first reaches 90 % of
 //!   its value at the gauge line `0.2 a` ([`layer_thickness`]).
 //! - Non-dimensional times: `T = t √(2g/a)` for the front, `T = t √(g/a)` for the column.
 
 use crate::Real;
-use crate::fluid::diagnostics::{density_noise, main_body, surface_gauge};
+use crate::fluid::diagnostics::{density_noise, main_body, surface_gauge_at};
 use crate::fluid::params::Params;
 use crate::fluid::state::State;
 use crate::neighbors::NeighborList;
@@ -69,7 +69,7 @@ pub const GAUGE_X_OVER_A: f64 = 0.2;
 /// Everything of a [`Sample`] at one instant but its time stamp (zero; see [`Sample::at`]):
 /// front, the three column measures, energy, largest density and density noise. `nl` lists, for the fluid particles (its first `state.len()`
 /// rows), every fluid neighbour within `2h` at least; ghosts after the fluid are ignored.
-pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Sample {
+pub fn measure<T: Real, const D: usize>(state: &State<T, D>, nl: &NeighborList, p: &Params) -> Sample {
     let dp = p.numerics.dp;
     let body = main_body(state, nl, 1.5 * dp);
     let mut front = 0.0f64;
@@ -88,8 +88,9 @@ pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Samp
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
     Sample {
         front: front / a,
-        column: surface_gauge(state, GAUGE_X_OVER_A * a, p.numerics.h, dp) / h0,
-        column_near: surface_gauge(state, 2.0 * p.numerics.h, p.numerics.h, dp) / h0,
+        column: surface_gauge_at(state, &gauge_line(GAUGE_X_OVER_A * a, a), p.numerics.h, dp) / h0,
+        column_near: surface_gauge_at(state, &gauge_line(2.0 * p.numerics.h, a), p.numerics.h, dp)
+            / h0,
         column_wall: wall / h0,
         kinetic_energy: state.kinetic_energy(),
         max_density_ratio: max_rho / p.physics.rho0,
@@ -98,10 +99,23 @@ pub fn measure<T: Real>(state: &State<T>, nl: &NeighborList, p: &Params) -> Samp
     }
 }
 
+/// The vertical gauge line at `x` (in 3D at the channel's centre line, `z = a/2`).
+pub fn gauge_line<const D: usize>(x: f64, a: f64) -> [f64; D] {
+    std::array::from_fn(|k| match k {
+        0 => x,
+        1 => 0.0,
+        _ => 0.5 * a,
+    })
+}
+
 /// The profile `v_y(x)` next to the left wall (see the module docs): `(x, mean v_y, count)` for
 /// strips of width `Δp` from `x = 0` to `0.3 a`, over `0.3 H < y < 0.7 H` with `H` the column
 /// height (m) the gauge reads; strips without particles are left out.
-pub fn wall_profile<T: Real>(state: &State<T>, p: &Params, height: f64) -> Vec<(f64, f64, usize)> {
+pub fn wall_profile<T: Real, const D: usize>(
+    state: &State<T, D>,
+    p: &Params,
+    height: f64,
+) -> Vec<(f64, f64, usize)> {
     let nl = crate::neighbors::cell_list(&state.pos, T::c(1.5 * p.numerics.dp)).unwrap_or_default();
     let body = main_body(state, &nl, 1.5 * p.numerics.dp);
     let nb = ((0.3 * p.case.column_width) / p.numerics.dp)

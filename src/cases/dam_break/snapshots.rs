@@ -23,7 +23,7 @@ pub const DEVIATION_SCALE: f64 = 5.0;
 /// the crest of a wave, has `ρ_H` of the depth `Δp/2`). At rest in a tank this is the density
 /// error; in the dam break it also holds the dynamic pressure of the flow, smooth on the scale of
 /// the column, while particle noise shows as a speckle.
-pub fn hydrostatic_deviation<T: Real>(state: &State<T>, p: &Params) -> Vec<f64> {
+pub fn hydrostatic_deviation<T: Real, const D: usize>(state: &State<T, D>, p: &Params) -> Vec<f64> {
     let w = 2.0 * p.numerics.h;
     let nx = (p.case.box_width / w).ceil().max(1.0) as usize;
     let strip = |x: f64| ((x / w).floor().max(0.0) as usize).min(nx - 1);
@@ -50,10 +50,10 @@ pub fn hydrostatic_deviation<T: Real>(state: &State<T>, p: &Params) -> Vec<f64> 
 
 /// Writes `density_t{ts}.png` and `density_dev_t{ts}.png` of `state` into `dir`; on failure
 /// returns the path and the error.
-pub fn write_snapshots<T: Real>(
+pub fn write_snapshots<T: Real, const D: usize>(
     dir: &Path,
     ts: f64,
-    state: &State<T>,
+    state: &State<T, D>,
     params: &Params,
     title: &str,
 ) -> Result<(), (PathBuf, String)> {
@@ -76,9 +76,9 @@ pub fn write_snapshots<T: Real>(
 
 /// Draws the particles of `state` coloured by density on the fixed scale, with the box outline,
 /// a colour bar and `title`, as a PNG at `path`.
-pub fn snapshot_png<T: Real>(
+pub fn snapshot_png<T: Real, const D: usize>(
     path: &Path,
-    state: &State<T>,
+    state: &State<T, D>,
     p: &Params,
     title: &str,
 ) -> Result<(), String> {
@@ -96,7 +96,11 @@ pub fn snapshot_png<T: Real>(
 }
 
 /// Writes one VTU frame of `s` (positions, velocity, density, pressure from `tait`, id).
-pub fn write_vtu_state<T: Real>(path: &Path, s: &State<T>, tait: &Tait<T>) -> io::Result<()> {
+pub fn write_vtu_state<T: Real, const D: usize>(
+    path: &Path,
+    s: &State<T, D>,
+    tait: &Tait<T>,
+) -> io::Result<()> {
     let pressure: Vec<T> = s.rho.iter().map(|&r| tait.pressure(r)).collect();
     write_vtu(
         path,

@@ -5,7 +5,7 @@ use super::gauges::{GAUGE_X_OVER_A, Sample, layer_thickness, reference_speed, wa
 use super::validation::{table_rows, tables_markdown};
 use crate::Real;
 use crate::fluid::backend::Counters;
-use crate::fluid::diagnostics::{crossing_time, surface_gauge};
+use crate::fluid::diagnostics::{crossing_time, surface_gauge_at};
 use crate::fluid::params::Params;
 use crate::fluid::sim::{FluidError, Timings};
 use crate::fluid::state::State;
@@ -48,9 +48,10 @@ pub struct WallProfiles {
 
 impl WallProfiles {
     /// Takes the profile of `state` at time `t` (the column height from the gauge).
-    pub fn take<T: Real>(&mut self, state: &State<T>, p: &Params, t: f64) {
+    pub fn take<T: Real, const D: usize>(&mut self, state: &State<T, D>, p: &Params, t: f64) {
         let x_ref = GAUGE_X_OVER_A * p.case.column_width;
-        let height = surface_gauge(state, x_ref, p.numerics.h, p.numerics.dp);
+        let line = super::gauges::gauge_line::<D>(x_ref, p.case.column_width);
+        let height = surface_gauge_at(state, &line, p.numerics.h, p.numerics.dp);
         let prof = wall_profile(state, p, height);
         let v_ref = reference_speed(&prof, x_ref).unwrap_or(0.0);
         self.layers.push(LayerPoint {
