@@ -5,6 +5,7 @@ use mlsph::cases::dam_break::water_column;
 use mlsph::cases::dam_break::{RunOptions, run};
 use mlsph::fluid::eos::Tait;
 use mlsph::fluid::{DensityDiffusion, FluidError, Method, MlsPressure, Params, Simulation, State};
+use mlsph::mls::{Dim, MlsDim};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -86,8 +87,16 @@ fn hydrostatic(method: Method, solver_eps: Option<f64>) {
 /// Runs the tank of `p` to `p.case.t_end`; returns the largest speed, the bottom pressure, `ρ₀ g H`
 /// and `√(gH)`.
 fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
+    tank_at_rest_in::<2>(p)
+}
+
+/// [`tank_at_rest`] in `D` dimensions.
+fn tank_at_rest_in<const D: usize>(p: &Params) -> (f64, f64, f64, f64)
+where
+    Dim<D>: MlsDim<D>,
+{
     let method = p.numerics.method;
-    let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(p)).unwrap();
+    let mut sim = Simulation::<f64, D>::new(p.clone(), water_column::<f64, D>(p)).unwrap();
     while sim.time < p.case.t_end - 1e-12 {
         sim.step().unwrap();
     }
@@ -97,7 +106,7 @@ fn tank_at_rest(p: &Params) -> (f64, f64, f64, f64) {
         .state
         .vel
         .iter()
-        .map(|v| v[0].hypot(v[1]))
+        .map(|v| v.iter().fold(0.0f64, |a, c| a.hypot(*c)))
         .fold(0.0, f64::max);
     let tait = Tait {
         rho0: p.physics.rho0,
@@ -590,4 +599,41 @@ fn config_errors_say_what_moved_where_and_where_the_error_is() {
         .validate()
         .unwrap_err();
     assert!(err.to_string().contains("`dp` in [numerics]"), "{err}");
+}
+
+/// A 3D tank at rest, 0.5 m × 0.5 m of water 0.5 m deep in a walled box (the dam break's 3D
+/// geometry: the channel as wide as the column), coarse (Δp = 0.05 m, h = 1.6 Δp, 1 000
+/// particles, some 130 neighbours each with ghosts): after 0.5 s the largest speed is below 2 %
+/// of √(gH) and the bottom pressure within 5 % of ρ₀ g H, the 2D tank's limits (SPH measured
+/// 0.12 %, +2.6 %). The MLS schemes run in 3D (9 × 9 systems) but do not meet these limits at
+/// this resolution with the shipped solver settings (measured: `mls-corr` 5.5 % of √(gH),
+/// +1.0 %; `mls` 3.3 %, −1.3 %; `mls-corr` with LDLᵀ and the paper's ε stops on a singular
+/// corner matrix): an open gap, not asserted here.
+#[test]
+fn hydrostatic_tank_3d_stays_at_rest() {
+    for method in [Method::Sph] {
+        let mut p = Params::default();
+        p.case.dim = 3;
+        p.numerics.method = method;
+        p.numerics.dp = 0.05;
+        p.numerics.h = 0.08;
+        p.case.box_width = 0.5;
+        p.case.box_height = 1.0;
+        p.case.column_width = 0.5;
+        p.case.column_height = 0.5;
+        p.case.t_end = 0.5;
+        p.output.snapshot_times = vec![];
+        let (vmax, p_bottom, p_exact, vref) = tank_at_rest_in::<3>(&p);
+        assert!(
+            vmax < 0.02 * vref,
+            "3D {}: max speed {vmax} ≥ 2% of √(gH) = {}",
+            method.name(),
+            0.02 * vref
+        );
+        assert!(
+            (p_bottom / p_exact - 1.0).abs() < 0.05,
+            "3D {}: bottom pressure {p_bottom} vs {p_exact}",
+            method.name()
+        );
+    }
 }

@@ -646,10 +646,7 @@ impl Params {
             ));
         }
         if !(self.case.dim == 2 || self.case.dim == 3) {
-            return Err(bad(
-                "dim",
-                format!("must be 2 or 3, got {}", self.case.dim),
-            ));
+            return Err(bad("dim", format!("must be 2 or 3, got {}", self.case.dim)));
         }
         if self.output.diag_every == 0 {
             return Err(bad("diag_every", "must be ≥ 1".into()));

@@ -91,6 +91,35 @@ pub struct Timings {
     pub integrate: f64,
 }
 
+impl<T: Real, const D: usize> Model<T, D>
+where
+    Dim<D>: MlsDim<D>,
+{
+    /// The model `params` names: the scheme of `method` with the MLS solver of `[mls]`, and the
+    /// mirror box with Lennard-Jones walls ([`MirrorBox`]) when `walls` is on, no further body
+    /// forces.
+    pub fn from_params(params: &Params) -> Self {
+        let fp = ForceParams::<T>::from_params(params);
+        let boundary = params.boundary.walls.then(|| {
+            let walls = BoxWalls::new(box_size::<D>(params).map(T::c));
+            Box::new(MirrorBox {
+                walls,
+                slip: params.boundary.wall_slip,
+                lj: LennardJones {
+                    walls,
+                    strength: fp.lj_strength,
+                    r0: fp.lj_r0,
+                },
+            }) as Box<dyn super::boundary::Boundary<T, D>>
+        });
+        Model {
+            scheme: scheme_of::<T, D>(params.numerics.method, params.mls.solver),
+            boundary,
+            body: vec![],
+        }
+    }
+}
+
 /// A running simulation in `D` dimensions (2 by default): the state, the [`Model`] (scheme,
 /// boundary, body forces) and the time loop.
 pub struct Simulation<T: Real, const D: usize = 2> {
@@ -134,29 +163,11 @@ impl<T: Real, const D: usize> Simulation<T, D>
 where
     Dim<D>: MlsDim<D>,
 {
-    /// A simulation of the given initial state with the model `params` names (validates the
-    /// parameters): the scheme of `method`, the mirror box with Lennard-Jones walls when
-    /// `walls` is on.
+    /// A simulation of the given initial state with the model `params` names
+    /// ([`Model::from_params`]; validates the parameters).
     pub fn new(params: Params, state: State<T, D>) -> Result<Self, FluidError> {
         params.validate()?;
-        let fp = ForceParams::<T>::from_params(&params);
-        let boundary = params.boundary.walls.then(|| {
-            let walls = BoxWalls::new(box_size::<D>(&params).map(T::c));
-            Box::new(MirrorBox {
-                walls,
-                slip: params.boundary.wall_slip,
-                lj: LennardJones {
-                    walls,
-                    strength: fp.lj_strength,
-                    r0: fp.lj_r0,
-                },
-            }) as Box<dyn super::boundary::Boundary<T, D>>
-        });
-        let model = Model {
-            scheme: scheme_of::<T, D>(params.numerics.method, params.mls.solver),
-            boundary,
-            body: vec![],
-        };
+        let model = Model::from_params(&params);
         Self::with_model(params, state, model)
     }
 

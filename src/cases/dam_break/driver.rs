@@ -7,7 +7,6 @@ use super::summary::{
     RunRecord, Summary, WallProfiles, summary_of, write_outputs, write_wall_profile,
 };
 use crate::Real;
-use crate::mls::{Dim, MlsDim};
 use crate::cases::dam_break::geometry::water_column;
 use crate::fluid::backend::Backend;
 use crate::fluid::eos::Tait;
@@ -15,6 +14,7 @@ use crate::fluid::params::{Method, Params};
 use crate::fluid::sim::{FluidError, Simulation, Timings};
 use crate::io::vtk::write_pvd;
 use crate::io::{IoFailure, create_dir};
+use crate::mls::{Dim, MlsDim};
 use crate::neighbors::cell_list;
 use std::path::PathBuf;
 use std::time::Instant;

@@ -69,7 +69,11 @@ pub const GAUGE_X_OVER_A: f64 = 0.2;
 /// Everything of a [`Sample`] at one instant but its time stamp (zero; see [`Sample::at`]):
 /// front, the three column measures, energy, largest density and density noise. `nl` lists, for the fluid particles (its first `state.len()`
 /// rows), every fluid neighbour within `2h` at least; ghosts after the fluid are ignored.
-pub fn measure<T: Real, const D: usize>(state: &State<T, D>, nl: &NeighborList, p: &Params) -> Sample {
+pub fn measure<T: Real, const D: usize>(
+    state: &State<T, D>,
+    nl: &NeighborList,
+    p: &Params,
+) -> Sample {
     let dp = p.numerics.dp;
     let body = main_body(state, nl, 1.5 * dp);
     let mut front = 0.0f64;
