@@ -611,7 +611,8 @@ fn config_errors_say_what_moved_where_and_where_the_error_is() {
 /// corner matrix): an open gap, not asserted here.
 #[test]
 fn hydrostatic_tank_3d_stays_at_rest() {
-    for method in [Method::Sph] {
+    let method = Method::Sph;
+    {
         let mut p = Params::default();
         p.case.dim = 3;
         p.numerics.method = method;
