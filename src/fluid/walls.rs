@@ -55,6 +55,9 @@ impl<T: Real, const D: usize> BoxWalls<T, D> {
                     0
                 }
             });
+            if near.iter().all(|&m| m == 0) {
+                continue;
+            }
             for mask in 1u32..(1 << D) {
                 if (0..D).any(|a| mask & (1 << a) != 0 && near[a] == 0) {
                     continue;
