@@ -68,7 +68,7 @@ pub enum WallSlip {
 pub enum MlsPressure {
     /// `Σ_j α_ij (P_j − P_i)` in the interior, blended into `Σ_j α_ij (P_j + P_i)` at the free
     /// surface, where the anchor vector `h |Σ_j α_ij|` exceeds `surface_lo` (fully at
-    /// `surface_hi`): see [`crate::fluid::forces`]. Stable.
+    /// `surface_hi`): see [`crate::fluid::schemes`]. Stable.
     #[default]
     SurfaceSwitch,
     /// `Σ_j α_ij (P_j − P_i)` everywhere, the paper's formula as written: unstable at the free

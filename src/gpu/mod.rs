@@ -14,7 +14,7 @@
 //!    position, `−v` or the free-slip velocity, same mass, density and pressure) — the same
 //!    pairs as `fluid::walls` (a ghost of `j` is within `2h` of `i` exactly when `j` is within
 //!    `2h` of the mirror image of `i`), without a ghost buffer. Lennard-Jones as `fluid::walls`.
-//! 3. **Forces** (`forces`): `sph`, `mls-corr` and `mls` as `fluid::forces`, order-2 MLS with
+//! 3. **Forces** (`forces`): `sph`, `mls-corr` and `mls` as `fluid::schemes`, order-2 MLS with
 //!    LDLᵀ and the Jacobi pseudo-inverse in the shader (`mls`), `ε` a uniform; the CFL maxima by
 //!    workgroup reduction and `atomicMax` on the f32 bits.
 //! 4. **Integration** (`integrate`): the CFL step computed on the device, predictor, second
