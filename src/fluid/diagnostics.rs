@@ -224,7 +224,7 @@ pub fn main_body<T: Real, const D: usize>(
     roots.iter().map(|&r| r == best).collect()
 }
 
-/// Front, wall column (`column_wall` of [`measure`]), kinetic energy and largest density ratio
+/// Front, wall column (`column_wall` of `cases::dam_break::measure`), kinetic energy and largest density ratio
 /// (`a` = column width, `h0` = column height, `dp` = spacing): the measures that need no `h`.
 pub fn sample<T: Real>(
     state: &State<T>,

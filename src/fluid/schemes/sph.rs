@@ -23,7 +23,7 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
 
     /// Each fluid–fluid pair once, applied to both particles (the pair terms are antisymmetric
     /// in `x_ij`, `v_ij`; `dρ` is symmetric), fluid–ghost pairs from the fluid side. The fluid
-    /// particles are cut into [`SPH_CHUNKS`] fixed ranges, each accumulating into its own buffer
+    /// particles are cut into `SPH_CHUNKS` (8) fixed ranges, each accumulating into its own buffer
     /// in a fixed order, and the buffers are summed in chunk order: the result does not depend
     /// on the scheduling. Equal to [`crate::fluid::forces::sph_particle`] for every particle up
     /// to rounding (tests/fluid.rs).
