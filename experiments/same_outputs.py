@@ -3,8 +3,8 @@
 except for what measures the machine (and the nesting of `params` in summary.json: its
 leaves are compared by name) rather than the numerics: wall-clock fields of
 summary.json (wall_s, particle_steps_per_s, step_s, timings_s), the timing files
-(timings.csv/png, gpu.json) and timing columns of the convergence CSVs (names ending in _ns,
-_ns_per_point, _s). Keys present only in the second folder's JSON are listed as new fields, not
+(timings.csv/png, gpu.json), timing columns of the convergence CSVs (names ending in _ns,
+_ns_per_point, _s) and of Markdown tables, and `Run: … s` lines. Keys present only in the second folder's JSON are listed as new fields, not
 differences.
 
     python3 experiments/same_outputs.py BEFORE AFTER      # exit 0: identical
@@ -62,6 +62,26 @@ def cmp_csv(pa, pb, out, rel):
             return
 
 
+def masked_md(path):
+    """A Markdown file with its timings masked: `Run: … s` lines, and the cells of table
+    columns whose header names a time (`ns`, `ms`, `(s)`)."""
+    out, timing_cols = [], set()
+    for line in open(path).read().splitlines():
+        if line.lstrip("- ").startswith("Run:"):
+            continue
+        if line.startswith("|"):
+            cells = line.split("|")
+            if any("ns" in c or " ms" in c or "(s)" in c for c in cells):
+                timing_cols = {i for i, c in enumerate(cells) if "ns" in c or " ms" in c or "(s)" in c}
+            elif not set(line) <= set("|-: "):
+                cells = [("*" if i in timing_cols else c.strip()) for i, c in enumerate(cells)]
+                line = "|".join(cells)
+        else:
+            timing_cols = set()
+        out.append(line)
+    return out
+
+
 def main(a, b):
     diffs = []
     for root, _, files in os.walk(a):
@@ -76,7 +96,10 @@ def main(a, b):
                 continue
             if open(pa, "rb").read() == open(pb, "rb").read():
                 continue
-            if f.endswith(".json"):
+            if f.endswith(".md"):
+                if masked_md(pa) != masked_md(pb):
+                    diffs.append(f"{rel}: differs outside its timing lines and columns")
+            elif f.endswith(".json"):
                 cmp_json(json.load(open(pa)), json.load(open(pb)), rel, diffs)
             elif f.endswith(".csv"):
                 cmp_csv(pa, pb, diffs, rel)
