@@ -228,6 +228,16 @@ pub enum ForceError {
 pub trait BodyForce<T: Real, const D: usize>: Send + Sync {
     /// The acceleration at `x`.
     fn accel(&self, x: &[T; D]) -> [T; D];
+    /// Adds [`accel`](Self::accel) at `pos[i]` to `acc[i]` for every fluid particle, in
+    /// parallel (one dynamic call per evaluation).
+    fn add_to(&self, pos: &[[T; D]], acc: &mut [[T; D]]) {
+        acc.par_iter_mut().zip(pos.par_iter()).for_each(|(a, x)| {
+            let f = self.accel(x);
+            for k in 0..D {
+                a[k] += f[k];
+            }
+        });
+    }
 }
 
 /// What an evaluation runs: the scheme, the boundary (ghosts, containment and its body force)
@@ -254,7 +264,11 @@ pub fn dot<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> T {
 /// `a − b`.
 #[inline(always)]
 pub fn diff<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> [T; D] {
-    std::array::from_fn(|k| a[k] - b[k])
+    let mut o = [T::zero(); D];
+    for k in 0..D {
+        o[k] = a[k] - b[k];
+    }
+    o
 }
 
 /// Evaluates the time derivatives of the fluid particles of `parts` (neighbour list over all
@@ -275,23 +289,14 @@ pub fn evaluate<T: Real, const D: usize>(
     out.fallbacks = 0;
     out.sph_fallbacks = 0;
     model.scheme.interactions(fp, parts, nl, out)?;
-    let boundary = model.boundary.as_deref();
-    out.acc.par_iter_mut().enumerate().for_each(|(i, a)| {
-        a[1] -= fp.gravity;
-        let x = &parts.pos[i];
-        if let Some(b) = boundary {
-            let f = b.body_force(x);
-            for k in 0..D {
-                a[k] += f[k];
-            }
-        }
-        for bf in &model.body {
-            let f = bf.accel(x);
-            for k in 0..D {
-                a[k] += f[k];
-            }
-        }
-    });
+    // Gravity, then the boundary's body force, then the others: each applied once.
+    out.acc.par_iter_mut().for_each(|a| a[1] -= fp.gravity);
+    if let Some(b) = &model.boundary {
+        b.add_body_forces(&parts.pos[..n], &mut out.acc);
+    }
+    for bf in &model.body {
+        bf.add_to(&parts.pos[..n], &mut out.acc);
+    }
     out.max_acc = out
         .acc
         .iter()
