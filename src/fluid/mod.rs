@@ -12,6 +12,7 @@
 //! - [`boundary`]: the [`boundary::Boundary`] trait (ghosts, containment, body force);
 //! - [`forces`]: one evaluation — scheme, body forces, density diffusion — and the run
 //!   constants ([`forces::ForceParams::from_params`]);
+//! - [`error`]: the output-failure type `FluidError::Io` holds;
 //! - [`sim`]: the CFL time step and the predictor/corrector, rayon-parallel;
 //! - [`diagnostics`]: measures any case can use (main body, free-surface gauge, density noise);
 //! - [`backend`]: the [`Backend`] trait a case's driver runs a simulation through (the CPU
@@ -26,6 +27,7 @@ pub mod backend;
 pub mod boundary;
 pub mod diagnostics;
 pub mod eos;
+pub mod error;
 pub mod forces;
 pub mod params;
 pub mod schemes;

@@ -56,7 +56,7 @@ pub enum FluidError {
     },
     /// An output file could not be written (not a configuration error: exit code 1).
     #[error(transparent)]
-    Io(#[from] crate::io::IoFailure),
+    Io(#[from] super::error::IoFailure),
     /// The backend itself failed (a lost device, a failed read-back); what was computed up to
     /// then is kept.
     #[error("step {step}, t = {time:.5} s: the backend failed: {message}")]

@@ -3,15 +3,15 @@
 //!
 //! Every writer goes through [`write_atomic`] (or writes to [`tmp_path`] and renames), so a
 //! reader, or a run that fails half-way, never leaves a half-written file behind. Failures are
-//! returned as [`IoFailure`] (the path and the operating system's error), which the fluid's
-//! drivers turn into `FluidError::Io`: a disk failure is not a configuration error.
+//! returned as [`IoFailure`] (the path and the operating system's error; defined in the fluid's
+//! error module so that `FluidError::Io` can hold it without an import up the layers): a disk
+//! failure is not a configuration error.
 
 pub mod png;
 pub mod vtk;
 
 use std::io;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 
 /// Writes `bytes` to `path` atomically: first to `path` + `.tmp`, then renamed over `path`, so
 /// that a reader never sees a half-written file. The parent folder must exist.
@@ -45,65 +45,7 @@ pub fn tmp_keeping_extension(path: &Path) -> PathBuf {
     tmp_path(path, &ext)
 }
 
-/// An operating-system error, shareable and comparable (by kind and message) so that it can sit
-/// inside the crate's `Clone + PartialEq` error enums.
-#[derive(Clone, Debug)]
-pub struct IoSource(pub Arc<io::Error>);
-
-impl IoSource {
-    /// The error's kind.
-    pub fn kind(&self) -> io::ErrorKind {
-        self.0.kind()
-    }
-}
-
-impl PartialEq for IoSource {
-    fn eq(&self, other: &Self) -> bool {
-        self.0.kind() == other.0.kind() && self.0.to_string() == other.0.to_string()
-    }
-}
-
-impl std::fmt::Display for IoSource {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        self.0.fmt(f)
-    }
-}
-
-impl std::error::Error for IoSource {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        Some(&*self.0)
-    }
-}
-
-impl From<io::Error> for IoSource {
-    fn from(e: io::Error) -> Self {
-        IoSource(Arc::new(e))
-    }
-}
-
-/// A file that could not be written (or a folder that could not be created).
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("cannot write {}: {source}; check the disk and that the output folder is writable", path.display())]
-pub struct IoFailure {
-    /// The file or folder.
-    pub path: PathBuf,
-    /// The operating system's error.
-    pub source: IoSource,
-}
-
-impl IoFailure {
-    /// The failure of `path` with `e`.
-    pub fn new(path: &Path, e: io::Error) -> Self {
-        IoFailure {
-            path: path.to_path_buf(),
-            source: e.into(),
-        }
-    }
-    /// A failure that has only a message (a plotting back end's error).
-    pub fn other(path: &Path, message: impl std::fmt::Display) -> Self {
-        Self::new(path, io::Error::other(message.to_string()))
-    }
-}
+pub use crate::fluid::error::{IoFailure, IoSource};
 
 /// Creates `dir` and its parents.
 pub fn create_dir(dir: &Path) -> Result<(), IoFailure> {
