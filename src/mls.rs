@@ -556,12 +556,17 @@ pub trait MlsDim<const D: usize>: Send + Sync + 'static {
     const QUADRATIC: usize;
     /// Per-neighbour scratch of an order-2 row (`[T; QUADRATIC]`).
     type Scratch<T: Real>: Copy + Send;
+    /// One neighbour's gradient-and-Laplacian row (`[T; D + 1]`): the gradient weights at
+    /// `0..D`, the Laplacian weight at `D`.
+    type Row<T: Real>: Copy + Send + Sync + std::ops::Index<usize, Output = T>;
     /// A zero scratch entry.
     fn zero_scratch<T: Real>() -> Self::Scratch<T>;
-    /// The order-2 MLS gradient and Laplacian rows of centre `i` ([`stencil_row_projected`]
-    /// with [`grad_lap_projection`], [`Quadratic`](crate::basis::Quadratic) basis): for each
-    /// neighbour `j` of `nbrs`, `out[j] = (α^∇_ij, α^Δ_ij)`. `scratch` needs `nbrs.len()`
-    /// entries.
+    /// A zero row.
+    fn zero_row<T: Real>() -> Self::Row<T>;
+    /// The order-2 MLS gradient and Laplacian rows of centre `i`: [`stencil_row_projected`]
+    /// with [`grad_lap_projection`] and the [`Quadratic`](crate::basis::Quadratic) basis, so
+    /// `out[j] = (α^∇_ij, α^Δ_ij)` for each neighbour `j` of `nbrs`. `scratch` needs
+    /// `nbrs.len()` entries.
     #[allow(clippy::too_many_arguments)]
     fn grad_lap_rows<T: Real, K: Kernel, S: SymSolver>(
         i: usize,
@@ -571,7 +576,7 @@ pub trait MlsDim<const D: usize>: Send + Sync + 'static {
         h: T,
         eps: T,
         scratch: &mut [Self::Scratch<T>],
-        out: &mut [([T; D], T)],
+        out: &mut [Self::Row<T>],
     ) -> Result<RowInfo, SolveError>;
 }
 
@@ -581,9 +586,14 @@ macro_rules! mls_dim {
             const LINEAR: usize = $d;
             const QUADRATIC: usize = $n;
             type Scratch<T: Real> = [T; $n];
+            type Row<T: Real> = [T; $d + 1];
             #[inline(always)]
             fn zero_scratch<T: Real>() -> [T; $n] {
                 [T::zero(); $n]
+            }
+            #[inline(always)]
+            fn zero_row<T: Real>() -> [T; $d + 1] {
+                [T::zero(); $d + 1]
             }
             #[inline]
             fn grad_lap_rows<T: Real, K: Kernel, S: SymSolver>(
@@ -594,26 +604,12 @@ macro_rules! mls_dim {
                 h: T,
                 eps: T,
                 scratch: &mut [[T; $n]],
-                out: &mut [([T; $d], T)],
+                out: &mut [[T; $d + 1]],
             ) -> Result<RowInfo, SolveError> {
                 let proj = grad_lap_projection::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic>();
-                let (m, in_support) = assemble::<T, $d, $n, crate::basis::Quadratic, K>(
-                    i, nbrs, points, volumes, h, scratch,
-                );
-                let factor = S::factor(&m, eps)?;
-                let p = projected_inverse::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic>(
-                    &factor.inverse(),
-                    &proj,
-                    h,
-                );
-                for (o, pw) in out.iter_mut().zip(scratch.iter()).take(nbrs.len()) {
-                    let r = mat_vec_rows(&p, pw);
-                    *o = (std::array::from_fn(|a| r[a]), r[$d]);
-                }
-                Ok(RowInfo {
-                    in_support,
-                    fell_back: factor.fell_back(),
-                })
+                stencil_row_projected::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic, K, S>(
+                    i, nbrs, points, volumes, h, eps, &proj, scratch, out,
+                )
             }
         }
     };

@@ -224,6 +224,28 @@ pub fn main_body<T: Real, const D: usize>(
     roots.iter().map(|&r| r == best).collect()
 }
 
+/// The largest `x` of the particles of `body`, and their largest `y` within `dp` of the wall
+/// `x = 0`, each plus `dp/2` (a particle stands for a cell of width `dp`); 0 when none.
+pub fn front_and_wall<T: Real, const D: usize>(
+    state: &State<T, D>,
+    body: &[bool],
+    dp: f64,
+) -> (f64, f64) {
+    let mut front = 0.0f64;
+    let mut wall = 0.0f64;
+    for (k, x) in state.pos.iter().enumerate() {
+        if !body[k] {
+            continue;
+        }
+        let (px, py) = (x[0].f64(), x[1].f64());
+        front = front.max(px + 0.5 * dp);
+        if px < dp {
+            wall = wall.max(py + 0.5 * dp);
+        }
+    }
+    (front, wall)
+}
+
 /// Front, wall column (`column_wall` of `cases::dam_break::measure`), kinetic energy and largest density ratio
 /// (`a` = column width, `h0` = column height, `dp` = spacing): the measures that need no `h`.
 pub fn sample<T: Real>(
@@ -235,18 +257,7 @@ pub fn sample<T: Real>(
     rho0: f64,
 ) -> (f64, f64, f64, f64) {
     let body = main_body(state, nl, 1.5 * dp);
-    let mut front = 0.0f64;
-    let mut column = 0.0f64;
-    for (k, x) in state.pos.iter().enumerate() {
-        if !body[k] {
-            continue;
-        }
-        let (px, py) = (x[0].f64(), x[1].f64());
-        front = front.max(px + 0.5 * dp);
-        if px < dp {
-            column = column.max(py + 0.5 * dp);
-        }
-    }
+    let (front, column) = front_and_wall(state, &body, dp);
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
     (
         front / a,

@@ -166,7 +166,6 @@ where
     /// A simulation of the given initial state with the model `params` names
     /// ([`Model::from_params`]; validates the parameters).
     pub fn new(params: Params, state: State<T, D>) -> Result<Self, FluidError> {
-        params.validate()?;
         let model = Model::from_params(&params);
         Self::with_model(params, state, model)
     }

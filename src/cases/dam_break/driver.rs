@@ -49,7 +49,7 @@ pub struct RunResult {
 /// `opts.out_dir/<method>/`. Errors in the parameters are returned before anything is written;
 /// a run that fails later writes its outputs and returns them with the error.
 pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, FluidError> {
-    params.validate()?;
+    // `run_in` validates (an invalid `dim` takes the 2D branch and is rejected there).
     match params.case.dim {
         3 => run_in::<T, 3>(params, opts),
         _ => run_in::<T, 2>(params, opts),

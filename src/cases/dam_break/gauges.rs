@@ -21,7 +21,7 @@
 //! - Non-dimensional times: `T = t √(2g/a)` for the front, `T = t √(g/a)` for the column.
 
 use crate::Real;
-use crate::fluid::diagnostics::{density_noise, main_body, surface_gauge_at};
+use crate::fluid::diagnostics::{density_noise, front_and_wall, main_body, surface_gauge_at};
 use crate::fluid::params::Params;
 use crate::fluid::state::State;
 use crate::neighbors::NeighborList;
@@ -76,18 +76,7 @@ pub fn measure<T: Real, const D: usize>(
 ) -> Sample {
     let dp = p.numerics.dp;
     let body = main_body(state, nl, 1.5 * dp);
-    let mut front = 0.0f64;
-    let mut wall = 0.0f64;
-    for (k, x) in state.pos.iter().enumerate() {
-        if !body[k] {
-            continue;
-        }
-        let (px, py) = (x[0].f64(), x[1].f64());
-        front = front.max(px + 0.5 * dp);
-        if px < dp {
-            wall = wall.max(py + 0.5 * dp);
-        }
-    }
+    let (front, wall) = front_and_wall(state, &body, dp);
     let (a, h0) = (p.case.column_width, p.case.column_height);
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
     Sample {

@@ -3,14 +3,13 @@
 //! free-surface switch of the pressure gradient and the adaptive viscosity `ν_i`. Formulas in
 //! [`super`].
 
-use super::{MlsScratch, Scheme, mls_rows};
+use super::{MlsRow, Scheme, mls_interactions};
 use crate::Real;
 use crate::fluid::forces::{
     Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial, diff, dot,
-    per_particle, sph_particle,
 };
 use crate::kernel::Kernel;
-use crate::mls::{Dim, MlsDim};
+use crate::mls::{Dim, MlsDim, RowInfo};
 use crate::neighbors::NeighborList;
 use crate::solve::SymSolver;
 use crate::sph::MORRIS_EPS;
@@ -37,30 +36,25 @@ where
         nl: &NeighborList,
         out: &mut Derivs<T, D>,
     ) -> Result<(), ForceError> {
-        per_particle(parts.n_fluid, out, MlsScratch::<T, D>::default, |sc, i| {
-            particle::<T, D, S>(fp, parts, nl, i, sc)
+        mls_interactions::<T, D, S, _>(fp, parts, nl, out, |i, nb, rows, info| {
+            particle(fp, parts, i, nb, rows, info)
         })
     }
 }
 
+/// The scheme's terms for fluid particle `i` from its neighbours `nb` and their MLS rows.
 #[inline]
-fn particle<T: Real, const D: usize, S: SymSolver>(
+fn particle<T: Real, const D: usize>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,
-    nl: &NeighborList,
     i: usize,
-    sc: &mut MlsScratch<T, D>,
-) -> Result<One<T, D>, ForceError>
+    nb: &[u32],
+    rows: &[MlsRow<T, D>],
+    info: RowInfo,
+) -> One<T, D>
 where
     Dim<D>: MlsDim<D>,
 {
-    let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
-    if info.in_support < fp.min_mls_neighbors {
-        // A splash or a thin sheet: too few neighbours for a trustworthy quadratic fit.
-        let mut one = sph_particle(fp, parts, nl, i);
-        one.sph_fallback = true;
-        return Ok(one);
-    }
     let h = fp.h;
     let eta2 = T::c(MORRIS_EPS) * h * h;
     let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
@@ -74,11 +68,13 @@ where
     let mut div = T::zero();
     // Σ_j α_ij, the anchor vector of the difference form.
     let mut anchor = [T::zero(); D];
-    for (&j, (grad, alap)) in sc.close.iter().zip(sc.rows.iter()) {
+    for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
         if j == i {
             continue;
         }
+        let grad: [T; D] = std::array::from_fn(|k| row[k]);
+        let alap = row[D];
         let x = diff(&xi, &parts.pos[j]);
         let r2 = dot(&x, &x);
         let v = diff(&vi, &parts.vel[j]);
@@ -91,14 +87,14 @@ where
         one.mu = one.mu.max(mu);
         // u_ji = u_j − u_i = −v_ij.
         for k in 0..D {
-            lap[k] -= *alap * v[k];
+            lap[k] -= alap * v[k];
         }
         let pj = parts.press[j];
         for k in 0..D {
             grad_p[k] += grad[k] * pj;
             anchor[k] += grad[k];
         }
-        div -= dot(grad, &v);
+        div -= dot(&grad, &v);
     }
     // (∇P)_i = Σ_j α_ij P_j − (1 − 2θ_i) P_i Σ_j α_ij: the difference form at θ = 0, the sum
     // form at θ = 1.
@@ -123,5 +119,5 @@ where
         one.acc[k] += -grad_p[k] / rhoi + nu * lap[k];
     }
     one.drho = -rhoi * div;
-    Ok(one)
+    one
 }

@@ -68,7 +68,9 @@ pub mod mls;
 pub mod mls_corr;
 pub mod sph;
 
-use super::forces::{Derivs, FluidKernel, ForceError, ForceParams, Particles};
+use super::forces::{
+    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, per_particle, sph_particle,
+};
 use super::params::Method;
 use crate::Real;
 use crate::kernel::Kernel;
@@ -134,8 +136,8 @@ where
 {
     /// Per-neighbour `w_ij p(x_ji)`.
     pub pw: Vec<<Dim<D> as MlsDim<D>>::Scratch<T>>,
-    /// Per-neighbour `(α^∇_ij, α^Δ_ij)`.
-    pub rows: Vec<([T; D], T)>,
+    /// Per-neighbour `(α^∇_ij, α^Δ_ij)` (gradient at `0..D`, Laplacian at `D`).
+    pub rows: Vec<<Dim<D> as MlsDim<D>>::Row<T>>,
     /// The neighbours within `2h`.
     pub close: Vec<u32>,
 }
@@ -147,7 +149,7 @@ where
     fn default() -> Self {
         MlsScratch {
             pw: vec![<Dim<D> as MlsDim<D>>::zero_scratch(); 128],
-            rows: vec![([T::zero(); D], T::zero()); 128],
+            rows: vec![<Dim<D> as MlsDim<D>>::zero_row(); 128],
             close: Vec::with_capacity(128),
         }
     }
@@ -178,7 +180,7 @@ where
     if sc.pw.len() < nb.len() {
         sc.pw
             .resize(nb.len(), <Dim<D> as MlsDim<D>>::zero_scratch());
-        sc.rows.resize(nb.len(), ([T::zero(); D], T::zero()));
+        sc.rows.resize(nb.len(), <Dim<D> as MlsDim<D>>::zero_row());
     }
     <Dim<D> as MlsDim<D>>::grad_lap_rows::<T, FluidKernel, S>(
         i,
@@ -196,5 +198,37 @@ where
         y: parts.pos[i].get(1).map_or(0.0, |y| y.f64()),
         neighbors: nb.len() - 1,
         source,
+    })
+}
+
+/// The row type of the MLS schemes in `D` dimensions.
+pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
+
+/// The interactions of a per-particle MLS scheme: for every fluid particle `i`, its rows
+/// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`; a particle with fewer than
+/// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for a
+/// trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback.
+pub fn mls_interactions<T, const D: usize, S, F>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T, D>,
+    nl: &NeighborList,
+    out: &mut Derivs<T, D>,
+    particle: F,
+) -> Result<(), ForceError>
+where
+    T: Real,
+    S: SymSolver,
+    Dim<D>: MlsDim<D>,
+    F: Fn(usize, &[u32], &[MlsRow<T, D>], RowInfo) -> One<T, D> + Sync + Send,
+{
+    per_particle(parts.n_fluid, out, MlsScratch::<T, D>::default, |sc, i| {
+        let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
+        if info.in_support < fp.min_mls_neighbors {
+            let mut one = sph_particle(fp, parts, nl, i);
+            one.sph_fallback = true;
+            return Ok(one);
+        }
+        let n = sc.close.len();
+        Ok(particle(i, &sc.close, &sc.rows[..n], info))
     })
 }
