@@ -154,13 +154,31 @@ impl<T: Real, const D: usize> Particles<T, D> {
         self.rho.clear();
         self.mass.clear();
     }
+    /// Appends an image of particle `k` (a ghost) at `x` with velocity `v`: its density, mass
+    /// and derived quantities are `k`'s (call after [`derive`](Self::derive)).
+    #[inline]
+    pub fn push_image(&mut self, k: usize, x: [T; D], v: [T; D]) {
+        self.pos.push(x);
+        self.vel.push(v);
+        self.rho.push(self.rho[k]);
+        self.mass.push(self.mass[k]);
+        self.press.push(self.press[k]);
+        self.p_rho2.push(self.p_rho2[k]);
+        self.sound.push(self.sound[k]);
+        self.vol.push(self.vol[k]);
+    }
     /// Fills the derived arrays (pressure, `P/ρ²`, sound speed, volume) from `rho` and `mass`.
     pub fn derive(&mut self, tait: &Tait<T>) {
         let n = self.pos.len();
-        self.press.resize(n, T::zero());
-        self.p_rho2.resize(n, T::zero());
-        self.sound.resize(n, T::zero());
-        self.vol.resize(n, T::zero());
+        // `resize` also truncates what ghosts appended last time.
+        for a in [
+            &mut self.press,
+            &mut self.p_rho2,
+            &mut self.sound,
+            &mut self.vol,
+        ] {
+            a.resize(n, T::zero());
+        }
         let (rho, mass) = (&self.rho, &self.mass);
         self.press
             .par_iter_mut()

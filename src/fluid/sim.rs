@@ -24,6 +24,7 @@ use super::walls::{BoxWalls, LennardJones, MirrorBox};
 use crate::Real;
 use crate::mls::{Dim, MlsDim};
 use crate::neighbors::{CellGrid, NeighborError, NeighborList, cell_list};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Why a run stopped early.
@@ -222,17 +223,14 @@ where
         out.vel.extend_from_slice(&s.vel);
         out.rho.extend_from_slice(&s.rho);
         out.mass.extend_from_slice(&s.mass);
+        out.derive(&fp.tait);
         if let Some(b) = &model.boundary {
             for g in ghosts {
                 let k = g.source as usize;
                 let (x, v) = b.ghost_state(g, &s.pos[k], &s.vel[k]);
-                out.pos.push(x);
-                out.vel.push(v);
-                out.rho.push(s.rho[k]);
-                out.mass.push(s.mass[k]);
+                out.push_image(k, x, v);
             }
         }
-        out.derive(&fp.tait);
     }
 
     fn dt_of(&self, d: &Derivs<T, D>) -> f64 {
@@ -285,22 +283,30 @@ where
         Ok(())
     }
 
-    /// The largest displacement of `pos` from the positions at the last list build.
-    fn max_displacement(&self, pos: &[[T; D]]) -> f64 {
-        pos.iter()
-            .zip(&self.x_build)
-            .map(|(a, b)| (0..D).fold(0.0f64, |s, k| s.hypot((a[k] - b[k]).f64())))
-            .fold(0.0, f64::max)
+    /// True when some particle of `pos` has moved more than `skin · h` from its position at the
+    /// last list build (squared distances in `T`, compared with `(skin · h)²`; in parallel, and
+    /// the largest of them does not depend on the order).
+    fn moved_beyond_skin(&self, pos: &[[T; D]]) -> bool {
+        let allowed = self.params.numerics.skin * self.params.numerics.h;
+        let d2max = pos
+            .par_iter()
+            .zip(self.x_build.par_iter())
+            .with_min_len(2048)
+            .map(|(a, b)| {
+                let e = super::forces::diff(a, b);
+                super::forces::dot(&e, &e)
+            })
+            .reduce(T::zero, |x, y| x.max(y));
+        d2max.f64() > allowed * allowed
     }
 
     /// Keeps the neighbour list while no particle has moved more than `skin · h` since it was
     /// built (then every pair closer than `2h` is still in the list of radius `2h(1 + skin)`);
     /// otherwise rebuilds it. The ghosts are re-placed from the current state either way.
     fn refresh(&mut self) -> Result<(), FluidError> {
-        let allowed = self.params.numerics.skin * self.params.numerics.h;
         if self.stale
             || self.x_build.len() != self.state.len()
-            || self.max_displacement(&self.state.pos) > allowed
+            || self.moved_beyond_skin(&self.state.pos)
         {
             return self.prepare();
         }
@@ -384,9 +390,7 @@ where
             &self.ghosts,
             &mut self.tmp,
         );
-        if self.max_displacement(&self.pred.pos)
-            > self.params.numerics.skin * self.params.numerics.h
-        {
+        if self.moved_beyond_skin(&self.pred.pos) {
             // The predictor moved a particle beyond the skin: the list no longer covers 2h.
             self.stale = true;
             let nerr = |source| FluidError::Neighbors { step, time, source };
