@@ -456,20 +456,35 @@ pub fn sph_pair<T: Real, const D: usize>(
     if !(r2 < c.r2max) {
         return None;
     }
+    Some(pair_terms(fp, c, parts, i, j, x, r2))
+}
+
+/// The SPH pair terms of `(i, j)` ([`PairTerms`]) from `x = x_ij` and `r2 = |x_ij|²`, for a pair
+/// inside the support (`r2 < (2h)²`; [`sph_pair`] tests it).
+#[inline(always)]
+pub fn pair_terms<T: Real, const D: usize>(
+    fp: &ForceParams<T>,
+    c: &SphConsts<T>,
+    parts: &Particles<T, D>,
+    i: usize,
+    j: usize,
+    x: [T; D],
+    r2: T,
+) -> PairTerms<T, D> {
     let f = c.fnorm * FluidKernel::f(r2.sqrt() * c.inv_h);
     let v = diff(&parts.vel[i], &parts.vel[j]);
     let vdx = dot(&v, &x);
     let inv_e = T::one() / (r2 + c.eta2);
     let inv_rs = T::one() / (parts.rho[i] + parts.rho[j]);
     let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
-    Some(PairTerms {
+    PairTerms {
         x,
         v,
         g: f * (parts.p_rho2[i] + parts.p_rho2[j] + pi_ij),
         k: f * c.four_nu * inv_rs * r2 * inv_e,
         fd: f * vdx,
         mu,
-    })
+    }
 }
 
 /// What one fluid particle's interactions give (per-particle schemes).

@@ -4,7 +4,9 @@
 
 use super::Scheme;
 use crate::Real;
-use crate::fluid::forces::{Derivs, ForceError, ForceParams, Particles, SphConsts, sph_pair};
+use crate::fluid::forces::{
+    Derivs, ForceError, ForceParams, Particles, SphConsts, diff, dot, pair_terms,
+};
 use crate::neighbors::NeighborList;
 use rayon::prelude::*;
 
@@ -27,6 +29,13 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
     /// in a fixed order, and the buffers are summed in chunk order: the result does not depend
     /// on the scheduling. Equal to [`crate::fluid::forces::sph_particle`] for every particle up
     /// to rounding (tests/fluid.rs).
+    ///
+    /// Per particle `i`, a first pass keeps the neighbours `j > i` inside the support, with
+    /// their `x_ij` and `r²`, without branches (the list's skin makes about a third of them
+    /// fall outside, an unpredictable test); the second pass evaluates the pair terms of those
+    /// only. A chunk's buffer spans only the indices its pairs reach (from its first particle to
+    /// its largest fluid neighbour: a few cell rows beyond the chunk when the particles are
+    /// sorted by cell), not all the particles.
     fn interactions(
         &self,
         fp: &ForceParams<T>,
@@ -37,25 +46,40 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
         let n = parts.n_fluid;
         let c = SphConsts::new::<D>(fp);
         let chunk = n.div_ceil(SPH_CHUNKS).max(1);
-        // Per chunk: dv/dt and dρ/dt for every fluid particle, and the largest |μ|.
-        type Buf<T, const D: usize> = (Vec<([T; D], T)>, T);
+        let zero = ([T::zero(); D], T::zero());
+        // Per chunk: its first particle, dv/dt and dρ/dt from that index on, the largest |μ|.
+        type Buf<T, const D: usize> = (usize, Vec<([T; D], T)>, T);
         let bufs: Vec<Buf<T, D>> = (0..n.div_ceil(chunk))
             .into_par_iter()
             .map(|ck| {
-                let mut b = vec![([T::zero(); D], T::zero()); n];
+                let (lo, hi) = (ck * chunk, ((ck + 1) * chunk).min(n));
+                let mut b = vec![zero; hi - lo];
                 let mut mu_max = T::zero();
-                for i in ck * chunk..((ck + 1) * chunk).min(n) {
-                    let mi = parts.mass[i];
-                    let mut ai = ([T::zero(); D], T::zero());
-                    for &j in nl.neighbors(i) {
-                        let j = j as usize;
+                // The kept neighbours of the current particle: index, x_ij, r².
+                let (mut cj, mut cx, mut cr2) = (Vec::new(), Vec::new(), Vec::new());
+                for i in lo..hi {
+                    let row = nl.neighbors(i);
+                    if cj.len() < row.len() {
+                        cj.resize(row.len(), 0u32);
+                        cx.resize(row.len(), [T::zero(); D]);
+                        cr2.resize(row.len(), T::zero());
+                    }
+                    let xi = parts.pos[i];
+                    let mut m = 0;
+                    for &j in row {
+                        let x = diff(&xi, &parts.pos[j as usize]);
+                        let r2 = dot(&x, &x);
+                        cj[m] = j;
+                        cx[m] = x;
+                        cr2[m] = r2;
                         // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i.
-                        if j <= i {
-                            continue;
-                        }
-                        let Some(t) = sph_pair(fp, &c, parts, i, j) else {
-                            continue;
-                        };
+                        m += ((j as usize > i) & (r2 < c.r2max)) as usize;
+                    }
+                    let mi = parts.mass[i];
+                    let mut ai = zero;
+                    for ((&j, x), &r2) in cj[..m].iter().zip(&cx[..m]).zip(&cr2[..m]) {
+                        let j = j as usize;
+                        let t = pair_terms(fp, &c, parts, i, j, *x, r2);
                         mu_max = mu_max.max(t.mu);
                         let mj = parts.mass[j];
                         for k in 0..D {
@@ -63,38 +87,45 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
                         }
                         ai.1 += mj * t.fd;
                         if j < n {
-                            let bj = &mut b[j];
+                            if j - lo >= b.len() {
+                                b.resize(j - lo + 1, zero);
+                            }
+                            let bj = &mut b[j - lo];
                             for k in 0..D {
                                 bj.0[k] += mi * (t.g * t.x[k] - t.k * t.v[k]);
                             }
                             bj.1 += mi * t.fd;
                         }
                     }
-                    let bi = &mut b[i];
+                    let bi = &mut b[i - lo];
                     for k in 0..D {
                         bi.0[k] += ai.0[k];
                     }
                     bi.1 += ai.1;
                 }
-                (b, mu_max)
+                (lo, b, mu_max)
             })
             .collect();
         out.acc
             .par_iter_mut()
             .zip(out.drho.par_iter_mut())
             .enumerate()
+            .with_min_len(1024)
             .for_each(|(i, (a, d))| {
-                let mut s = ([T::zero(); D], T::zero());
-                for (b, _) in &bufs {
-                    for k in 0..D {
-                        s.0[k] += b[i].0[k];
+                let mut s = zero;
+                // Only chunks starting at or before i reach it (their pairs have j > i ≥ lo).
+                for (lo, b, _) in bufs.iter().take(i / chunk + 1) {
+                    if let Some(e) = b.get(i - lo) {
+                        for k in 0..D {
+                            s.0[k] += e.0[k];
+                        }
+                        s.1 += e.1;
                     }
-                    s.1 += b[i].1;
                 }
                 *a = s.0;
                 *d = s.1;
             });
-        out.max_mu = bufs.iter().fold(out.max_mu, |m, b| m.max(b.1));
+        out.max_mu = bufs.iter().fold(out.max_mu, |m, b| m.max(b.2));
         Ok(())
     }
 }
