@@ -1,7 +1,9 @@
 //! The cell grid and the kd-tree give exactly the brute-force neighbour lists.
 
 use mlsph::Real;
-use mlsph::neighbors::{CellGrid, NeighborError, NeighborList, cell_list, kd_tree_list};
+use mlsph::neighbors::{
+    CellGrid, NeighborError, NeighborList, cell_list, cell_list_unsorted, kd_tree_list,
+};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -73,6 +75,22 @@ fn check_all<T: Real, const D: usize>(points: &[[T; D]], radius: T) {
         cells, reference,
         "cell_list differs from brute force (n = {n}, D = {D})"
     );
+
+    // The fluid's list: the same rows once each is sorted, and the same bits on every build.
+    let unsorted = cell_list_unsorted(points, radius).unwrap();
+    assert_eq!(
+        unsorted.offsets, reference.offsets,
+        "cell_list_unsorted: row lengths"
+    );
+    let mut resorted = unsorted.clone();
+    for w in resorted.offsets.windows(2) {
+        resorted.indices[w[0]..w[1]].sort_unstable();
+    }
+    assert_eq!(
+        resorted, reference,
+        "cell_list_unsorted differs from brute force once sorted (n = {n}, D = {D})"
+    );
+    assert_eq!(cell_list_unsorted(points, radius).unwrap(), unsorted);
 
     let kd = kd_tree_list(points, radius).unwrap();
     assert_eq!(

@@ -72,7 +72,10 @@ mod tests {
             for e in 0..=16 {
                 let a = pow(x, e as f64);
                 let b = x.powf(e as f64);
-                assert!((a - b).abs() <= 8.0 * f64::EPSILON * b.abs(), "{x}^{e}: {a} vs {b}");
+                assert!(
+                    (a - b).abs() <= 8.0 * f64::EPSILON * b.abs(),
+                    "{x}^{e}: {a} vs {b}"
+                );
             }
             assert_eq!(pow(x, 7.5), x.powf(7.5));
         }

@@ -23,7 +23,7 @@ use super::state::State;
 use super::walls::{BoxWalls, LennardJones, MirrorBox};
 use crate::Real;
 use crate::mls::{Dim, MlsDim};
-use crate::neighbors::{CellGrid, NeighborError, NeighborList, cell_list};
+use crate::neighbors::{CellGrid, NeighborError, NeighborList, cell_list_unsorted};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -275,7 +275,7 @@ where
             &self.ghosts,
             &mut self.parts,
         );
-        self.nl = cell_list(&self.parts.pos, self.search_radius()).map_err(nerr)?;
+        self.nl = cell_list_unsorted(&self.parts.pos, self.search_radius()).map_err(nerr)?;
         self.x_build.clone_from(&self.state.pos);
         self.stale = false;
         self.builds += 1;
@@ -394,7 +394,7 @@ where
             // The predictor moved a particle beyond the skin: the list no longer covers 2h.
             self.stale = true;
             let nerr = |source| FluidError::Neighbors { step, time, source };
-            self.nl = cell_list(&self.tmp.pos, self.search_radius()).map_err(nerr)?;
+            self.nl = cell_list_unsorted(&self.tmp.pos, self.search_radius()).map_err(nerr)?;
         }
         self.timings.neighbors += t2.elapsed().as_secs_f64();
 

@@ -312,6 +312,34 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
+    /// Like [`neighbor_list`](Self::neighbor_list), but each row's entries are left in the
+    /// order the search found them (by cell position, the same for any thread count) instead of
+    /// ascending: the rows are copied into particle order as whole slices, in parallel, instead
+    /// of being transposed entry by entry. The fluid uses this list (its sums only need a fixed
+    /// order); the sets of neighbours are those of [`neighbor_list`](Self::neighbor_list).
+    ///
+    /// # Panics
+    /// As [`neighbor_list`](Self::neighbor_list).
+    pub fn neighbor_list_unsorted<T: Real>(&self, points: &[[T; D]], radius: T) -> NeighborList {
+        let n = self.len();
+        assert_eq!(
+            points.len(),
+            n,
+            "points differ from those the grid was built from"
+        );
+        if let Err(e) = check_radius(radius) {
+            panic!("{e}");
+        }
+        if n == 0 {
+            return NeighborList {
+                offsets: vec![0],
+                indices: Vec::new(),
+            };
+        }
+        let rows = self.search_sorted(points, radius);
+        place_rows(n, &self.order, &rows)
+    }
+
     /// The cells to search on each side along each axis for `radius`, with margins for the
     /// rounding of the distance test in `T` and of the cell coordinates in `f64`.
     fn reach<T: Real>(&self, radius: T) -> [usize; D] {
@@ -426,6 +454,48 @@ fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
     m
 }
 
+/// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`]) moved to
+/// particle order, each row as found: a prefix sum of the row lengths in particle order, then
+/// one slice copy per row, in parallel over ranges of particles.
+fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
+    let mut by_particle: Vec<&[u32]> = vec![&[]; n];
+    let mut sorted_pos = order.iter();
+    for (counts, idx) in rows {
+        let mut at = 0;
+        for (&c, &i) in counts.iter().zip(sorted_pos.by_ref()) {
+            let c = c as usize;
+            by_particle[i as usize] = &idx[at..at + c];
+            at += c;
+        }
+    }
+    let mut offsets = Vec::with_capacity(n + 1);
+    let mut total = 0;
+    offsets.push(0);
+    for row in &by_particle {
+        total += row.len();
+        offsets.push(total);
+    }
+    let mut indices = vec![0u32; total];
+    // Ranges of particles, and the matching pieces of `indices`.
+    let part = chunk_target(n);
+    let mut pieces = Vec::with_capacity(n.div_ceil(part));
+    let mut rest = &mut indices[..];
+    for a in (0..n).step_by(part) {
+        let b = (a + part).min(n);
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(offsets[b] - offsets[a]);
+        pieces.push((a..b, head));
+        rest = tail;
+    }
+    pieces.into_par_iter().for_each(|(range, piece)| {
+        let mut at = 0;
+        for row in &by_particle[range] {
+            piece[at..at + row.len()].copy_from_slice(row);
+            at += row.len();
+        }
+    });
+    NeighborList { offsets, indices }
+}
+
 /// Particle counts from which the transposition in [`transpose_rows`] runs in parallel.
 const PARALLEL_TRANSPOSE_MIN: usize = 1 << 16;
 
@@ -523,6 +593,29 @@ const fn cell_fraction(d: usize) -> f64 {
     if d <= 3 { 0.5 } else { 1.0 }
 }
 
+/// The cell edge of [`cell_list`] for `n` points in the box `[lo, hi]`: the radius times
+/// [`cell_fraction`], or the radius itself when that would make more than four cells per point.
+fn fluid_cell_size<T: Real, const D: usize>(
+    n: usize,
+    lo: [f64; D],
+    hi: [f64; D],
+    radius: T,
+) -> f64 {
+    let r = radius.f64();
+    let fine = r * cell_fraction(D);
+    let cells_at = |h: f64| -> f64 {
+        let h = h * (1.0 + CELL_INFLATION);
+        (0..D)
+            .map(|k| ((hi[k] - lo[k]) / h).floor() + 1.0)
+            .product()
+    };
+    if cells_at(fine) <= 4.0 * n as f64 + 64.0 {
+        fine
+    } else {
+        r
+    }
+}
+
 /// Builds a [`CellGrid`] and returns its neighbour list.
 ///
 /// The cells are half the radius (in 1 to 3 dimensions: fewer candidates to examine than with
@@ -539,21 +632,35 @@ pub fn cell_list<T: Real, const D: usize>(
     check_count(points.len())?;
     check_radius(radius)?;
     let (lo, hi) = bounding_box(points)?;
-    let r = radius.f64();
-    let fine = r * cell_fraction(D);
-    let cells_at = |h: f64| -> f64 {
-        let h = h * (1.0 + CELL_INFLATION);
-        (0..D)
-            .map(|k| ((hi[k] - lo[k]) / h).floor() + 1.0)
-            .product()
-    };
-    let h = if cells_at(fine) <= 4.0 * points.len() as f64 + 64.0 {
-        fine
-    } else {
-        r
-    };
-    let grid = CellGrid::from_box(points, lo, hi, h)?;
+    let grid = CellGrid::from_box(
+        points,
+        lo,
+        hi,
+        fluid_cell_size(points.len(), lo, hi, radius),
+    )?;
     Ok(grid.neighbor_list(points, radius))
+}
+
+/// [`cell_list`] with each row's entries in search order
+/// ([`CellGrid::neighbor_list_unsorted`]): the same neighbour sets, cheaper to build. The
+/// fluid's list.
+///
+/// # Errors
+/// As [`cell_list`].
+pub fn cell_list_unsorted<T: Real, const D: usize>(
+    points: &[[T; D]],
+    radius: T,
+) -> Result<NeighborList, NeighborError> {
+    check_count(points.len())?;
+    check_radius(radius)?;
+    let (lo, hi) = bounding_box(points)?;
+    let grid = CellGrid::from_box(
+        points,
+        lo,
+        hi,
+        fluid_cell_size(points.len(), lo, hi, radius),
+    )?;
+    Ok(grid.neighbor_list_unsorted(points, radius))
 }
 
 // ---------------------------------------------------------------------------------------------

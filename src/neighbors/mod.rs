@@ -12,6 +12,10 @@
 //!   cell, so that the fluid can reorder its particles for memory locality;
 //! * a kd-tree, [`kd_tree_list`], for arbitrary scattered clouds.
 //!
+//! [`cell_list_unsorted`] (the fluid's) finds the same neighbour sets as [`cell_list`] but leaves
+//! each row in the order the search found it (fixed, whatever the thread count), which saves
+//! the transposition that sorts the rows.
+//!
 //! The cell grid and the kd-tree run in parallel with rayon.
 
 use crate::real::{Real, dist2};
@@ -238,5 +242,5 @@ pub(crate) fn chunk_target(n: usize) -> usize {
 mod grid;
 mod kdtree;
 
-pub use grid::{CellGrid, cell_list};
+pub use grid::{CellGrid, cell_list, cell_list_unsorted};
 pub use kdtree::kd_tree_list;
