@@ -31,7 +31,7 @@ use crate::Real;
 use crate::basis::Basis;
 use crate::kernel::Kernel;
 use crate::neighbors::NeighborList;
-use crate::real::{dist2, sub};
+use crate::real::dist2;
 use crate::solve::{Epsilon, SolveError, SymSolver};
 use rayon::prelude::*;
 use std::marker::PhantomData;
@@ -78,7 +78,17 @@ pub struct RowInfo {
     pub fell_back: bool,
 }
 
+/// Neighbours per block of the assembly: independent partial sums the compiler can keep in
+/// vector registers (2 lanes of f64 per SSE2 register, 4 with AVX2).
+const LANES: usize = 4;
+
 /// Assembles `M_i` for centre `i` and writes `w_ij p(y_ji)` (`y = x_ji / h`) into `pw`.
+///
+/// The neighbours are taken in blocks of [`LANES`]: their scaled offsets are gathered into
+/// lane-innermost arrays, then the weights, the basis and the partial sums of `M` (one per
+/// lane, only the lower triangle, which is all the solvers read) run as straight-line lane
+/// loops; the lanes are summed in order at the end (a fixed order, the same bits for any thread
+/// count). A neighbour outside the support, or a padding lane of the last block, has `w = 0`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn assemble<T, const D: usize, const N: usize, B, K>(
@@ -100,39 +110,79 @@ where
     // W(r, h) = σ_D w(q) / h^D with q = |y|: one normaliser per row.
     let norm = T::c(K::sigma(D)) * inv_h.powi(D as i32);
     let q2max = T::c(K::SUPPORT * K::SUPPORT);
-    let mut m = [[T::zero(); N]; N];
+    let mut acc = [[[T::zero(); LANES]; N]; N];
     let mut in_support = 0;
-    for (o, &j) in pw.iter_mut().zip(nbrs) {
-        let j = j as usize;
-        let mut y = sub(&points[j], &xi);
-        for v in &mut y {
-            *v *= inv_h;
-        }
-        let q2 = crate::real::dot(&y, &y);
-        if !(q2 < q2max) {
-            *o = [T::zero(); N];
-            continue;
-        }
-        let w = volumes[j] * norm * K::w(q2.sqrt());
-        let p = B::eval(&y);
-        for a in 0..N {
-            let wpa = w * p[a];
-            for b in 0..=a {
-                m[a][b] += wpa * p[b];
+    for (blk, js) in nbrs.chunks(LANES).enumerate() {
+        // Gather: scaled offsets and volumes, lane-innermost; padding lanes get q² = ∞.
+        let mut y = [[T::zero(); LANES]; D];
+        let mut vol = [T::zero(); LANES];
+        let mut q2 = [T::infinity(); LANES];
+        for (l, &j) in js.iter().enumerate() {
+            let j = j as usize;
+            for k in 0..D {
+                y[k][l] = (points[j][k] - xi[k]) * inv_h;
             }
-            o[a] = wpa;
+            vol[l] = volumes[j];
+            q2[l] = y[0][l] * y[0][l];
+            for k in 1..D {
+                q2[l] += y[k][l] * y[k][l];
+            }
+            in_support += (q2[l] < q2max && j != i) as usize;
         }
-        if j != i {
-            in_support += 1;
+        // Square roots of all lanes at once (padding: √∞ = ∞, whose weight is discarded), then
+        // the kernel, selected without branches.
+        let q: [T; LANES] = std::array::from_fn(|l| q2[l].sqrt());
+        let mut w = [T::zero(); LANES];
+        for l in 0..LANES {
+            let wl = vol[l] * norm * K::w(q[l]);
+            w[l] = if q2[l] < q2max { wl } else { T::zero() };
+        }
+        let mut p = [[T::zero(); LANES]; N];
+        for l in 0..LANES {
+            let yl: [T; D] = std::array::from_fn(|k| y[k][l]);
+            let pl = B::eval(&yl);
+            for a in 0..N {
+                p[a][l] = pl[a];
+            }
+        }
+        let mut wp = [[T::zero(); LANES]; N];
+        for a in 0..N {
+            for l in 0..LANES {
+                wp[a][l] = w[l] * p[a][l];
+            }
+        }
+        for a in 0..N {
+            for b in 0..=a {
+                for l in 0..LANES {
+                    acc[a][b][l] += wp[a][l] * p[b][l];
+                }
+            }
+        }
+        for (l, o) in pw[blk * LANES..].iter_mut().take(js.len()).enumerate() {
+            for a in 0..N {
+                o[a] = wp[a][l];
+            }
+        }
+    }
+    let mut m = [[T::zero(); N]; N];
+    for a in 0..N {
+        for b in 0..=a {
+            let mut s = acc[a][b][0];
+            for l in 1..LANES {
+                s += acc[a][b][l];
+            }
+            m[a][b] = s;
         }
     }
     (m, in_support)
 }
 
-/// `P = R · diag(h^{-|α_k|}) · M⁻¹`: the rows `R` of the solution, in physical units.
+/// `P = R · diag(h^{-|α_k|}) · M⁻¹`: the rows `R` of the solution, in physical units. As `M⁻¹` is
+/// symmetric, row `r` of `P` is `M⁻¹ (diag(h^{-|α|}) R_r)`: one solve per row of `R` (three
+/// for the fluid's gradient and Laplacian rows, against five for the explicit inverse).
 #[inline(always)]
 fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B: Basis<D, N>>(
-    inv: &[[T; N]; N],
+    factor: &crate::solve::Factor<T, N>,
     proj: &[[T; N]; R],
     h: T,
 ) -> [[T; N]; R] {
@@ -141,17 +191,7 @@ fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B:
     for (k, s) in scale.iter_mut().enumerate() {
         *s = inv_h.powi(B::degree(k) as i32);
     }
-    let mut p = [[T::zero(); N]; R];
-    for r in 0..R {
-        for a in 0..N {
-            let mut s = T::zero();
-            for k in 0..N {
-                s += proj[r][k] * scale[k] * inv[k][a];
-            }
-            p[r][a] = s;
-        }
-    }
-    p
+    std::array::from_fn(|r| factor.solve(&std::array::from_fn(|k| proj[r][k] * scale[k])))
 }
 
 /// Computes the stencil row `α_ij` of centre `i` over its neighbours `nbrs` into `out`
@@ -179,7 +219,7 @@ where
     let factor = S::factor(&m, eps)?;
     let identity: [[T; N]; N] =
         std::array::from_fn(|r| std::array::from_fn(|c| if r == c { T::one() } else { T::zero() }));
-    let p = projected_inverse::<T, D, N, N, B>(&factor.inverse(), &identity, h);
+    let p = projected_inverse::<T, D, N, N, B>(&factor, &identity, h);
     for o in out.iter_mut().take(nbrs.len()) {
         *o = mat_vec_rows(&p, o);
     }
@@ -214,7 +254,7 @@ where
 {
     let (m, in_support) = assemble::<T, D, N, B, K>(i, nbrs, points, volumes, h, scratch);
     let factor = S::factor(&m, eps)?;
-    let p = projected_inverse::<T, D, N, R, B>(&factor.inverse(), proj, h);
+    let p = projected_inverse::<T, D, N, R, B>(&factor, proj, h);
     for (o, pw) in out.iter_mut().zip(scratch.iter()).take(nbrs.len()) {
         *o = mat_vec_rows(&p, pw);
     }
