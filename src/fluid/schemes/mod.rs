@@ -170,12 +170,17 @@ where
 {
     let r2max = FluidKernel::radius(fp.h) * FluidKernel::radius(fp.h);
     let xi = parts.pos[i];
-    sc.close.clear();
-    sc.close
-        .extend(nl.neighbors(i).iter().copied().filter(|&j| {
-            let d = super::forces::diff(&parts.pos[j as usize], &xi);
-            super::forces::dot(&d, &d) < r2max
-        }));
+    // Keep the neighbours within 2h, without branches (the list's skin puts about a third of
+    // them outside: an unpredictable test).
+    let row = nl.neighbors(i);
+    sc.close.resize(row.len(), 0);
+    let mut m = 0;
+    for &j in row {
+        let d = super::forces::diff(&parts.pos[j as usize], &xi);
+        sc.close[m] = j;
+        m += (super::forces::dot(&d, &d) < r2max) as usize;
+    }
+    sc.close.truncate(m);
     let nb = &sc.close[..];
     if sc.pw.len() < nb.len() {
         sc.pw
