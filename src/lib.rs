@@ -48,13 +48,18 @@ pub mod cloud;
 pub mod convergence;
 pub mod fluid;
 pub mod gpu;
+#[cfg(feature = "nalgebra")]
+pub mod interop;
 pub mod io;
 pub mod kernel;
 pub mod mls;
 pub mod neighbors;
+pub mod operators;
 pub mod real;
 pub mod report;
 pub mod solve;
+#[cfg(feature = "sparse")]
+pub mod sparse;
 pub mod sph;
 
 pub use real::Real;

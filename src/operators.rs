@@ -1,0 +1,464 @@
+//! The operators as a library: from a bare point cloud to a stencil in one call
+//! ([`build_stencil`]), whole-field evaluation ([`MlsStencil::gradient_field`] and friends), and
+//! the stencil of one derivative as a sparse matrix in CSR form ([`MlsStencil::csr`]).
+//!
+//! # The matrix of an operator
+//!
+//! An MLS stencil evaluates `c_i[k] = Σ_j α_ij[k] (u_j − u_i)` (the difference form, see
+//! [`mls`](crate::mls)). One [`Component`] of it, `D_i(u) = Σ_j a_ij (u_j − u_i)` with
+//! `a_ij = α_ij[k]` (or the sum over the pure second derivatives for the Laplacian), is the
+//! linear map `D u = A u` with
+//!
+//! ```text
+//! A_ij = a_ij                  (j ≠ i, j a neighbour of i)
+//! A_ii = a_ii − Σ_j a_ij = −Σ_{j ≠ i} a_ij
+//! ```
+//!
+//! so **row = target (centre `i`), column = source (neighbour `j`)**, and the `− u_i` of every
+//! difference is gathered on the diagonal: every row sums to zero (constants are in the kernel),
+//! which is why the operator is exact for constants whatever the weights. (`a_ii = 0` for the
+//! crate's bases, whose `p(0) = 0`.) Entries that are exactly zero (neighbours outside the MLS
+//! support) are left out; the diagonal is always stored. Columns are sorted within a row.
+//!
+//! The divergence maps a vector field, stored interleaved as `[v_0x, v_0y, v_1x, v_1y, …]`
+//! (the memory layout of `&[[T; D]]`), to a scalar one: it is `n × D n` with
+//! `A_{i, D j + d} = α_ij[∂_d]` and `A_{i, D i + d} = −Σ_{j ≠ i} α_ij[∂_d]`.
+//!
+//! # Default support and volumes of [`build_stencil`]
+//!
+//! With `support: None`, `h_mls = 1.6 Δp` with `Δp = (V_box / n)^{1/D}`, `V_box` the volume of
+//! the cloud's bounding box: the convergence study's `h/Δp = 1.6`, about 32 neighbours in 2D
+//! and 137 in 3D with the Wendland C2 kernel. The volumes `V_j` are all `Δp^D`; MLS stencils do
+//! not depend on a constant factor of the weights (up to the solvers' `ε` test), so this is only
+//! a choice for clouds of varying density.
+
+use crate::Real;
+use crate::basis::Basis;
+use crate::kernel::{Kernel, KernelKind, KernelVisitor};
+use crate::mls::{MlsStencil, StencilError};
+use crate::neighbors::{NeighborError, NeighborList, cell_list, kd_tree_list};
+use crate::solve::{Epsilon, SolverKind, SolverVisitor, SymSolver};
+use rayon::prelude::*;
+
+/// `h_mls / Δp` of [`build_stencil`] when no support is given.
+pub const DEFAULT_SUPPORT_OVER_SPACING: f64 = 1.6;
+
+/// One derivative of a stencil, for [`MlsStencil::csr`] and `MlsStencil::to_sparse`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Component {
+    /// `∂u/∂x_a`.
+    Gradient(usize),
+    /// `∂²u/∂x_a∂x_b` (order 2 only; symmetric in `a, b`).
+    Hessian(usize, usize),
+    /// `∇²u = Σ_a ∂²u/∂x_a²` (order 2 only, Eq. 17).
+    Laplacian,
+    /// `∇·v = Σ_a ∂v_a/∂x_a` of a vector field (an `n × D n` matrix).
+    Divergence,
+}
+
+impl std::fmt::Display for Component {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Component::Gradient(a) => write!(f, "gradient component {a}"),
+            Component::Hessian(a, b) => write!(f, "Hessian entry ({a}, {b})"),
+            Component::Laplacian => f.write_str("Laplacian"),
+            Component::Divergence => f.write_str("divergence"),
+        }
+    }
+}
+
+/// A sparse matrix in compressed sparse row form: the entries of row `r` are
+/// `values[offsets[r]..offsets[r + 1]]` in the columns `indices[offsets[r]..offsets[r + 1]]`
+/// (sorted ascending). The layout of `scipy.sparse.csr_matrix((values, indices, offsets))` and
+/// of faer's `SparseRowMat`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Csr<T> {
+    /// Number of rows.
+    pub nrows: usize,
+    /// Number of columns.
+    pub ncols: usize,
+    /// Row offsets, `nrows + 1` of them, starting at 0.
+    pub offsets: Vec<usize>,
+    /// Column indices.
+    pub indices: Vec<usize>,
+    /// Values.
+    pub values: Vec<T>,
+}
+
+impl<T: Real> Csr<T> {
+    /// Builds a CSR matrix from rows of `(column, value)` pairs: sorts each row by column and sums
+    /// duplicates; drops zero entries except on the diagonal.
+    pub fn from_rows(nrows: usize, ncols: usize, rows: Vec<Vec<(usize, T)>>) -> Self {
+        let mut offsets = Vec::with_capacity(nrows + 1);
+        offsets.push(0);
+        let nnz = rows.iter().map(Vec::len).sum();
+        let mut indices = Vec::with_capacity(nnz);
+        let mut values = Vec::with_capacity(nnz);
+        for (r, mut row) in rows.into_iter().enumerate() {
+            row.sort_by_key(|e| e.0);
+            let start = indices.len();
+            for (c, v) in row {
+                if indices.len() > start && indices.last() == Some(&c) {
+                    *values.last_mut().unwrap() += v;
+                } else {
+                    indices.push(c);
+                    values.push(v);
+                }
+            }
+            // Drop explicit zeros off the diagonal.
+            let mut w = start;
+            for k in start..indices.len() {
+                if values[k] != T::zero() || indices[k] == r {
+                    indices[w] = indices[k];
+                    values[w] = values[k];
+                    w += 1;
+                }
+            }
+            indices.truncate(w);
+            values.truncate(w);
+            offsets.push(indices.len());
+        }
+        Csr {
+            nrows,
+            ncols,
+            offsets,
+            indices,
+            values,
+        }
+    }
+
+    /// `y = A x` (in parallel over rows). Panics when `x.len() != ncols`.
+    pub fn mul_vec(&self, x: &[T]) -> Vec<T> {
+        assert_eq!(x.len(), self.ncols, "x needs {} entries", self.ncols);
+        (0..self.nrows)
+            .into_par_iter()
+            .map(|r| {
+                let k = self.offsets[r]..self.offsets[r + 1];
+                self.indices[k.clone()]
+                    .iter()
+                    .zip(&self.values[k])
+                    .map(|(&c, &v)| v * x[c])
+                    .sum()
+            })
+            .collect()
+    }
+
+    /// Number of stored entries.
+    pub fn nnz(&self) -> usize {
+        self.values.len()
+    }
+}
+
+/// Checks that a field has one value per centre.
+fn check_len(what: &str, got: usize, want: usize) -> Result<(), StencilError> {
+    if got == want {
+        Ok(())
+    } else {
+        Err(StencilError::BadParameter(format!(
+            "{what} has {got} entries but the stencil has {want} points; give one per point"
+        )))
+    }
+}
+
+impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N, B> {
+    /// The stencil component index of `∂u/∂x_a`, with an error naming the valid axes.
+    fn gradient_component(a: usize) -> Result<usize, StencilError> {
+        (a < D)
+            .then(|| B::gradient_index(a))
+            .flatten()
+            .ok_or_else(|| {
+                StencilError::BadParameter(format!(
+                    "gradient axis {a} does not exist in {D}D: use 0..{D}"
+                ))
+            })
+    }
+
+    /// The stencil component index of `∂²u/∂x_a∂x_b`, with an error naming what to change.
+    fn hessian_component(a: usize, b: usize) -> Result<usize, StencilError> {
+        if B::ORDER < 2 {
+            return Err(StencilError::BadParameter(format!(
+                "the {} basis (order {}) has no second derivatives: build an order-2 stencil",
+                B::NAME,
+                B::ORDER
+            )));
+        }
+        if a >= D || b >= D {
+            return Err(StencilError::BadParameter(format!(
+                "Hessian entry ({a}, {b}) does not exist in {D}D: use axes 0..{D}"
+            )));
+        }
+        B::hessian_index(a, b).ok_or_else(|| {
+            StencilError::BadParameter(format!("the {} basis has no ∂²/∂x{a}∂x{b}", B::NAME))
+        })
+    }
+
+    /// All `N` components of [`apply`](Self::apply) at every centre, in parallel.
+    pub fn apply_field(&self, u: &[T]) -> Result<Vec<[T; N]>, StencilError> {
+        check_len("u", u.len(), self.len())?;
+        Ok((0..self.len())
+            .into_par_iter()
+            .map(|i| self.apply(i, u))
+            .collect())
+    }
+
+    /// The gradient at every centre, in parallel.
+    pub fn gradient_field(&self, u: &[T]) -> Result<Vec<[T; D]>, StencilError> {
+        check_len("u", u.len(), self.len())?;
+        Ok((0..self.len())
+            .into_par_iter()
+            .map(|i| self.gradient(i, u))
+            .collect())
+    }
+
+    /// The Hessian at every centre, in parallel (order 2 only).
+    pub fn hessian_field(&self, u: &[T]) -> Result<Vec<[[T; D]; D]>, StencilError> {
+        Self::hessian_component(0, 0)?;
+        check_len("u", u.len(), self.len())?;
+        Ok((0..self.len())
+            .into_par_iter()
+            .map(|i| self.hessian(i, u).expect("order 2 was checked"))
+            .collect())
+    }
+
+    /// The Laplacian at every centre, in parallel (order 2 only).
+    pub fn laplacian_field(&self, u: &[T]) -> Result<Vec<T>, StencilError> {
+        Self::hessian_component(0, 0)?;
+        check_len("u", u.len(), self.len())?;
+        Ok((0..self.len())
+            .into_par_iter()
+            .map(|i| self.laplacian(i, u).expect("order 2 was checked"))
+            .collect())
+    }
+
+    /// The divergence of a vector field at every centre, in parallel.
+    pub fn divergence_field(&self, v: &[[T; D]]) -> Result<Vec<T>, StencilError> {
+        check_len("v", v.len(), self.len())?;
+        Ok((0..self.len())
+            .into_par_iter()
+            .map(|i| self.divergence(i, v))
+            .collect())
+    }
+
+    /// The weights `a_ij` of a scalar component: one coefficient vector of the basis
+    /// components per output (`(component index, factor)` pairs).
+    fn component_terms(component: Component) -> Result<Vec<(usize, T)>, StencilError> {
+        Ok(match component {
+            Component::Gradient(a) => vec![(Self::gradient_component(a)?, T::one())],
+            Component::Hessian(a, b) => vec![(Self::hessian_component(a, b)?, T::one())],
+            Component::Laplacian => (0..D)
+                .map(|a| Self::hessian_component(a, a).map(|k| (k, T::one())))
+                .collect::<Result<_, _>>()?,
+            Component::Divergence => unreachable!("the divergence has its own layout"),
+        })
+    }
+
+    /// One [`Component`] of the stencil as a sparse matrix (row = target, column = source; the
+    /// `− u_i` of the difference form on the diagonal, see the [module docs](self)), so that
+    /// `csr(c).mul_vec(u)` equals the component of [`apply`](Self::apply) at every centre up
+    /// to round-off. The divergence is `n × D n` over the interleaved vector field.
+    pub fn csr(&self, component: Component) -> Result<Csr<T>, StencilError> {
+        let n = self.len();
+        if component == Component::Divergence {
+            let grad: Vec<usize> = (0..D)
+                .map(Self::gradient_component)
+                .collect::<Result<_, _>>()?;
+            let rows = (0..n)
+                .into_par_iter()
+                .map(|i| {
+                    let (nb, al) = self.row(i);
+                    let mut row = Vec::with_capacity(D * (nb.len() + 1));
+                    let mut diag = [T::zero(); D];
+                    for (&j, a) in nb.iter().zip(al) {
+                        for d in 0..D {
+                            let w = a[grad[d]];
+                            row.push((D * j as usize + d, w));
+                            diag[d] -= w;
+                        }
+                    }
+                    for d in 0..D {
+                        row.push((D * i + d, diag[d]));
+                    }
+                    row
+                })
+                .collect();
+            return Ok(Csr::from_rows(n, D * n, rows));
+        }
+        let terms = Self::component_terms(component)?;
+        let rows = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let (nb, al) = self.row(i);
+                let mut row = Vec::with_capacity(nb.len() + 1);
+                let mut diag = T::zero();
+                for (&j, a) in nb.iter().zip(al) {
+                    let w: T = terms.iter().map(|&(k, f)| f * a[k]).sum();
+                    row.push((j as usize, w));
+                    diag -= w;
+                }
+                row.push((i, diag));
+                row
+            })
+            .collect();
+        Ok(Csr::from_rows(n, n, rows))
+    }
+}
+
+/// What [`build_stencil`] needs besides the points.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StencilOptions {
+    /// The weight kernel (the paper's Wendland C2 by default).
+    pub kernel: KernelKind,
+    /// The solver of the MLS matrices (LDLᵀ by default).
+    pub solver: SolverKind,
+    /// The solvers' zero threshold (the paper's `d_M ε_M` by default).
+    pub epsilon: Epsilon,
+    /// The MLS support length `h_mls` (the kernel reaches `SUPPORT · h_mls`, `2 h_mls` for
+    /// Wendland C2); `None`: [`DEFAULT_SUPPORT_OVER_SPACING`] times the mean spacing.
+    pub support: Option<f64>,
+}
+
+impl Default for StencilOptions {
+    fn default() -> Self {
+        StencilOptions {
+            kernel: KernelKind::WendlandC2,
+            solver: SolverKind::Ldlt,
+            epsilon: Epsilon::Paper,
+            support: None,
+        }
+    }
+}
+
+/// The mean spacing `Δp = (V_box / n)^{1/D}` of a cloud, `V_box` its bounding box's volume;
+/// an error when the box is flat or a coordinate is not finite.
+pub fn mean_spacing<T: Real, const D: usize>(points: &[[T; D]]) -> Result<f64, StencilError> {
+    if points.is_empty() {
+        return Err(StencilError::BadParameter(
+            "the cloud has no points; give at least one".into(),
+        ));
+    }
+    let mut lo = [f64::INFINITY; D];
+    let mut hi = [f64::NEG_INFINITY; D];
+    for (i, p) in points.iter().enumerate() {
+        for a in 0..D {
+            let x = p[a].f64();
+            if !x.is_finite() {
+                return Err(StencilError::BadInput {
+                    particle: i,
+                    what: format!("coordinate {a} is {x}, not a finite number"),
+                });
+            }
+            lo[a] = lo[a].min(x);
+            hi[a] = hi[a].max(x);
+        }
+    }
+    let mut vol = 1.0;
+    for a in 0..D {
+        let ext = hi[a] - lo[a];
+        if !(ext > 0.0) {
+            return Err(StencilError::BadParameter(format!(
+                "all points have the same coordinate {a}, so the mean spacing is undefined: give \
+                 the support h_mls explicitly"
+            )));
+        }
+        vol *= ext;
+    }
+    Ok((vol / points.len() as f64).powf(1.0 / D as f64))
+}
+
+/// A neighbour list of `radius` for a scattered cloud: the cell grid, or the kd-tree when the
+/// grid would be too large (very uneven clouds).
+pub fn neighbor_list<T: Real, const D: usize>(
+    points: &[[T; D]],
+    radius: T,
+) -> Result<NeighborList, StencilError> {
+    let res = match cell_list(points, radius) {
+        Err(NeighborError::TooManyCells(_)) => kd_tree_list(points, radius),
+        r => r,
+    };
+    res.map_err(|e| match e {
+        NeighborError::NonFiniteCoordinate { index, axis } => StencilError::BadInput {
+            particle: index,
+            what: format!("coordinate {axis} is not a finite number"),
+        },
+        e => StencilError::BadParameter(format!("cannot build the neighbour list: {e}")),
+    })
+}
+
+/// Builds the MLS stencil of a bare point cloud with the basis `B`: the neighbour list of the
+/// kernel's support, equal volumes, and the kernel and solver of `opts` (chosen at run time).
+/// See the [module docs](self) for the default support.
+///
+/// ```
+/// use mlsph::basis::Quadratic;
+/// use mlsph::mls::MlsStencil;
+/// use mlsph::operators::{StencilOptions, build_stencil};
+/// let pts: Vec<[f64; 2]> = (0..400).map(|k| [(k % 20) as f64 * 0.05, (k / 20) as f64 * 0.05]).collect();
+/// let st: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(&pts, &StencilOptions::default()).unwrap();
+/// let u: Vec<f64> = pts.iter().map(|p| p[0] * p[1]).collect();
+/// let g = st.gradient_field(&u).unwrap();
+/// assert!((g[7][0] - pts[7][1]).abs() < 1e-10 && (g[7][1] - pts[7][0]).abs() < 1e-10);
+/// ```
+pub fn build_stencil<T: Real, const D: usize, const N: usize, B: Basis<D, N>>(
+    points: &[[T; D]],
+    opts: &StencilOptions,
+) -> Result<MlsStencil<T, D, N, B>, StencilError> {
+    let dp = mean_spacing(points)?;
+    let h = match opts.support {
+        Some(h) if h.is_finite() && h > 0.0 => h,
+        Some(h) => {
+            return Err(StencilError::BadParameter(format!(
+                "the support h_mls must be a finite number > 0, got {h}"
+            )));
+        }
+        None => DEFAULT_SUPPORT_OVER_SPACING * dp,
+    };
+    let radius = T::c(h * opts.kernel.support());
+    let nl = neighbor_list(points, radius)?;
+    let volumes = vec![T::c(dp.powi(D as i32)); points.len()];
+    opts.kernel.dispatch(ByKernel::<T, D, N, B> {
+        points,
+        volumes: &volumes,
+        nl: &nl,
+        h: T::c(h),
+        opts,
+        _b: std::marker::PhantomData,
+    })
+}
+
+/// [`build_stencil`]'s arguments, visited once per kernel and solver type.
+struct ByKernel<'a, T, const D: usize, const N: usize, B> {
+    points: &'a [[T; D]],
+    volumes: &'a [T],
+    nl: &'a NeighborList,
+    h: T,
+    opts: &'a StencilOptions,
+    _b: std::marker::PhantomData<B>,
+}
+
+impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> KernelVisitor
+    for ByKernel<'_, T, D, N, B>
+{
+    type Output = Result<MlsStencil<T, D, N, B>, StencilError>;
+    fn visit<K: Kernel>(self) -> Self::Output {
+        self.opts.solver.dispatch(BySolver::<T, D, N, B, K> {
+            args: self,
+            _k: std::marker::PhantomData,
+        })
+    }
+}
+
+/// [`ByKernel`] with the kernel fixed.
+struct BySolver<'a, T, const D: usize, const N: usize, B, K> {
+    args: ByKernel<'a, T, D, N, B>,
+    _k: std::marker::PhantomData<K>,
+}
+
+impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>, K: Kernel> SolverVisitor
+    for BySolver<'_, T, D, N, B, K>
+{
+    type Output = Result<MlsStencil<T, D, N, B>, StencilError>;
+    fn visit<S: SymSolver>(self) -> Self::Output {
+        let a = self.args;
+        MlsStencil::<T, D, N, B>::build::<K, S>(a.points, a.volumes, a.nl, a.h, a.opts.epsilon)
+    }
+}
