@@ -55,6 +55,8 @@ pub mod kernel;
 pub mod mls;
 pub mod neighbors;
 pub mod operators;
+#[cfg(feature = "sparse")]
+pub mod poisson;
 pub mod real;
 pub mod report;
 pub mod solve;
