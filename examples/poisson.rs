@@ -14,7 +14,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         println!("{dim}D: n  unknowns  h_mls  RMS err interior  RMS err boundary  κ₁  time");
         let mut rows = Vec::new();
         for &n in &levels {
-            let r = manufactured_dyn(dim, n, 2011, Field::Trig, &opts, &PoissonOptions::default())?;
+            let r = manufactured_dyn(
+                dim,
+                n,
+                2011,
+                Field::Trig,
+                1.6,
+                &opts,
+                &PoissonOptions::default(),
+            )?;
             println!(
                 "  {:>4} {:>8} {:.4} {:>12.3e} {:>16.3e} {:>10.2e} {:.2} s",
                 r.n, r.unknowns, r.h, r.err_l2_interior, r.err_l2_boundary, r.condition, r.seconds

@@ -298,17 +298,24 @@ pub struct ManufacturedResult {
 
 /// Solves `−∇²u = f` on [`unit_box_cloud`]`(n, seed)` with `f = −∇²u*` and `u = u*` on the
 /// boundary points for the manufactured solution `u* = field`, with the order-2 Laplacian of
-/// `opts` (its support defaults to `1.6 Δp`), and measures the error against `u*`.
+/// the kernel and solver of `opts` and the support `h_mls = h_mls_over_dp · Δp` (replacing
+/// `opts.support`; the study's default is 1.6), and measures the error against `u*`.
 pub fn manufactured<const D: usize, const N: usize>(
     n: usize,
     seed: u64,
     field: Field,
+    h_mls_over_dp: f64,
     opts: &StencilOptions,
     popts: &PoissonOptions,
 ) -> Result<ManufacturedResult, PoissonError>
 where
     Quadratic: Basis<D, N>,
 {
+    if !(h_mls_over_dp.is_finite() && h_mls_over_dp > 0.0) {
+        return Err(PoissonError::BadInput(format!(
+            "h_mls/Δp must be a number > 0, got {h_mls_over_dp}"
+        )));
+    }
     if n < 2 {
         return Err(PoissonError::BadInput(format!(
             "n = {n} cells per side is too few; give at least 2"
@@ -317,7 +324,7 @@ where
     let (points, dirichlet, dp) = unit_box_cloud::<D>(n, seed);
     let t0 = Instant::now();
     let opts = StencilOptions {
-        support: Some(opts.support.unwrap_or(1.6 * dp)),
+        support: Some(h_mls_over_dp * dp),
         ..*opts
     };
     let st: MlsStencil<f64, D, N, Quadratic> = build_stencil(&points, &opts)?;
@@ -373,13 +380,14 @@ pub fn manufactured_dyn(
     n: usize,
     seed: u64,
     field: Field,
+    h_mls_over_dp: f64,
     opts: &StencilOptions,
     popts: &PoissonOptions,
 ) -> Result<ManufacturedResult, PoissonError> {
     match dim {
-        1 => manufactured::<1, 2>(n, seed, field, opts, popts),
-        2 => manufactured::<2, 5>(n, seed, field, opts, popts),
-        3 => manufactured::<3, 9>(n, seed, field, opts, popts),
+        1 => manufactured::<1, 2>(n, seed, field, h_mls_over_dp, opts, popts),
+        2 => manufactured::<2, 5>(n, seed, field, h_mls_over_dp, opts, popts),
+        3 => manufactured::<3, 9>(n, seed, field, h_mls_over_dp, opts, popts),
         _ => Err(PoissonError::BadInput(format!(
             "the dimension must be 1, 2 or 3, got {dim}"
         ))),

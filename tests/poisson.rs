@@ -27,6 +27,7 @@ fn levels(dim: usize, ns: &[usize]) -> Vec<ManufacturedResult> {
                 n,
                 2011,
                 Field::Trig,
+                1.6,
                 &StencilOptions::default(),
                 &PoissonOptions::default(),
             )
@@ -90,6 +91,7 @@ fn quadratic_solutions_are_exact() {
             n,
             7,
             Field::Poly2,
+            1.6,
             &StencilOptions::default(),
             &PoissonOptions::default(),
         )
@@ -108,6 +110,7 @@ fn bad_problems_fail_clearly() {
         20,
         1,
         Field::Trig,
+        1.6,
         &StencilOptions::default(),
         &PoissonOptions {
             max_condition: 10.0,
@@ -134,10 +137,15 @@ fn bad_problems_fail_clearly() {
     let e = solve_dirichlet(&st, &none, &z, &z, &PoissonOptions::default()).unwrap_err();
     assert!(e.to_string().contains("Dirichlet"), "{e}");
     // A support too small for some neighbourhood: the stencil error names the point.
-    let tiny = StencilOptions {
-        support: Some(0.3 * dp),
-        ..Default::default()
-    };
-    let e = manufactured_dyn(2, 10, 1, Field::Trig, &tiny, &PoissonOptions::default()).unwrap_err();
+    let e = manufactured_dyn(
+        2,
+        10,
+        1,
+        Field::Trig,
+        0.3,
+        &StencilOptions::default(),
+        &PoissonOptions::default(),
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("particle"), "{e}");
 }

@@ -4,7 +4,7 @@
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
-use mlsph::convergence::{self, Config, UserCloud};
+use mlsph::convergence::{self, Config, PoissonStudy, UserCloud};
 use mlsph::kernel::KernelKind;
 use mlsph::report::csv;
 use std::path::{Path, PathBuf};
@@ -46,6 +46,13 @@ struct Args {
     /// Skip the plots (CSV files and summary only).
     #[arg(long)]
     no_plots: bool,
+    /// Add the implicit Poisson solve (−∇²u = f, order-2 MLS Laplacian, sparse LU) at levels
+    /// halving the spacing: poisson.csv, a plot and a section of summary.md.
+    #[arg(long)]
+    poisson: bool,
+    /// Only the Poisson solve (implies --poisson): skips the operator table and the sweeps.
+    #[arg(long)]
+    poisson_only: bool,
 }
 
 /// A bad input: a one-sentence message naming what to change; exit code 2.
@@ -138,6 +145,19 @@ fn config(args: &Args) -> Result<Config, Usage> {
         cfg.levels = l.clone();
     }
     cfg.user_cloud = user;
+    if args.poisson || args.poisson_only {
+        if cfg.user_cloud.is_some() {
+            return Err(Usage(
+                "--poisson solves on its own unit-box clouds; drop --points".into(),
+            ));
+        }
+        cfg.poisson = Some(PoissonStudy::new(dim, args.quick));
+    }
+    if args.poisson_only {
+        cfg.levels = Vec::new();
+        cfg.eps_sweep = None;
+        cfg.support_sweep = None;
+    }
     cfg.validate().map_err(|e| Usage(format!("{e}.")))?;
     Ok(cfg)
 }
@@ -187,7 +207,19 @@ fn main() -> ExitCode {
         "Convergence study, {}D, {:.1} s. Rates (RMS error):\n",
         cfg.dim, study.seconds
     );
-    println!("{}", convergence::rate_table(&study));
+    if !study.errors.is_empty() {
+        println!("{}", convergence::rate_table(&study));
+    }
+    if !study.poisson.is_empty() {
+        let (ri, rb, _, _, k) = convergence::poisson_rates(&study.poisson);
+        println!(
+            "Poisson solve, {} levels: RMS error rate {ri:.2} interior, {rb:.2} boundary \
+             (finest RMS errors {:.3e}, {:.3e}).\n",
+            k,
+            study.poisson.last().map_or(f64::NAN, |r| r.err_l2_interior),
+            study.poisson.last().map_or(f64::NAN, |r| r.err_l2_boundary),
+        );
+    }
     println!(
         "Wrote {} files to {} (start with summary.md).",
         written.files.len(),

@@ -1,6 +1,6 @@
 //! What to run: the study's [`Config`] with its sweeps and an optional user cloud.
 
-use super::{Operator, Precision};
+use super::{Operator, PoissonStudy, Precision};
 use crate::cloud::{CloudKind, Field};
 use crate::kernel::KernelKind;
 use crate::solve::{SolverKind, paper_epsilon};
@@ -76,6 +76,8 @@ pub struct Config {
     pub support_sweep: Option<SupportSweep>,
     /// A user cloud replacing the generated ones.
     pub user_cloud: Option<UserCloud>,
+    /// The Poisson sub-study, if any (`--poisson`; needs the `sparse` feature).
+    pub poisson: Option<PoissonStudy>,
 }
 
 impl Config {
@@ -114,6 +116,7 @@ impl Config {
                 solvers: vec![SolverKind::Ldlt, SolverKind::Jacobi],
             }),
             user_cloud: None,
+            poisson: None,
         }
     }
 
@@ -171,7 +174,7 @@ impl Config {
                 ));
             }
         } else {
-            if self.levels.is_empty() || self.levels.contains(&0) {
+            if (self.levels.is_empty() && self.poisson.is_none()) || self.levels.contains(&0) {
                 return Err("give at least one level, each with at least 1 point per side".into());
             }
             if self.clouds.is_empty() {
@@ -188,6 +191,16 @@ impl Config {
             && s.ratios.iter().any(|r| !(r.is_finite() && *r > 0.0))
         {
             return Err("support ratios h_mls/h must be numbers > 0".into());
+        }
+        if let Some(p) = &self.poisson {
+            if !cfg!(feature = "sparse") {
+                return Err(
+                    "the Poisson study needs the sparse LU: build with the `sparse` feature".into(),
+                );
+            }
+            if p.levels.is_empty() || p.levels.iter().any(|&n| n < 2) {
+                return Err("give the Poisson study levels of at least 2 cells per side".into());
+            }
         }
         Ok(())
     }
@@ -223,7 +236,8 @@ impl Config {
             .support_sweep
             .as_ref()
             .map_or(0, |s| s.ratios.len() * s.solvers.len() + 1);
-        main + eps + sup
+        let poisson = self.poisson.as_ref().map_or(0, |p| p.levels.len());
+        main + eps + sup + poisson
     }
 }
 

@@ -24,6 +24,8 @@
 //! Three further studies: an `ε` sweep (order 2, both solvers, `f32` and `f64`, one
 //! mid-resolution cloud, two MLS supports), a sweep of the MLS support `h_mls/h` (the paper's
 //! claim that MLS needs far fewer neighbours than SPH), and the stencil cost of each solver.
+//! With [`Config::poisson`] (`--poisson`), a fourth: the implicit solve of `−∇²u = f` with the
+//! order-2 MLS Laplacian ([`poisson`](crate::poisson)), its error and rate against `h`.
 //!
 //! The study runs from a [`Config`] ([`Config::standard`], [`Config::quick`], or a smaller one in
 //! tests) with [`run`]; [`write_outputs`] writes the CSV files, plots and `summary.md`. The
@@ -49,6 +51,7 @@
 //! | `fits` | error statistics over a region, the rows of `errors.csv`, the rates |
 //! | `spectra` | eigenvalues of the order-2 matrices ([`SpectrumRow`]) |
 //! | `sweeps` | the `ε` sweep and the support sweep |
+//! | `poisson` | the Poisson sub-study: [`PoissonStudy`], [`PoissonRow`], its plot and section |
 //! | `output` | [`write_outputs`] and the choices the tables share |
 //! | `tables` | [`rate_table`], [`eps_windows`] |
 //! | `summary` | [`summary_markdown`], one function per section |
@@ -61,6 +64,7 @@ mod fits;
 mod level;
 mod output;
 mod plots;
+mod poisson;
 mod rows;
 mod spectra;
 mod study;
@@ -72,6 +76,7 @@ pub use axes::{Operator, Precision, Region};
 pub use config::{Config, EpsSweep, SupportSweep, UserCloud, quadratic_len};
 pub use fits::{fit_rate, fit_rates};
 pub use output::{Written, write_outputs};
+pub use poisson::{POISSON_HEADER, PoissonRow, PoissonStudy, poisson_rates};
 pub use rows::{
     EPS_HEADER, ERRORS_HEADER, EpsRow, ErrorRow, RATES_HEADER, RateRow, SUPPORT_HEADER, Study,
     SupportRow,

@@ -3,8 +3,8 @@
 
 use super::plots::all_plots;
 use super::{
-    EPS_HEADER, ERRORS_HEADER, Operator, Precision, RATES_HEADER, SUPPORT_HEADER, Study,
-    summary_markdown,
+    EPS_HEADER, ERRORS_HEADER, Operator, POISSON_HEADER, Precision, RATES_HEADER, SUPPORT_HEADER,
+    Study, summary_markdown,
 };
 use crate::cloud::Field;
 use crate::report::{csv, write_atomic};
@@ -21,9 +21,9 @@ pub struct Written {
     pub warnings: Vec<String>,
 }
 
-/// Writes `errors.csv`, `rates.csv`, `eps_sweep.csv`, `support_sweep.csv`, `summary.md` and
-/// (with `plots`) the PNG/SVG plots into `dir`, creating it if missing. Every file is written
-/// atomically.
+/// Writes `errors.csv`, `rates.csv`, `eps_sweep.csv`, `support_sweep.csv`, `poisson.csv` (with
+/// the Poisson sub-study), `summary.md` and (with `plots`) the PNG/SVG plots into `dir`,
+/// creating it if missing. Every file is written atomically.
 pub fn write_outputs(study: &Study, dir: &Path, plots: bool) -> io::Result<Written> {
     std::fs::create_dir_all(dir)?;
     let mut w = Written::default();
@@ -55,6 +55,13 @@ pub fn write_outputs(study: &Study, dir: &Path, plots: bool) -> io::Result<Writt
             "support_sweep.csv",
             &SUPPORT_HEADER,
             study.support_sweep.iter().map(|r| r.csv()).collect(),
+        )?;
+    }
+    if study.config.poisson.is_some() {
+        put(
+            "poisson.csv",
+            &POISSON_HEADER,
+            study.poisson.iter().map(|r| r.csv()).collect(),
         )?;
     }
     if plots {

@@ -56,6 +56,9 @@ pub(super) fn all_plots(study: &Study) -> Vec<(String, LinePlot)> {
     if let Some(ss) = &c.support_sweep {
         out.push(("support_sweep".to_string(), support_plot(study, ss)));
     }
+    if let Some(p) = super::poisson::poisson_plot(study) {
+        out.push(("poisson".to_string(), p));
+    }
     out
 }
 

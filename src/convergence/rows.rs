@@ -1,6 +1,6 @@
 //! The study's tables: the CSV headers, one row type per table, and [`Study`], which holds them.
 
-use super::{Config, Operator, Precision, Region, SpectrumRow};
+use super::{Config, Operator, PoissonRow, Precision, Region, SpectrumRow};
 use crate::cloud::Field;
 
 /// Columns of `errors.csv`.
@@ -296,6 +296,8 @@ pub struct Study {
     /// Eigenvalues of the order-2 MLS matrices of the `ε`-sweep cloud (what `ε` is compared
     /// with).
     pub spectra: Vec<SpectrumRow>,
+    /// The Poisson sub-study's levels (empty without [`Config::poisson`]).
+    pub poisson: Vec<PoissonRow>,
     /// Wall time of the run, seconds.
     pub seconds: f64,
     /// Rayon threads used.

@@ -4,6 +4,7 @@
 use super::evaluation::eval_any;
 use super::fits::{fit_rates, rows_of};
 use super::level::{Prepared, generated, user};
+use super::poisson::run_poisson;
 use super::sweeps::{eps_sweep, support_sweep};
 use super::{Config, ErrorRow, Level, RateRow, Region, Study};
 use crate::basis::{Basis, Linear, Quadratic};
@@ -51,6 +52,7 @@ where
     let (errors, rates) = error_table::<K, D, N2>(cfg, progress)?;
     let (eps_rows, spectra) = eps_sweep::<K, D, N2>(cfg, progress)?;
     let sup_rows = support_sweep::<K, D, N2>(cfg, progress)?;
+    let poisson = run_poisson(cfg, progress)?;
     Ok(Study {
         config: cfg.clone(),
         errors,
@@ -58,6 +60,7 @@ where
         eps_sweep: eps_rows,
         support_sweep: sup_rows,
         spectra,
+        poisson,
         seconds: 0.0,
         threads: rayon::current_num_threads(),
     })

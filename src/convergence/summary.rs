@@ -9,7 +9,9 @@ use crate::solve::paper_window;
 /// The whole `summary.md`.
 pub fn summary_markdown(study: &Study) -> String {
     let mut md = header(study);
-    md.push_str(&main_rates(study));
+    if !study.errors.is_empty() {
+        md.push_str(&main_rates(study));
+    }
     if let Some(c0) = clouds(study).first() {
         md.push_str(&rates_per_field(study, c0));
         md.push_str(&precision_and_solver(study, c0));
@@ -19,6 +21,7 @@ pub fn summary_markdown(study: &Study) -> String {
     md.push_str(&eps_sweep(study));
     md.push_str(&spectra(study));
     md.push_str(&support_sweep(study));
+    md.push_str(&super::poisson::poisson_summary(study));
     md.push_str(&files());
     md
 }
@@ -492,7 +495,9 @@ fn files() -> String {
          - `errors_grad_*`, `errors_lap_*` (PNG, SVG): error against h, interior (solid) and \
          boundary (dashed), reference slopes in grey; `errors_precision_*`: f32/f64 × \
          LDLᵀ/Jacobi; `eps_sweep_*`: error against ε with the paper's window shaded; \
-         `support_sweep`: error against h_mls/h.\n",
+         `support_sweep`: error against h_mls/h.\n\
+         - With `--poisson`: `poisson.csv` (one row per level) and `poisson` (PNG, SVG): the \
+         Poisson solve's error against h_mls.\n",
     );
     md
 }
