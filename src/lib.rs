@@ -12,6 +12,12 @@
 //!   gradients of Eqs. 11 and 18, the first-order kernel correction and density filter (Eq. 7);
 //! - [`sph`]: the classic SPH operators they replace (Eqs. 3–6, 13–15);
 //! - [`neighbors`]: CSR neighbour lists from a cell grid or a kd-tree;
+//! - [`operators`]: the operators as a library: a stencil from bare points
+//!   ([`operators::build_stencil`]), whole-field evaluation, one derivative as a CSR matrix;
+//!   `sparse` (feature `sparse`): the MLS and SPH operators as faer sparse matrices
+//!   (`MlsStencil::to_sparse`); `poisson` (feature `sparse`): an implicit solve of `−∇²u = f`
+//!   with the order-2 MLS Laplacian and faer's sparse LU; `interop` (feature `nalgebra`):
+//!   nalgebra points in, `SVector` gradients and `SMatrix` Hessians out;
 //! - [`cloud`]: seeded scattered clouds and analytic fields with exact derivatives;
 //! - [`fluid`]: a weakly compressible SPH model with the three force evaluations (`sph`,
 //!   `mls-corr`, `mls`) and the [`fluid::Backend`] trait drivers run it through;
@@ -24,6 +30,26 @@
 //! `convergence` → the binaries.
 //!
 //! All numerics are generic over the dimension `D ∈ {1, 2, 3}` and the scalar (`f32`, `f64`).
+//!
+//! # Use it from your code
+//!
+//! Examples (`cargo run --release --example NAME`): `examples/gradient_on_my_cloud.rs` (a CSV
+//! cloud in, its order-2 gradient out), `examples/laplacian_3d.rs` (the Laplacian of
+//! nalgebra points in the unit cube and its rate), `examples/poisson.rs` (the implicit Poisson
+//! solve, its error and rate). The Python module (`pip install ./python`, `import mlsph`)
+//! wraps [`operators::build_stencil`]; see the README.
+//!
+//! ```
+//! use mlsph::{basis::Quadratic, mls::MlsStencil};
+//! use mlsph::operators::{Component, StencilOptions, build_stencil};
+//! let pts: Vec<[f64; 2]> = (0..900).map(|k| [(k % 30) as f64 / 29.0, (k / 30) as f64 / 29.0]).collect();
+//! let st: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(&pts, &StencilOptions::default()).unwrap();
+//! let u: Vec<f64> = pts.iter().map(|p| p[0] * p[0] - p[1]).collect();
+//! let lap = st.laplacian_field(&u).unwrap();
+//! assert!(lap.iter().all(|l| (l - 2.0).abs() < 1e-8));
+//! let a = st.csr(Component::Laplacian).unwrap(); // row = target, column = source
+//! assert_eq!(a.mul_vec(&u).len(), pts.len());
+//! ```
 //!
 //! ```
 //! use mlsph::{basis::Quadratic, kernel::WendlandC2, mls::MlsStencil, solve::{Epsilon, Ldlt}};
