@@ -350,7 +350,7 @@ fn stencil<'py>(
         )));
     }
     let kernel = KernelKind::parse(&kernel.replace('_', "-"))
-        .map_err(|e| PyValueError::new_err(format!("{}", e.replace('-', "_"))))?;
+        .map_err(|e| PyValueError::new_err(e.replace('-', "_")))?;
     let solver = SolverKind::parse(solver).map_err(PyValueError::new_err)?;
     let opts = StencilOptions {
         kernel,
