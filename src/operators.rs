@@ -18,7 +18,8 @@
 //! difference is gathered on the diagonal: every row sums to zero (constants are in the kernel),
 //! which is why the operator is exact for constants whatever the weights. (`a_ii = 0` for the
 //! crate's bases, whose `p(0) = 0`.) Entries that are exactly zero (neighbours outside the MLS
-//! support) are left out; the diagonal is always stored. Columns are sorted within a row.
+//! support) are left out; the diagonal of a square matrix is always stored. Columns are
+//! sorted within a row.
 //!
 //! The divergence maps a vector field, stored interleaved as `[v_0x, v_0y, v_1x, v_1y, …]`
 //! (the memory layout of `&[[T; D]]`), to a scalar one: it is `n × D n` with
@@ -87,7 +88,7 @@ pub struct Csr<T> {
 
 impl<T: Real> Csr<T> {
     /// Builds a CSR matrix from rows of `(column, value)` pairs: sorts each row by column and sums
-    /// duplicates; drops zero entries except on the diagonal.
+    /// duplicates; drops zero entries except those in column `r` of row `r` (the diagonal).
     pub fn from_rows(nrows: usize, ncols: usize, rows: Vec<Vec<(usize, T)>>) -> Self {
         let mut offsets = Vec::with_capacity(nrows + 1);
         offsets.push(0);
