@@ -129,3 +129,28 @@ def test_bad_input_names_what_to_change():
     # names the point.
     with pytest.raises(mlsph.StencilError, match="particle 0"):
         mlsph.stencil(pts, support=0.03)
+
+
+def test_the_gil_is_released_while_building():
+    """While one thread builds a large stencil, another keeps running Python: the longest pause
+    the spinning main thread sees is far shorter than the build (with the GIL held it would be
+    the whole build)."""
+    import threading
+    import time
+
+    pts = jittered(300, 2, seed=9)  # 90 000 points: ~0.1-0.3 s
+    span = {}
+
+    def build():
+        t0 = time.perf_counter()
+        mlsph.stencil(pts)
+        span["build"] = time.perf_counter() - t0
+
+    t = threading.Thread(target=build)
+    t.start()
+    last, gap = time.perf_counter(), 0.0
+    while t.is_alive():
+        now = time.perf_counter()
+        gap, last = max(gap, now - last), now
+    t.join()
+    assert gap < 0.5 * span["build"], f"longest pause {gap:.3f} s during a {span['build']:.3f} s build"
