@@ -312,11 +312,13 @@ impl<const D: usize> CellGrid<D> {
         }
     }
 
-    /// Like [`neighbor_list`](Self::neighbor_list), but each row's entries are left in the
-    /// order the search found them (by cell position, the same for any thread count) instead of
-    /// ascending: the rows are copied into particle order as whole slices, in parallel, instead
-    /// of being transposed entry by entry. The fluid uses this list (its sums only need a fixed
-    /// order); the sets of neighbours are those of [`neighbor_list`](Self::neighbor_list).
+    /// Like [`neighbor_list`](Self::neighbor_list), but each row is not sorted: it holds the
+    /// centre first, then the neighbours of larger index, then those of smaller index, each
+    /// group in the order the search found them (by cell position, the same for any thread
+    /// count). The rows are moved into particle order row by row, in parallel, instead of being
+    /// transposed entry by entry. The fluid uses this list: its sums only need a fixed order,
+    /// and a pair-once loop reads the pairs `j > i` of row `i` as the run after the centre. The
+    /// sets of neighbours are those of [`neighbor_list`](Self::neighbor_list).
     ///
     /// # Panics
     /// As [`neighbor_list`](Self::neighbor_list).
@@ -455,8 +457,8 @@ fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
 }
 
 /// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`]) moved to
-/// particle order, each row as found: a prefix sum of the row lengths in particle order, then
-/// one slice copy per row, in parallel over ranges of particles.
+/// particle order, each row split into centre, larger and smaller indices: a prefix sum of the
+/// row lengths in particle order, then one pass per row, in parallel over ranges of particles.
 fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
     let mut by_particle: Vec<&[u32]> = vec![&[]; n];
     let mut sorted_pos = order.iter();
@@ -488,8 +490,24 @@ fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Neighbo
     }
     pieces.into_par_iter().for_each(|(range, piece)| {
         let mut at = 0;
-        for row in &by_particle[range] {
-            piece[at..at + row.len()].copy_from_slice(row);
+        for (i, row) in range.clone().zip(&by_particle[range]) {
+            // The centre, then the larger indices, then the smaller ones (each in search order).
+            let out = &mut piece[at..at + row.len()];
+            let mut k = 0;
+            for pass in 0..3 {
+                for &j in *row {
+                    let keep = match pass {
+                        0 => j as usize == i,
+                        1 => j as usize > i,
+                        _ => (j as usize) < i,
+                    };
+                    if keep {
+                        out[k] = j;
+                        k += 1;
+                    }
+                }
+            }
+            debug_assert_eq!(k, row.len());
             at += row.len();
         }
     });

@@ -12,9 +12,10 @@
 //!   cell, so that the fluid can reorder its particles for memory locality;
 //! * a kd-tree, [`kd_tree_list`], for arbitrary scattered clouds.
 //!
-//! [`cell_list_unsorted`] (the fluid's) finds the same neighbour sets as [`cell_list`] but leaves
-//! each row in the order the search found it (fixed, whatever the thread count), which saves
-//! the transposition that sorts the rows.
+//! [`cell_list_unsorted`] (the fluid's) finds the same neighbour sets as [`cell_list`] but does
+//! not sort the rows: each holds the centre, then the larger indices, then the smaller ones,
+//! in search order (fixed, whatever the thread count), which saves the transposition that
+//! sorts them and lets a pair-once loop read its pairs `j > i` as one run.
 //!
 //! The cell grid and the kd-tree run in parallel with rayon.
 

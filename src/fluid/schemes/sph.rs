@@ -56,30 +56,29 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
                 let mut b = vec![zero; hi - lo];
                 let mut mu_max = T::zero();
                 // The kept neighbours of the current particle: index, x_ij, r².
-                let (mut cj, mut cx, mut cr2) = (Vec::new(), Vec::new(), Vec::new());
+                let mut cand: Vec<(u32, [T; D], T)> = Vec::new();
                 for i in lo..hi {
                     let row = nl.neighbors(i);
-                    if cj.len() < row.len() {
-                        cj.resize(row.len(), 0u32);
-                        cx.resize(row.len(), [T::zero(); D]);
-                        cr2.resize(row.len(), T::zero());
+                    // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i. In the
+                    // fluid's list (`cell_list_unsorted`) the larger indices follow the centre
+                    // as one run; any other list order works too, only more slowly.
+                    let upper = upper_run(row, i);
+                    if cand.len() < upper.len() {
+                        cand.resize(upper.len(), (0, [T::zero(); D], T::zero()));
                     }
                     let xi = parts.pos[i];
                     let mut m = 0;
-                    for &j in row {
+                    for &j in upper {
                         let x = diff(&xi, &parts.pos[j as usize]);
                         let r2 = dot(&x, &x);
-                        cj[m] = j;
-                        cx[m] = x;
-                        cr2[m] = r2;
-                        // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i.
+                        cand[m] = (j, x, r2);
                         m += ((j as usize > i) & (r2 < c.r2max)) as usize;
                     }
                     let mi = parts.mass[i];
                     let mut ai = zero;
-                    for ((&j, x), &r2) in cj[..m].iter().zip(&cx[..m]).zip(&cr2[..m]) {
+                    for &(j, x, r2) in &cand[..m] {
                         let j = j as usize;
-                        let t = pair_terms(fp, &c, parts, i, j, *x, r2);
+                        let t = pair_terms(fp, &c, parts, i, j, x, r2);
                         mu_max = mu_max.max(t.mu);
                         let mj = parts.mass[j];
                         for k in 0..D {
@@ -127,5 +126,21 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
             });
         out.max_mu = bufs.iter().fold(out.max_mu, |m, b| m.max(b.2));
         Ok(())
+    }
+}
+
+/// The part of row `i` that can hold indices `j > i`: the run of larger indices after the
+/// centre when the row starts with the centre (the fluid's list), else the whole row.
+#[inline]
+fn upper_run(row: &[u32], i: usize) -> &[u32] {
+    match row.first() {
+        Some(&c) if c as usize == i => {
+            let end = row[1..]
+                .iter()
+                .position(|&j| (j as usize) < i)
+                .map_or(row.len(), |p| p + 1);
+            &row[1..end]
+        }
+        _ => row,
     }
 }
