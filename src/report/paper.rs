@@ -85,8 +85,43 @@ fn copy(from: &Path, to: &Path) -> Result<(), String> {
 fn read_summary(path: &Path) -> Result<Summary, String> {
     let text = std::fs::read_to_string(path)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    serde_json::from_str(&text)
+    let mut value: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| format!("{} is not a dam-break summary: {e}", path.display()))?;
+    nest_legacy_params(&mut value);
+    serde_json::from_value(value)
         .map_err(|e| format!("{} is not a dam-break summary: {e}", path.display()))
+}
+
+/// Summaries written before the parameters moved into tables (`[case]`, `[numerics]`, …) have
+/// a flat `params` object: its keys are moved into their tables ([`KEY_TABLES`]), so that older
+/// runs (the sensitivity runs) can still be reported. Keys of no table are left where they are
+/// (and then refused by the parser, naming them).
+///
+/// [`KEY_TABLES`]: crate::fluid::params::KEY_TABLES
+fn nest_legacy_params(summary: &mut serde_json::Value) {
+    use crate::fluid::params::KEY_TABLES;
+    let Some(params) = summary.get_mut("params").and_then(|p| p.as_object_mut()) else {
+        return;
+    };
+    if params.values().any(|v| v.is_object()) {
+        return;
+    }
+    let flat = std::mem::take(params);
+    for (key, value) in flat {
+        match KEY_TABLES.iter().find(|(k, _)| *k == key) {
+            Some((_, table)) => {
+                let t = params
+                    .entry(table.to_string())
+                    .or_insert_with(|| serde_json::Value::Object(Default::default()));
+                if let Some(t) = t.as_object_mut() {
+                    t.insert(key, value);
+                }
+            }
+            None => {
+                params.insert(key, value);
+            }
+        }
+    }
 }
 
 /// Demotes Markdown headings by `levels` (so an included document nests under ours).
@@ -565,4 +600,30 @@ fn variants_section(root: &Path) -> Result<String, String> {
             .join(", ")
     );
     Ok(md)
+}
+
+#[cfg(test)]
+mod legacy_tests {
+    use super::nest_legacy_params;
+
+    /// A flat `params` object (summaries before the tables) is moved into its tables; a nested
+    /// one is left alone.
+    #[test]
+    fn flat_params_are_nested() {
+        let mut v = serde_json::json!({"params": {"method": "sph", "dp": 0.025, "skin": 0.2,
+            "gravity": 9.81, "walls": true, "solver": "auto", "diag_every": 5, "t_end": 0.7}});
+        nest_legacy_params(&mut v);
+        let p = &v["params"];
+        assert_eq!(p["numerics"]["method"], "sph");
+        assert_eq!(p["numerics"]["dp"], 0.025);
+        assert_eq!(p["physics"]["gravity"], 9.81);
+        assert_eq!(p["boundary"]["walls"], true);
+        assert_eq!(p["mls"]["solver"], "auto");
+        assert_eq!(p["output"]["diag_every"], 5);
+        assert_eq!(p["case"]["t_end"], 0.7);
+        assert!(p.get("dp").is_none());
+        let before = v.clone();
+        nest_legacy_params(&mut v);
+        assert_eq!(v, before);
+    }
 }
