@@ -456,10 +456,13 @@ fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
     m
 }
 
-/// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`]) moved to
-/// particle order, each row split into centre, larger and smaller indices: a prefix sum of the
-/// row lengths in particle order, then one pass per row, in parallel over ranges of particles.
-fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
+/// The row found for each particle (`rows` holds, chunk after chunk, the rows of the particles
+/// `order[0], order[1], …`), and the CSR offsets of those rows in particle order.
+fn rows_by_particle<'a>(
+    n: usize,
+    order: &[u32],
+    rows: &'a [(Vec<u32>, Vec<u32>)],
+) -> (Vec<&'a [u32]>, Vec<usize>) {
     let mut by_particle: Vec<&[u32]> = vec![&[]; n];
     let mut sorted_pos = order.iter();
     for (counts, idx) in rows {
@@ -477,6 +480,15 @@ fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Neighbo
         total += row.len();
         offsets.push(total);
     }
+    (by_particle, offsets)
+}
+
+/// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`]) moved to
+/// particle order, each row split into centre, larger and smaller indices: a prefix sum of the
+/// row lengths in particle order, then one pass per row, in parallel over ranges of particles.
+fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
+    let (by_particle, offsets) = rows_by_particle(n, order, rows);
+    let total = offsets[n];
     let mut indices = vec![0u32; total];
     // Ranges of particles, and the matching pieces of `indices`.
     let part = chunk_target(n);
@@ -525,23 +537,8 @@ const PARALLEL_TRANSPOSE_MIN: usize = 1 << 16;
 /// the rows of its neighbours fills every row in increasing order, without sorting.
 fn transpose_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
     // The found row of each particle.
-    let mut by_particle: Vec<&[u32]> = vec![&[]; n];
-    let mut sorted_pos = order.iter();
-    for (counts, idx) in rows {
-        let mut at = 0;
-        for (&c, &i) in counts.iter().zip(sorted_pos.by_ref()) {
-            let c = c as usize;
-            by_particle[i as usize] = &idx[at..at + c];
-            at += c;
-        }
-    }
-    let mut offsets = Vec::with_capacity(n + 1);
-    let mut total = 0;
-    offsets.push(0);
-    for row in &by_particle {
-        total += row.len();
-        offsets.push(total);
-    }
+    let (by_particle, offsets) = rows_by_particle(n, order, rows);
+    let total = offsets[n];
     let mut indices = vec![0u32; total];
 
     let parts = if n >= PARALLEL_TRANSPOSE_MIN {
