@@ -2,7 +2,7 @@
 //! direct MLS. Defaults come from `experiments/dam_break.toml` (the paper's case).
 
 use clap::Parser;
-use mlsph::cases::dam_break::{RunOptions, methods_of, run, tables_markdown};
+use mlsph::cases::dam_break::{RunOptions, methods_of, run_with, tables_markdown};
 use mlsph::fluid::{FluidError, Params};
 use mlsph::io::write_atomic;
 use mlsph::report::timing::{batches_from_samples, write_timings};
@@ -62,7 +62,7 @@ struct Cli {
     /// Run on the GPU (wgpu, f32): the whole step on the device.
     #[arg(long)]
     gpu: bool,
-    /// GPU: steps per submission (and per diagnostic sample), at most 256.
+    /// GPU: steps per submission (and per diagnostic sample), 1 to 256.
     #[arg(long, default_value_t = mlsph::gpu::dam_break::DEFAULT_BATCH)]
     gpu_batch: u32,
     /// Print the adapter --gpu would use (`key: value` lines: adapter, backend, device_type,
@@ -70,6 +70,39 @@ struct Cli {
     /// adapter, 1 without.
     #[arg(long)]
     gpu_info: bool,
+}
+
+/// The flags that a combination ignores or contradicts: an error (returned) for a flag that
+/// would be silently dropped, a warning (printed) for one that replaces what a config set.
+fn check_combinations(cli: &Cli) -> Result<Vec<String>, String> {
+    let mut warnings = vec![];
+    if cli.gpu && cli.precision != "f32" && std::env::args().any(|a| a.starts_with("--precision")) {
+        return Err(format!(
+            "the GPU runs in f32 only: drop --precision {} or --gpu",
+            cli.precision
+        ));
+    }
+    if !(1..=256).contains(&cli.gpu_batch) {
+        return Err(format!(
+            "--gpu-batch must be 1 to 256 steps per submission, got {}",
+            cli.gpu_batch
+        ));
+    }
+    if !cli.gpu && std::env::args().any(|a| a.starts_with("--gpu-batch")) {
+        warnings.push("--gpu-batch has no effect without --gpu".to_string());
+    }
+    if cli.quick && cli.config.is_some() {
+        warnings.push(
+            "--quick replaces the config file's dp, h and t_end (Δp = 0.025, h = 0.04, t_end = 0.7 s)"
+                .to_string(),
+        );
+    }
+    if cli.method == "sph" && (cli.solver.is_some() || cli.epsilon.is_some()) {
+        warnings.push(
+            "--solver and --epsilon set the MLS solver; --method sph does not use it".to_string(),
+        );
+    }
+    Ok(warnings)
 }
 
 fn params_of(cli: &Cli) -> Result<Params, String> {
@@ -130,6 +163,16 @@ fn main() -> ExitCode {
             }
         };
     }
+    let warnings = match check_combinations(&cli) {
+        Ok(w) => w,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
     let base = match params_of(&cli) {
         Ok(p) => p,
         Err(e) => {
@@ -151,6 +194,9 @@ fn main() -> ExitCode {
         );
         return ExitCode::from(2);
     }
+    if let Err(e) = mlsph::io::interrupt::install(mlsph::io::interrupt::OnSignal::Finish) {
+        eprintln!("warning: {e}; an interrupted run will leave no outputs");
+    }
     let opts = RunOptions {
         out_dir: cli.out.clone(),
         vtk: cli.vtk,
@@ -171,6 +217,7 @@ fn main() -> ExitCode {
     let mut gpu_timings = vec![];
     let mut summaries = vec![];
     let mut failed = false;
+    let mut interrupted = false;
     for m in methods.iter().copied() {
         let mut p = base.clone();
         p.numerics.method = m;
@@ -202,26 +249,37 @@ fn main() -> ExitCode {
                     return ExitCode::FAILURE;
                 }
             }
-        } else if cli.precision == "f32" {
-            run::<f32>(&p, &opts)
         } else {
-            run::<f64>(&p, &opts)
+            // The CPU's Figure 4, into the run's folder before it is published (the GPU driver
+            // writes its own).
+            let dev = format!("CPU ({})", cli.precision);
+            let name = m.name();
+            let figure = |dir: &std::path::Path, r: &mlsph::cases::dam_break::RunResult| {
+                write_timings(
+                    dir,
+                    &[(name, &batches_from_samples(&r.timing_samples, 50))],
+                    &dev,
+                )
+            };
+            if cli.precision == "f32" {
+                run_with::<f32>(&p, &opts, figure)
+            } else {
+                run_with::<f64>(&p, &opts, figure)
+            }
         };
         match r {
             Ok(r) => {
                 if gpu.is_none() {
-                    // The CPU's Figure 4 (the GPU driver writes its own).
-                    let b = batches_from_samples(&r.timing_samples, 50);
-                    let dir = cli.out.join(m.name());
-                    let dev = format!("CPU ({})", cli.precision);
-                    if let Err(e) = write_timings(&dir, &[(m.name(), &b)], &dev) {
-                        eprintln!("error: {e}");
-                        return ExitCode::FAILURE;
-                    }
-                    gpu_timings.push((m.name(), b));
+                    gpu_timings.push((m.name(), batches_from_samples(&r.timing_samples, 50)));
                 }
                 let s = &r.summary;
-                if let Some(e) = &r.error {
+                if let Some(e @ FluidError::Interrupted { .. }) = &r.error {
+                    eprintln!(
+                        "{e}: the outputs up to then are in {} (status \"interrupted\")",
+                        cli.out.join(m.name()).display()
+                    );
+                    interrupted = true;
+                } else if let Some(e) = &r.error {
                     eprintln!(
                         "error: {e}\n  outputs up to the failure are in {}",
                         cli.out.join(m.name()).display()
@@ -239,7 +297,16 @@ fn main() -> ExitCode {
                         s.timings_s.integrate
                     );
                 }
+                if !s.warnings.is_empty() {
+                    eprintln!("warning: {} results are not to be trusted:", s.method);
+                    for w in &s.warnings {
+                        eprintln!("  - {w}");
+                    }
+                }
                 summaries.push(r.summary);
+                if interrupted {
+                    break;
+                }
             }
             Err(e @ FluidError::Config(_)) => {
                 eprintln!("error: {e}");
@@ -277,7 +344,9 @@ fn main() -> ExitCode {
         }
     }
     println!("outputs: {}", cli.out.display());
-    if failed {
+    if interrupted {
+        ExitCode::from(130)
+    } else if failed {
         ExitCode::FAILURE
     } else {
         ExitCode::SUCCESS

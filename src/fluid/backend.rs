@@ -24,6 +24,9 @@ pub struct Counters {
     pub sph_fallbacks: usize,
     /// Neighbour-list builds.
     pub neighbor_builds: usize,
+    /// Particle evaluations of the forces (fluid particles × force evaluations): the
+    /// denominator of the fallback fractions.
+    pub evaluations: usize,
 }
 
 /// A simulation in `D` dimensions a driver can advance and observe.
@@ -110,6 +113,7 @@ where
             mls_fallbacks: self.fallbacks,
             sph_fallbacks: self.sph_fallbacks,
             neighbor_builds: self.builds,
+            evaluations: self.evaluations,
         }
     }
 }

@@ -43,12 +43,15 @@ impl From<io::Error> for IoSource {
 
 /// A file that could not be written (or a folder that could not be created).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("cannot write {}: {source}; check the disk and that the output folder is writable", path.display())]
+#[error("cannot write {}: {source}; {}", path.display(), hint.as_deref().unwrap_or("check the disk and that the output folder is writable"))]
 pub struct IoFailure {
     /// The file or folder.
     pub path: PathBuf,
     /// The operating system's error.
     pub source: IoSource,
+    /// What to do about it, when it is not the usual "check the disk and that the output folder
+    /// is writable" (another run holding the folder, a folder that is not a run's).
+    pub hint: Option<String>,
 }
 
 impl IoFailure {
@@ -57,6 +60,14 @@ impl IoFailure {
         IoFailure {
             path: path.to_path_buf(),
             source: e.into(),
+            hint: None,
+        }
+    }
+    /// The failure of `path` with `e`, and what to do about it.
+    pub fn with_hint(path: &Path, e: io::Error, hint: impl Into<String>) -> Self {
+        IoFailure {
+            hint: Some(hint.into()),
+            ..Self::new(path, e)
         }
     }
     /// A failure that has only a message (a plotting back end's error).

@@ -79,7 +79,43 @@ pub enum FluidError {
         /// The failure.
         source: NeighborError,
     },
+    /// The time step is so small that reaching `t_end` would take more than
+    /// [`MAX_STEPS`](crate::fluid::sim::MAX_STEPS) steps (checked after the first step, and
+    /// again whenever the run reaches that many steps).
+    #[error(
+        "the time step is {dt:e} s at step {step} (t = {time:.5} s): reaching t_end = {t_end} s \
+         would take {needed:.2e} steps, more than the limit of {max:.0e}; a force dominates the \
+         time-step condition: check sound_speed, lj_r0, lj_strength, h and dp"
+    )]
+    StepTooSmall {
+        /// The step (s).
+        dt: f64,
+        /// Step number.
+        step: usize,
+        /// Simulated time (s).
+        time: f64,
+        /// The end time (s).
+        t_end: f64,
+        /// Steps the run would need in all.
+        needed: f64,
+        /// The limit ([`MAX_STEPS`]).
+        max: f64,
+    },
+    /// The run was asked to stop (SIGINT, SIGTERM, SIGHUP, or [`crate::io::interrupt::request`]);
+    /// its outputs up to then are written with `status: "interrupted"`.
+    #[error("interrupted at step {step}, t = {time:.5} s")]
+    Interrupted {
+        /// Steps taken.
+        step: usize,
+        /// Simulated time (s).
+        time: f64,
+    },
 }
+
+/// The most steps a run may take (a time step that would need more fails with
+/// [`FluidError::StepTooSmall`]): 10⁸ steps of the paper's 12 800 particles are about a week
+/// of CPU time.
+pub const MAX_STEPS: f64 = 1e8;
 
 /// Wall-clock time spent per phase (s), the paper's Figure 4 split.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -148,6 +184,9 @@ pub struct Simulation<T: Real, const D: usize = 2> {
     pub fallbacks: usize,
     /// Particle evaluations that used plain SPH for too few MLS neighbours, summed.
     pub sph_fallbacks: usize,
+    /// Particle evaluations of the forces, summed (two evaluations of every fluid particle per
+    /// step).
+    pub evaluations: usize,
     ghosts: Vec<Ghost<D>>,
     x_build: Vec<[T; D]>,
     stale: bool,
@@ -194,6 +233,7 @@ where
             parts: Particles::default(),
             fallbacks: 0,
             sph_fallbacks: 0,
+            evaluations: 0,
             ghosts: vec![],
             x_build: vec![],
             stale: true,
@@ -423,6 +463,7 @@ where
         }
         self.fallbacks += self.d1.fallbacks + self.d2.fallbacks;
         self.sph_fallbacks += self.d1.sph_fallbacks + self.d2.sph_fallbacks;
+        self.evaluations += 2 * s.len();
         self.check(step, time, dt)?;
         self.time += dt;
         self.step += 1;

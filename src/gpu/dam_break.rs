@@ -13,7 +13,7 @@
 use super::device::{GpuContext, GpuError};
 use super::sim::{GpuSimulation, GpuTimings};
 use crate::cases::dam_break::geometry::water_column;
-use crate::cases::dam_break::{RunOptions, RunResult, drive};
+use crate::cases::dam_break::{RunOptions, RunResult, drive_with};
 use crate::fluid::backend::{Backend, Counters};
 use crate::fluid::params::Params;
 use crate::fluid::sim::FluidError;
@@ -21,6 +21,7 @@ use crate::fluid::state::State;
 use crate::io::{IoFailure, write_file};
 use crate::neighbors::NeighborList;
 use crate::report::timing::write_timings;
+use std::path::Path;
 
 /// Default steps per submission (and per diagnostic sample).
 pub const DEFAULT_BATCH: u32 = 50;
@@ -123,6 +124,8 @@ impl Backend for GpuBackend {
             mls_fallbacks: self.gpu.fallbacks,
             sph_fallbacks: self.gpu.sph_fallbacks,
             neighbor_builds: self.gpu.builds,
+            // Two force evaluations of every particle per step, as on the CPU.
+            evaluations: 2 * self.gpu.step * self.gpu.len(),
         }
     }
 }
@@ -141,33 +144,31 @@ pub fn run(
         .validate()
         .map_err(|e| GpuError::Fluid(FluidError::Config(e)))?;
     let mut b = GpuBackend::new(ctx, params, batch)?;
-    let result = drive(&mut b, params, opts).map_err(GpuError::Fluid)?;
+    let method = params.numerics.method.name();
+    // Figure 4 and gpu.json go into the run's folder before it is published.
+    let extra = |b: &GpuBackend, dir: &Path, result: &RunResult| -> Result<(), IoFailure> {
+        let gpu = &b.gpu;
+        let device = format!("{} (GPU, f32)", gpu.adapter_name());
+        write_timings(dir, &[(method, &gpu.batches)], &device)?;
+        let compute: f64 = gpu.batches.iter().map(|b| b.wall).sum();
+        let info = serde_json::json!({
+            "adapter": gpu.adapter_name(),
+            "device_type": format!("{:?}", ctx.device_type),
+            "timestamps": ctx.timestamps,
+            "n_fluid": gpu.len(),
+            "steps": gpu.step,
+            "batch": batch,
+            "wall_s": result.summary.wall_s,
+            "compute_s": compute,
+            "particle_steps_per_s_compute": if compute > 0.0 { gpu.len() as f64 * gpu.step as f64 / compute } else { 0.0 },
+            "timings_s": gpu.timings,
+            "batches": gpu.batches,
+        });
+        let p = dir.join("gpu.json");
+        write_file(&p, serde_json::to_string_pretty(&info).unwrap().as_bytes())
+    };
+    let result = drive_with(&mut b, params, opts, extra).map_err(GpuError::Fluid)?;
     let gpu = &b.gpu;
-    let dir = opts.out_dir.join(params.numerics.method.name());
-    let device = format!("{} (GPU, f32)", gpu.adapter_name());
-    let fluid = |e: IoFailure| GpuError::Fluid(e.into());
-    write_timings(
-        &dir,
-        &[(params.numerics.method.name(), &gpu.batches)],
-        &device,
-    )
-    .map_err(fluid)?;
-    let compute: f64 = gpu.batches.iter().map(|b| b.wall).sum();
-    let info = serde_json::json!({
-        "adapter": gpu.adapter_name(),
-        "device_type": format!("{:?}", ctx.device_type),
-        "timestamps": ctx.timestamps,
-        "n_fluid": gpu.len(),
-        "steps": gpu.step,
-        "batch": batch,
-        "wall_s": result.summary.wall_s,
-        "compute_s": compute,
-        "particle_steps_per_s_compute": if compute > 0.0 { gpu.len() as f64 * gpu.step as f64 / compute } else { 0.0 },
-        "timings_s": gpu.timings,
-        "batches": gpu.batches,
-    });
-    let p = dir.join("gpu.json");
-    write_file(&p, serde_json::to_string_pretty(&info).unwrap().as_bytes()).map_err(fluid)?;
     Ok(GpuRun {
         result: RunResult {
             timing_samples: vec![],

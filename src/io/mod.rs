@@ -1,5 +1,6 @@
-//! File output shared by every case and study: atomic writes, VTU/PVD series for ParaView and
-//! particle snapshots as PNG.
+//! File output shared by every case and study: atomic writes, run folders as transactions
+//! ([`run_folder`]: staging, lock, manifest), interruption ([`interrupt`]), VTU/PVD series for
+//! ParaView and particle snapshots as PNG.
 //!
 //! Every writer goes through [`write_atomic`] (or writes to [`tmp_path`] and renames), so a
 //! reader, or a run that fails half-way, never leaves a half-written file behind. Failures are
@@ -7,8 +8,12 @@
 //! error module so that `FluidError::Io` can hold it without an import up the layers): a disk
 //! failure is not a configuration error.
 
+pub mod interrupt;
 pub mod png;
+pub mod run_folder;
 pub mod vtk;
+
+pub use run_folder::{Manifest, RunFolder};
 
 use std::io;
 use std::path::{Path, PathBuf};
@@ -17,20 +22,26 @@ use std::path::{Path, PathBuf};
 /// that a reader never sees a half-written file. The parent folder must exist.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> io::Result<()> {
     let tmp = tmp_path(path, "");
-    std::fs::write(&tmp, bytes)?;
+    std::fs::write(&tmp, bytes).inspect_err(|_| {
+        let _ = std::fs::remove_file(&tmp);
+    })?;
     std::fs::rename(&tmp, path).inspect_err(|_| {
         let _ = std::fs::remove_file(&tmp);
     })
 }
 
-/// The temporary name used for an atomic write of `path`: `name.tmp` followed by `ext`
-/// (an extension some writers need to pick the format, e.g. `".png"`).
+/// The temporary name used for an atomic write of `path`: `name.tmp-<pid>-<k>` followed by
+/// `ext` (an extension some writers need to pick the format, e.g. `".png"`). The process id and
+/// a per-process counter make it unique, so that two runs (or two threads) writing the same
+/// file never share a temporary.
 pub fn tmp_path(path: &Path, ext: &str) -> PathBuf {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let k = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
     let mut name = path
         .file_name()
         .map(|n| n.to_os_string())
         .unwrap_or_default();
-    name.push(".tmp");
+    name.push(format!(".tmp-{}-{k}", std::process::id()));
     name.push(ext);
     path.with_file_name(name)
 }
@@ -45,7 +56,71 @@ pub fn tmp_keeping_extension(path: &Path) -> PathBuf {
     tmp_path(path, &ext)
 }
 
+/// Finishes a write through the temporary `tmp`: when `written` is an error, or when a PNG does
+/// not decode whole (a full disk can leave a truncated image without the encoder noticing),
+/// removes `tmp` and returns the error; else renames `tmp` over `path`.
+pub fn finish_tmp(tmp: &Path, path: &Path, written: Result<(), String>) -> Result<(), String> {
+    let checked = written.and_then(|()| {
+        if tmp
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+        {
+            png_decodes(tmp)
+        } else {
+            Ok(())
+        }
+    });
+    let done = checked.and_then(|()| std::fs::rename(tmp, path).map_err(|e| e.to_string()));
+    if done.is_err() {
+        let _ = std::fs::remove_file(tmp);
+    }
+    done
+}
+
+/// Decodes the whole PNG at `path`: `Err` with the decoder's message when it is truncated or
+/// corrupt.
+pub fn png_decodes(path: &Path) -> Result<(), String> {
+    let file = std::fs::File::open(path).map_err(|e| e.to_string())?;
+    let decoder = ::png::Decoder::new(std::io::BufReader::new(file));
+    let mut reader = decoder
+        .read_info()
+        .map_err(|e| format!("not a readable PNG: {e}"))?;
+    let mut buf = vec![0; reader.output_buffer_size()];
+    reader
+        .next_frame(&mut buf)
+        .map_err(|e| format!("a truncated or corrupt PNG: {e}"))?;
+    Ok(())
+}
+
 pub use crate::fluid::error::{IoFailure, IoSource};
+
+/// The commit of the working tree (`git rev-parse --short HEAD`, with `+dirty` when it has
+/// uncommitted changes), or `unknown` (no git, or not a checkout): recorded in every run's
+/// manifest and summary, and in the report. Asked of the checkout the crate was built from
+/// while it exists, else of the current folder.
+pub fn commit() -> String {
+    // The checkout the crate was built from, when it is still there; else the current folder.
+    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = |args: &[&str]| {
+        let mut git = std::process::Command::new("git");
+        if here.join(".git").exists() {
+            git.current_dir(here);
+        }
+        git.args(args)
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+    };
+    match out(&["rev-parse", "--short", "HEAD"]) {
+        Some(c) if !c.is_empty() => {
+            let dirty = out(&["status", "--porcelain", "--untracked-files=no"])
+                .is_some_and(|s| !s.is_empty());
+            if dirty { format!("{c}+dirty") } else { c }
+        }
+        _ => "unknown".into(),
+    }
+}
 
 /// Creates `dir` and its parents.
 pub fn create_dir(dir: &Path) -> Result<(), IoFailure> {
@@ -69,7 +144,13 @@ mod tests {
         write_atomic(&p, b"one").unwrap();
         write_atomic(&p, b"two").unwrap();
         assert_eq!(std::fs::read_to_string(&p).unwrap(), "two");
-        assert!(!tmp_path(&p, "").exists());
+        let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+        assert_eq!(left.len(), 1, "only a.txt is left: {left:?}");
+        assert_ne!(
+            tmp_path(&p, ""),
+            tmp_path(&p, ""),
+            "temporary names are unique"
+        );
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

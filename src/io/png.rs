@@ -81,7 +81,7 @@ pub fn field_png<T: Real, const D: usize>(
     } = *plot;
     use plotters::prelude::*;
     let tmp = tmp_keeping_extension(path);
-    {
+    let drawn = (|| -> Result<(), String> {
         let root = BitMapBackend::new(&tmp, (900, 820)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (main, bar) = root.split_horizontally(800);
@@ -149,6 +149,7 @@ pub fn field_png<T: Real, const D: usize>(
         bar.draw(&Text::new(label.to_string(), (5, 35), ("sans-serif", 14)))
             .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+        Ok(())
+    })();
+    super::finish_tmp(&tmp, path, drawn)
 }

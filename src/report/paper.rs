@@ -55,26 +55,7 @@ pub fn machine() -> String {
     format!("{cpu}, {cores} cores, {}", std::env::consts::OS)
 }
 
-/// The commit of the working tree (`git rev-parse --short HEAD`, with `+dirty` when it has
-/// uncommitted changes), or `unknown`.
-pub fn commit() -> String {
-    let out = |args: &[&str]| {
-        std::process::Command::new("git")
-            .args(args)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    match out(&["rev-parse", "--short", "HEAD"]) {
-        Some(c) if !c.is_empty() => {
-            let dirty = out(&["status", "--porcelain", "--untracked-files=no"])
-                .is_some_and(|s| !s.is_empty());
-            if dirty { format!("{c}+dirty") } else { c }
-        }
-        _ => "unknown".into(),
-    }
-}
+pub use crate::io::commit;
 
 fn copy(from: &Path, to: &Path) -> Result<(), String> {
     std::fs::copy(from, to)

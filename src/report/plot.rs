@@ -217,11 +217,12 @@ impl LinePlot {
         let png = stem.with_extension("png");
         let svg = stem.with_extension("svg");
         let tmp_png = super::tmp_path(&png, ".png");
-        {
+        let drawn = (|| {
             let root = BitMapBackend::new(&tmp_png, self.size).into_drawing_area();
-            self.draw_any(root)?;
-        }
-        std::fs::rename(&tmp_png, &png).map_err(|e| format!("{}: {e}", png.display()))?;
+            self.draw_any(root)
+        })();
+        crate::io::finish_tmp(&tmp_png, &png, drawn)
+            .map_err(|e| format!("{}: {e}", png.display()))?;
         let mut text = String::new();
         {
             let root = SVGBackend::with_string(&mut text, self.size).into_drawing_area();

@@ -28,7 +28,7 @@ pub fn timing_bars(path: &Path, runs: &[Summary], title: &str) -> Result<(), Str
         .fold(0.0f64, f64::max)
         .max(1e-6)
         * 1.15;
-    {
+    let drawn = (|| -> Result<(), String> {
         let root = BitMapBackend::new(&tmp, (800, 500)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let mut chart = ChartBuilder::on(&root)
@@ -91,8 +91,9 @@ pub fn timing_bars(path: &Path, runs: &[Summary], title: &str) -> Result<(), Str
             .draw()
             .map_err(|e| e.to_string())?;
         root.present().map_err(|e| e.to_string())?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+        Ok(())
+    })();
+    crate::io::finish_tmp(&tmp, path, drawn)
 }
 
 /// Per-interval timings from cumulative CPU samples `(t, step, timings)` (as
@@ -219,7 +220,7 @@ pub fn timings_png(
     use plotters::prelude::*;
     let cols = runs.len().max(1);
     let tmp = crate::io::tmp_keeping_extension(path);
-    {
+    let drawn = (|| -> Result<(), String> {
         let root = BitMapBackend::new(&tmp, (520 * cols as u32, 700)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| e.to_string())?;
         let (title, body) = root.split_vertically(52);
@@ -306,6 +307,7 @@ pub fn timings_png(
                 .map_err(|e| e.to_string())?;
         }
         root.present().map_err(|e| e.to_string())?;
-    }
-    std::fs::rename(&tmp, path).map_err(|e| e.to_string())
+        Ok(())
+    })();
+    crate::io::finish_tmp(&tmp, path, drawn)
 }

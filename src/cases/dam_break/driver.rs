@@ -11,12 +11,13 @@ use crate::cases::dam_break::geometry::water_column;
 use crate::fluid::backend::Backend;
 use crate::fluid::eos::Tait;
 use crate::fluid::params::{Method, Params};
+use crate::fluid::sim::MAX_STEPS;
 use crate::fluid::sim::{FluidError, Simulation, Timings};
 use crate::io::vtk::write_pvd;
-use crate::io::{IoFailure, create_dir};
+use crate::io::{IoFailure, RunFolder, create_dir};
 use crate::mls::{Dim, MlsDim};
 use crate::neighbors::cell_list;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Where and how to write a run.
@@ -45,21 +46,33 @@ pub struct RunResult {
     pub timing_samples: Vec<(f64, usize, Timings)>,
 }
 
-/// Runs the dam break of `params` on the CPU in precision `T` and writes its outputs under
-/// `opts.out_dir/<method>/`. Errors in the parameters are returned before anything is written;
-/// a run that fails later writes its outputs and returns them with the error.
+/// Runs the dam break of `params` on the CPU in precision `T` and publishes its outputs as
+/// `opts.out_dir/<method>/` (see [`drive`]). Errors in the parameters are returned before
+/// anything is written; a run that fails later publishes its outputs and returns them with the
+/// error.
 pub fn run<T: Real>(params: &Params, opts: &RunOptions) -> Result<RunResult, FluidError> {
+    run_with::<T>(params, opts, |_, _| Ok(()))
+}
+
+/// [`run`], with `extra` writing more files into the run's folder (its first argument) before
+/// it is published (the binary's CPU Figure 4).
+pub fn run_with<T: Real>(
+    params: &Params,
+    opts: &RunOptions,
+    extra: impl FnOnce(&Path, &RunResult) -> Result<(), IoFailure>,
+) -> Result<RunResult, FluidError> {
     // `run_in` validates (an invalid `dim` takes the 2D branch and is rejected there).
     match params.case.dim {
-        3 => run_in::<T, 3>(params, opts),
-        _ => run_in::<T, 2>(params, opts),
+        3 => run_in::<T, 3>(params, opts, extra),
+        _ => run_in::<T, 2>(params, opts, extra),
     }
 }
 
-/// [`run`] in `D` dimensions.
+/// [`run_with`] in `D` dimensions.
 pub fn run_in<T: Real, const D: usize>(
     params: &Params,
     opts: &RunOptions,
+    extra: impl FnOnce(&Path, &RunResult) -> Result<(), IoFailure>,
 ) -> Result<RunResult, FluidError>
 where
     Dim<D>: MlsDim<D>,
@@ -67,7 +80,7 @@ where
     params.validate()?;
     let state = water_column::<T, D>(params);
     let mut sim = Simulation::<T, D>::new(params.clone(), state)?;
-    drive(&mut sim, params, opts)
+    drive_with(&mut sim, params, opts, |_, dir, r| extra(dir, r))
 }
 
 fn progress_bar(params: &Params, backend: &str) -> indicatif::ProgressBar {
@@ -101,8 +114,14 @@ fn sample_of<B: Backend<D>, const D: usize>(b: &B, p: &Params) -> Sample {
 }
 
 /// Runs the dam break of `params` on `backend` (built from the same parameters, at `t = 0`) to
-/// `t_end` and writes its outputs under `opts.out_dir/<method>/`: the one driver loop of every
+/// `t_end` and publishes its outputs as `opts.out_dir/<method>/`: the one driver loop of every
 /// backend.
+///
+/// The outputs are written into a private staging folder and put in place whole at the end
+/// ([`RunFolder`]): a reader sees the previous run's folder until then. A second run into the
+/// same folder while this one is alive is refused. A run stopped by
+/// [`crate::io::interrupt`] publishes what it has with `status: "interrupted"`; one that
+/// returns an error (a file that cannot be written) leaves the previous folder as it was.
 ///
 /// A one-step backend is sampled every `diag_every` steps, a batched one after every batch;
 /// both are sampled at each snapshot time (the first state at or past it) and at the end. A run
@@ -114,8 +133,38 @@ pub fn drive<B: Backend<D>, const D: usize>(
     params: &Params,
     opts: &RunOptions,
 ) -> Result<RunResult, FluidError> {
-    let dir = opts.out_dir.join(params.numerics.method.name());
-    create_dir(&dir)?;
+    drive_with(backend, params, opts, |_, _, _| Ok(()))
+}
+
+/// [`drive`], with `extra` writing the backend's own files into the run's folder (its second
+/// argument) before it is published (the GPU's timings and `gpu.json`).
+pub fn drive_with<B: Backend<D>, const D: usize>(
+    backend: &mut B,
+    params: &Params,
+    opts: &RunOptions,
+    extra: impl FnOnce(&B, &Path, &RunResult) -> Result<(), IoFailure>,
+) -> Result<RunResult, FluidError> {
+    let folder = RunFolder::begin(
+        &opts.out_dir.join(params.numerics.method.name()),
+        "summary.json",
+    )?;
+    let mut result = drive_into(backend, params, opts, folder.path())?;
+    result.summary.run_id = folder.run_id().to_string();
+    result.summary.commit = crate::io::commit();
+    super::summary::write_summary(folder.path(), &result.summary)?;
+    extra(backend, folder.path(), &result)?;
+    folder.publish()?;
+    Ok(result)
+}
+
+/// The driver loop, writing into `dir` (an existing folder).
+fn drive_into<B: Backend<D>, const D: usize>(
+    backend: &mut B,
+    params: &Params,
+    opts: &RunOptions,
+    dir: &Path,
+) -> Result<RunResult, FluidError> {
+    let dir = dir.to_path_buf();
     let mass0 = backend.state().total_mass();
     let batched = backend.batch() > 1;
     let bar = opts.progress.then(|| progress_bar(params, backend.name()));
@@ -165,7 +214,15 @@ pub fn drive<B: Backend<D>, const D: usize>(
         record(backend, &mut series, &mut timing_samples);
     }
     let end_tol = backend.tolerance(params.case.t_end);
+    let mut min_dt = f64::INFINITY;
     while error.is_none() && backend.time() < params.case.t_end - end_tol {
+        if crate::io::interrupt::requested() {
+            error = Some(FluidError::Interrupted {
+                step: backend.steps(),
+                time: backend.time(),
+            });
+            break;
+        }
         if opts.vtk && backend.time() >= next_vtk - backend.tolerance(next_vtk) {
             frame(backend)?;
             next_vtk += params.output.vtk_interval;
@@ -189,6 +246,25 @@ pub fn drive<B: Backend<D>, const D: usize>(
         };
         let snap_tol = |t: f64| backend.tolerance(t).max(1e-9);
         let time = backend.time();
+        let dt = backend.last_dt();
+        if taken > 0 && dt > 0.0 {
+            min_dt = min_dt.min(dt);
+            // After the first step, and at the limit: would the run need too many steps?
+            let needed = backend.steps() as f64 + (params.case.t_end - time).max(0.0) / dt;
+            let first = backend.steps() == taken;
+            if (first && needed > MAX_STEPS) || backend.steps() as f64 >= MAX_STEPS {
+                error = Some(FluidError::StepTooSmall {
+                    dt,
+                    step: backend.steps(),
+                    time,
+                    t_end: params.case.t_end,
+                    needed,
+                    max: MAX_STEPS,
+                });
+                record(backend, &mut series, &mut timing_samples);
+                break;
+            }
+        }
         let snap_due =
             next_snap < snaps.len() && time >= snaps[next_snap] - snap_tol(snaps[next_snap]);
         let sample_due = if batched {
@@ -232,7 +308,9 @@ pub fn drive<B: Backend<D>, const D: usize>(
             ));
         }
     }
-    if error.is_none() && series.last().map(|s| s.step) != Some(backend.steps()) {
+    if series.last().map(|s| s.step) != Some(backend.steps())
+        && matches!(error, None | Some(FluidError::Interrupted { .. }))
+    {
         record(backend, &mut series, &mut timing_samples);
     }
     if let Some(b) = &bar {
@@ -257,6 +335,7 @@ pub fn drive<B: Backend<D>, const D: usize>(
         mass: backend.state().total_mass(),
         mass0,
         wall,
+        min_dt: if min_dt.is_finite() { min_dt } else { 0.0 },
     };
     let mut summary = summary_of(params, rec, &series, error.as_ref());
     summary.wall_layer.clone_from(&profiles.layers);

@@ -49,6 +49,9 @@ pub struct Sample {
     pub max_density_ratio: f64,
     /// RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body.
     pub density_noise: f64,
+    /// Mean of `|ρ_i/ρ_0 − 1|` over every fluid particle (the compressibility the run allows;
+    /// weak compressibility assumes about 1 %).
+    pub mean_density_dev: f64,
 }
 
 impl Sample {
@@ -79,6 +82,13 @@ pub fn measure<T: Real, const D: usize>(
     let (front, wall) = front_and_wall(state, &body, dp);
     let (a, h0) = (p.case.column_width, p.case.column_height);
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
+    let rho0 = p.physics.rho0;
+    let mean_dev = state
+        .rho
+        .iter()
+        .map(|r| (r.f64() / rho0 - 1.0).abs())
+        .sum::<f64>()
+        / state.len().max(1) as f64;
     Sample {
         front: front / a,
         column: surface_gauge_at(state, &gauge_line(GAUGE_X_OVER_A * a, a), p.numerics.h, dp) / h0,
@@ -88,6 +98,7 @@ pub fn measure<T: Real, const D: usize>(
         kinetic_energy: state.kinetic_energy(),
         max_density_ratio: max_rho / p.physics.rho0,
         density_noise: density_noise(state, nl, &body, p.numerics.h, p.physics.rho0),
+        mean_density_dev: mean_dev,
         ..Sample::default()
     }
 }

@@ -10,10 +10,11 @@
 //!
 //! A run writes, under `<out>/<method>/`:
 //! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
-//!   times, mass drift, largest density ratio, and `status` (`"completed"` or `"failed"` with the
-//!   error);
+//!   times, mass drift, largest density ratio, `status` (`"completed"`, `"failed"` with the
+//!   error, or `"interrupted"`), `warnings` and `trusted` (see [`trust_warnings`] and its
+//!   [`bounds`]), the run's id and commit;
 //! - `series.csv`: `t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,`
-//!   `column_wall,density_noise` every `diag_every` steps and at the snapshot times
+//!   `column_wall,density_noise,mean_density_dev` every `diag_every` steps and at the snapshot times
 //!   (`front_z` = `Z/a`; `column_h`, `column_near`, `column_wall` = `H/H_0` from the gauge at
 //!   `0.2 a`, the gauge at `2h` and the wall particle, see [`gauges`]);
 //! - `density_t*.png`: density-coloured snapshots (fixed colour scale shared by all methods);
@@ -26,7 +27,12 @@
 //! - `tables.md`: Tables 1 and 2 with the experiment's range, the paper's value and ours;
 //! - with VTK on, `vtk/frame_*.vtu` and `dam_break.pvd` (ParaView).
 //!
-//! Every file is written to a temporary name and renamed, so a failed run leaves valid files.
+//! - `manifest.json`: the run id, the commit and every file with its size
+//!   ([`crate::io::Manifest`]).
+//!
+//! The folder is written in a private staging folder and put in place whole when the run ends
+//! ([`crate::io::RunFolder`]): a reader sees either the previous run or this one, never a mix,
+//! and a failed or interrupted run is published whole with its `status`.
 
 pub mod driver;
 pub mod gauges;
@@ -35,7 +41,7 @@ pub mod snapshots;
 pub mod summary;
 pub mod validation;
 
-pub use driver::{RunOptions, RunResult, drive, methods_of, run};
+pub use driver::{RunOptions, RunResult, drive, drive_with, methods_of, run, run_with};
 pub use gauges::{GAUGE_X_OVER_A, Sample, layer_thickness, measure, reference_speed, wall_profile};
 pub use geometry::{box_size, water_column};
 pub use snapshots::{
@@ -43,7 +49,7 @@ pub use snapshots::{
     write_vtu_state,
 };
 pub use summary::{
-    Crossing, LayerPoint, NoisePoint, RunRecord, Summary, TimingsJson, WallProfiles, summary_of,
-    write_outputs, write_wall_profile,
+    Crossing, LayerPoint, NoisePoint, RunRecord, Summary, TimingsJson, WallProfiles, bounds,
+    summary_of, trust_warnings, write_outputs, write_summary, write_wall_profile,
 };
 pub use validation::{TABLES_CSV, TableRow, table_rows, tables_markdown};

@@ -154,10 +154,34 @@ pub struct Summary {
     /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours).
     #[serde(default)]
     pub sph_fallbacks: usize,
-    /// `completed` or `failed`.
+    /// Particle evaluations of the forces (the denominator of the fallback fractions).
+    #[serde(default)]
+    pub evaluations: usize,
+    /// The smallest time step taken (s; on a batched backend, the smallest last step of a
+    /// batch).
+    #[serde(default)]
+    pub min_dt: f64,
+    /// The largest mean `|ρ/ρ_0 − 1|` over the fluid at any diagnostic sample.
+    #[serde(default)]
+    pub max_mean_density_dev: f64,
+    /// `completed`, `failed` or `interrupted`.
     pub status: String,
-    /// The error that stopped a failed run.
+    /// The error that stopped a failed or interrupted run.
     pub error: Option<String>,
+    /// Why the results should not be trusted, one sentence each (see [`trust_warnings`]);
+    /// empty for a trusted run.
+    #[serde(default)]
+    pub warnings: Vec<String>,
+    /// True when the run completed and [`trust_warnings`] found nothing. (False in the
+    /// summaries of runs older than these checks, which have no `run_id`.)
+    #[serde(default)]
+    pub trusted: bool,
+    /// The run's id (`<pid>-<unix ns>`), the same as in the folder's `manifest.json`.
+    #[serde(default)]
+    pub run_id: String,
+    /// The commit of the working tree the run was started from (`unknown` outside a checkout).
+    #[serde(default)]
+    pub commit: String,
     /// The parameters of the run.
     pub params: Params,
 }
@@ -185,6 +209,95 @@ pub struct RunRecord<'a> {
     pub mass0: f64,
     /// Wall-clock time (s).
     pub wall: f64,
+    /// The smallest step taken (s).
+    pub min_dt: f64,
+}
+
+/// The bounds of [`trust_warnings`].
+pub mod bounds {
+    /// Most particle evaluations that may fall back to plain SPH (too few MLS neighbours): 1 %.
+    /// The paper-resolution runs have 0.4–0.5 %, `--quick`'s 0.06–0.08 % (splashes and thin
+    /// sheets); beyond 1 % the run is no longer the method it is named after.
+    pub const SPH_FALLBACKS: f64 = 0.01;
+    /// Most particle evaluations that may fall back from LDLᵀ to the Jacobi pseudo-inverse:
+    /// 10 %. With the shipped `solver = "auto"` and `ε = 1e-2`, LDLᵀ hands the ill-conditioned
+    /// neighbourhoods of the free surface and its corners to the pseudo-inverse by design (the
+    /// paper's remedy for singular matrices): 3.4–3.8 % of evaluations, at the paper's
+    /// resolution and at `--quick`'s alike, so a 1 % bound would flag the paper's own runs;
+    /// 10 % is well above them and far below what a broken setting gives (`--epsilon 1e300`:
+    /// 100 %).
+    pub const PINV_FALLBACKS: f64 = 0.10;
+    /// Largest mean `|ρ/ρ_0 − 1|` over the fluid: 5 %. Weak compressibility is built for about
+    /// 1 %; the paper's runs stay near 0.3 % (the hydrostatic column), with peaks in the wall
+    /// impacts.
+    pub const MEAN_DENSITY_DEV: f64 = 0.05;
+    /// Largest `ρ/ρ_0` anywhere: 2. The paper-resolution runs peak at 1.29 (SPH, MLS-corrected)
+    /// and 1.52 (direct MLS) in single particles at the wall impacts; a fluid compressed to
+    /// twice its density is no longer weakly compressible.
+    pub const DENSITY_RATIO: f64 = 2.0;
+    /// The smallest step, as a fraction of the acoustic step `k h / c_s`: 1 %. The
+    /// paper-resolution runs go down to 10–17 % of it in the wall impacts; a step a hundred
+    /// times smaller means that the wall force or a velocity far beyond `c_s` sets it.
+    pub const DT_FLOOR: f64 = 0.01;
+}
+
+/// Why a run's results should not be trusted: a sentence for each bound of [`bounds`] it
+/// breaks (fallback fractions, density, the smallest step). Empty: nothing found.
+pub fn trust_warnings(
+    params: &Params,
+    counters: &Counters,
+    max_density_ratio: f64,
+    max_mean_density_dev: f64,
+    min_dt: f64,
+) -> Vec<String> {
+    let mut w = vec![];
+    let evals = counters.evaluations.max(1) as f64;
+    let sph = counters.sph_fallbacks as f64 / evals;
+    if counters.evaluations > 0 && sph > bounds::SPH_FALLBACKS {
+        w.push(format!(
+            "{:.1} % of particle evaluations fell back to plain SPH (fewer than \
+             min_mls_neighbors = {} MLS neighbours; the bound is {:.0} %): the run is largely SPH, \
+             not {}; check h_mls_ratio and min_mls_neighbors",
+            100.0 * sph,
+            params.mls.min_mls_neighbors,
+            100.0 * bounds::SPH_FALLBACKS,
+            params.numerics.method.name()
+        ));
+    }
+    let pinv = counters.mls_fallbacks as f64 / evals;
+    if counters.evaluations > 0 && pinv > bounds::PINV_FALLBACKS {
+        w.push(format!(
+            "{:.1} % of particle evaluations fell back from LDLᵀ to the pseudo-inverse (the bound \
+             is {:.0} %): the MLS corrections are mostly truncated; check epsilon",
+            100.0 * pinv,
+            100.0 * bounds::PINV_FALLBACKS
+        ));
+    }
+    if max_mean_density_dev > bounds::MEAN_DENSITY_DEV {
+        w.push(format!(
+            "the mean |ρ/ρ₀ − 1| reached {:.1} % (the bound is {:.0} %; weak compressibility \
+             assumes about 1 %): raise sound_speed",
+            100.0 * max_mean_density_dev,
+            100.0 * bounds::MEAN_DENSITY_DEV
+        ));
+    }
+    if max_density_ratio > bounds::DENSITY_RATIO {
+        w.push(format!(
+            "ρ/ρ₀ reached {max_density_ratio:.3} (the bound is {}): the fluid is not weakly \
+             compressible there; raise sound_speed or refine",
+            bounds::DENSITY_RATIO
+        ));
+    }
+    let acoustic = params.numerics.cfl * params.numerics.h / params.sound_speed();
+    if min_dt.is_finite() && min_dt > 0.0 && min_dt < bounds::DT_FLOOR * acoustic {
+        w.push(format!(
+            "the time step fell to {min_dt:.3e} s, below {:.0} % of the acoustic step k h / c_s = \
+             {acoustic:.3e} s: a force (the wall's Lennard-Jones term, or velocities far beyond \
+             c_s) sets it; check lj_r0 and lj_strength",
+            100.0 * bounds::DT_FLOOR
+        ));
+    }
+    w
 }
 
 /// Builds `summary.json` from a backend's record and the diagnostic series (both backends).
@@ -252,6 +365,22 @@ pub fn summary_of(
         integrate,
     } = rec.counters.timings;
     let (n, steps, wall) = (rec.n_fluid, rec.steps, rec.wall);
+    let max_density_ratio = series
+        .iter()
+        .fold(0.0f64, |m, s| m.max(s.max_density_ratio));
+    let max_mean_density_dev = series.iter().fold(0.0f64, |m, s| m.max(s.mean_density_dev));
+    let warnings = trust_warnings(
+        params,
+        &rec.counters,
+        max_density_ratio,
+        max_mean_density_dev,
+        rec.min_dt,
+    );
+    let status = match error {
+        None => "completed",
+        Some(FluidError::Interrupted { .. }) => "interrupted",
+        Some(_) => "failed",
+    };
     Summary {
         method: params.numerics.method.name().into(),
         backend: rec.backend.into(),
@@ -282,35 +411,41 @@ pub fn summary_of(
         density_noise,
         wall_layer: vec![],
         mass_drift: (rec.mass - rec.mass0) / rec.mass0,
-        max_density_ratio: series
-            .iter()
-            .fold(0.0f64, |m, s| m.max(s.max_density_ratio)),
+        max_density_ratio,
         solver: params.mls.solver.name().into(),
         mls_fallbacks: rec.counters.mls_fallbacks,
         sph_fallbacks: rec.counters.sph_fallbacks,
         neighbor_builds: rec.counters.neighbor_builds,
-        status: if error.is_some() {
-            "failed".into()
-        } else {
-            "completed".into()
-        },
+        evaluations: rec.counters.evaluations,
+        min_dt: rec.min_dt,
+        max_mean_density_dev,
+        status: status.into(),
         error: error.map(|e| e.to_string()),
+        trusted: error.is_none() && warnings.is_empty(),
+        warnings,
+        run_id: String::new(),
+        commit: String::new(),
         params: params.clone(),
     }
 }
 
-/// Writes `summary.json`, `series.csv` and `tables.md` into `dir`.
-pub fn write_outputs(dir: &Path, summary: &Summary, series: &[Sample]) -> Result<(), FluidError> {
+/// Writes `summary.json` into `dir`.
+pub fn write_summary(dir: &Path, summary: &Summary) -> Result<(), FluidError> {
     let json = serde_json::to_string_pretty(summary).expect("summary serialises");
     let p = dir.join("summary.json");
-    write_atomic(&p, json.as_bytes()).map_err(|e| FluidError::from(IoFailure::new(&p, e)))?;
+    write_atomic(&p, json.as_bytes()).map_err(|e| FluidError::from(IoFailure::new(&p, e)))
+}
+
+/// Writes `summary.json`, `series.csv` and `tables.md` into `dir`.
+pub fn write_outputs(dir: &Path, summary: &Summary, series: &[Sample]) -> Result<(), FluidError> {
+    write_summary(dir, summary)?;
     let mut csv = String::from(
-        "t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,column_wall,density_noise\n",
+        "t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,column_wall,density_noise,mean_density_dev\n",
     );
     for s in series {
         let _ = writeln!(
             csv,
-            "{:.6},{},{:.6e},{:.6},{:.6},{:.6e},{:.6},{:.6},{:.6},{:.6e}",
+            "{:.6},{},{:.6e},{:.6},{:.6},{:.6e},{:.6},{:.6},{:.6},{:.6e},{:.6e}",
             s.t,
             s.step,
             s.dt,
@@ -320,7 +455,8 @@ pub fn write_outputs(dir: &Path, summary: &Summary, series: &[Sample]) -> Result
             s.max_density_ratio,
             s.column_near,
             s.column_wall,
-            s.density_noise
+            s.density_noise,
+            s.mean_density_dev
         );
     }
     let p = dir.join("series.csv");
