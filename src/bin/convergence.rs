@@ -1,10 +1,13 @@
 //! `cargo run --release --bin convergence`: the convergence study of the SPH and MLS operators
 //! (see the `mlsph::convergence` module). Writes CSV files, plots and `summary.md` under
-//! `results/convergence/` (or `--out DIR`) and prints the rate table.
+//! `results/convergence/` (or `--out DIR`) and prints the rate table. The folder is written in a
+//! staging folder beside it and replaces the previous one whole when the study is done
+//! ([`mlsph::io::RunFolder`]); an interrupted or failed study leaves the previous one as it was.
 
 use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 use mlsph::convergence::{self, Config, PoissonStudy, UserCloud};
+use mlsph::io::{RunFolder, interrupt};
 use mlsph::kernel::KernelKind;
 use mlsph::report::csv;
 use std::path::{Path, PathBuf};
@@ -171,6 +174,19 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // The output folder is taken (locked, checked writable, staged) before the study runs, so
+    // that a bad --out is reported at once; it is published whole at the end, and an
+    // interruption leaves the previous folder as it was.
+    let folder = match RunFolder::begin(&args.out, "summary.md") {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if let Err(e) = interrupt::install(interrupt::OnSignal::Exit) {
+        eprintln!("warning: {e}");
+    }
     let bar = ProgressBar::new(cfg.steps() as u64);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")
@@ -190,16 +206,21 @@ fn main() -> ExitCode {
         }
     };
     bar.finish_and_clear();
-    let written = match convergence::write_outputs(&study, &args.out, !args.no_plots) {
+    let written = match convergence::write_outputs(&study, folder.path(), !args.no_plots) {
         Ok(w) => w,
         Err(e) => {
             eprintln!(
-                "error: cannot write to {}: {e}; choose another --out folder",
+                "error: cannot write to {}: {e}; check the disk, or choose another --out folder \
+                 (the previous outputs are left as they were)",
                 args.out.display()
             );
             return ExitCode::from(1);
         }
     };
+    if let Err(e) = folder.publish() {
+        eprintln!("error: {e}");
+        return ExitCode::from(1);
+    }
     for w in &written.warnings {
         eprintln!("warning: {w}");
     }
@@ -221,7 +242,7 @@ fn main() -> ExitCode {
         );
     }
     println!(
-        "Wrote {} files to {} (start with summary.md).",
+        "Wrote {} files and manifest.json to {} (start with summary.md).",
         written.files.len(),
         args.out.display()
     );

@@ -57,10 +57,70 @@ pub fn machine() -> String {
 
 pub use crate::io::commit;
 
+/// Copies a file into the report; a PNG must decode whole first.
 fn copy(from: &Path, to: &Path) -> Result<(), String> {
+    if from.extension().is_some_and(|e| e == "png") {
+        crate::io::png_decodes(from).map_err(|e| {
+            format!(
+                "{} is {e}: rerun what wrote it, the report does not copy it",
+                from.display()
+            )
+        })?;
+    }
     std::fs::copy(from, to)
         .map(|_| ())
         .map_err(|e| format!("cannot copy {} to {}: {e}", from.display(), to.display()))
+}
+
+/// Checks a run's folder before the report uses it. With a `manifest.json`: every file is as
+/// the run wrote it (no stray file of another run, no size changed, every PNG decodes, see
+/// [`Manifest::check`]) and the summary's `run_id` is the manifest's. Without one (a run older
+/// than manifests): only that its PNGs decode; the note returned says so for the report.
+///
+/// [`Manifest::check`]: crate::io::Manifest::check
+fn check_run_folder(dir: &Path, run_id: Option<&str>) -> Result<Option<String>, String> {
+    let refuse = |problems: Vec<String>| {
+        format!(
+            "{} is not one run's consistent output: {}; rerun it (run folders are written whole, so \
+             this means it was edited or mixed by hand)",
+            dir.display(),
+            problems.join("; ")
+        )
+    };
+    if dir.join(crate::io::run_folder::MANIFEST).exists() {
+        let m = crate::io::Manifest::read(dir)?;
+        let mut problems = m.check(dir);
+        if let Some(id) = run_id.filter(|id| !id.is_empty() && *id != m.run_id) {
+            problems.push(format!(
+                "its summary is of run {id} but its manifest of run {}",
+                m.run_id
+            ));
+        }
+        return if problems.is_empty() {
+            Ok(None)
+        } else {
+            Err(refuse(problems))
+        };
+    }
+    let mut problems = vec![];
+    for e in std::fs::read_dir(dir)
+        .map_err(|e| format!("cannot list {}: {e}", dir.display()))?
+        .flatten()
+    {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "png")
+            && let Err(e) = crate::io::png_decodes(&p)
+        {
+            problems.push(format!("{} is {e}", p.display()));
+        }
+    }
+    if !problems.is_empty() {
+        return Err(refuse(problems));
+    }
+    Ok(Some(format!(
+        "`{}` was written before run folders had manifests: only its images were checked",
+        dir.display()
+    )))
 }
 
 fn read_summary(path: &Path) -> Result<Summary, String> {
@@ -133,10 +193,13 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
 
     // ---- dam break ----
     let mut runs: Vec<Summary> = vec![];
+    let mut unchecked: Vec<String> = vec![];
     for m in ["sph", "mls-corr", "mls"] {
         let p = inp.dam_break.join(m).join("summary.json");
         if p.exists() {
-            runs.push(read_summary(&p)?);
+            let s = read_summary(&p)?;
+            unchecked.extend(check_run_folder(&inp.dam_break.join(m), Some(&s.run_id))?);
+            runs.push(s);
         }
     }
     if runs.is_empty() {
@@ -159,6 +222,13 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
                 inp.convergence.display()
             )
         })?;
+    if conv_summary.trim().is_empty() {
+        return Err(format!(
+            "{}/summary.md is empty: rerun the convergence study",
+            inp.convergence.display()
+        ));
+    }
+    unchecked.extend(check_run_folder(&inp.convergence, None)?);
 
     let _ = writeln!(
         md,
@@ -222,6 +292,11 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
     for r in &runs {
         let status = if r.status == "completed" {
             format!("completed to t = {:.3} s in {} steps", r.t_reached, r.steps)
+        } else if r.status == "interrupted" {
+            format!(
+                "**interrupted** at t = {:.4} s after {} steps",
+                r.t_reached, r.steps
+            )
         } else {
             format!(
                 "**failed** at t = {:.4} s after {} steps: {}",
@@ -242,6 +317,21 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             r.max_density_ratio,
             r.mls_fallbacks
         );
+        if r.run_id.is_empty() {
+            let _ = writeln!(
+                md,
+                "  - trust not checked: the run is older than the trust checks."
+            );
+        } else if r.trusted {
+            let _ = writeln!(md, "  - trusted: no bound of the trust checks broken.");
+        } else {
+            for w in &r.warnings {
+                let _ = writeln!(md, "  - **not to be trusted**: {w}.");
+            }
+        }
+    }
+    for u in &unchecked {
+        let _ = writeln!(md, "- Note: {u}.");
     }
     let _ = writeln!(md);
     md.push_str(&super::fidelity::distance_section(&runs));
