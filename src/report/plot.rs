@@ -217,10 +217,10 @@ impl LinePlot {
         let png = stem.with_extension("png");
         let svg = stem.with_extension("svg");
         let tmp_png = super::tmp_path(&png, ".png");
-        let drawn = (|| {
+        let drawn = {
             let root = BitMapBackend::new(&tmp_png, self.size).into_drawing_area();
             self.draw_any(root)
-        })();
+        };
         crate::io::finish_tmp(&tmp_png, &png, drawn)
             .map_err(|e| format!("{}: {e}", png.display()))?;
         let mut text = String::new();
