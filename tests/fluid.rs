@@ -426,9 +426,10 @@ fn tempdir(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// The summary without what differs between two identical runs: the clock and the run's id.
 fn without_timings(v: &mut serde_json::Value) {
     let o = v.as_object_mut().unwrap();
-    for k in ["wall_s", "particle_steps_per_s", "step_s", "timings_s"] {
+    for k in ["wall_s", "particle_steps_per_s", "step_s", "timings_s", "run_id"] {
         o.remove(k);
     }
 }
@@ -549,13 +550,14 @@ fn a_blow_up_is_reported_and_outputs_stay_valid() {
     assert_eq!(summary["status"], "failed");
     assert!(summary["error"].as_str().unwrap().contains("left the box"));
     let series = std::fs::read_to_string(dir.join("sph/series.csv")).unwrap();
-    // The first seven columns as before; the column gauges and the density noise follow.
+    // The first seven columns as before; the column gauges, the density noise and the mean
+    // density deviation follow.
     assert!(series.starts_with(
-        "t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,column_wall,density_noise\n"
+        "t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,column_wall,density_noise,mean_density_dev\n"
     ));
     assert!(series.lines().count() > 2);
     for line in series.lines().skip(1) {
-        assert_eq!(line.split(',').count(), 10);
+        assert_eq!(line.split(',').count(), 11);
         assert!(
             line.split(',')
                 .all(|v| v.parse::<f64>().is_ok_and(f64::is_finite)),

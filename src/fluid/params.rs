@@ -400,7 +400,7 @@ fn table_suffix(key: &str) -> String {
         .unwrap_or_default()
 }
 
-fn bad(key: &str, message: String) -> ConfigError {
+pub(crate) fn bad(key: &str, message: String) -> ConfigError {
     ConfigError {
         key: key.into(),
         message,

@@ -142,6 +142,7 @@ pub fn run(
 ) -> Result<GpuRun, GpuError> {
     params
         .validate()
+        .and_then(|()| crate::cases::dam_break::resources::check_memory(params))
         .map_err(|e| GpuError::Fluid(FluidError::Config(e)))?;
     let mut b = GpuBackend::new(ctx, params, batch)?;
     let method = params.numerics.method.name();

@@ -78,6 +78,7 @@ where
     Dim<D>: MlsDim<D>,
 {
     params.validate()?;
+    super::resources::check_memory(params)?;
     let state = water_column::<T, D>(params);
     let mut sim = Simulation::<T, D>::new(params.clone(), state)?;
     drive_with(&mut sim, params, opts, |_, dir, r| extra(dir, r))

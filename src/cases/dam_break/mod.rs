@@ -5,6 +5,7 @@
 //! - [`gauges`]: front, column and wall-layer measures;
 //! - [`summary`]: `summary.json`, `series.csv`, `wall_profile.csv`;
 //! - [`snapshots`]: density snapshots and VTU frames;
+//! - [`resources`]: the memory a run will need, checked before it allocates;
 //! - [`driver`]: the one loop that runs it on any backend ([`run`] on the CPU, [`drive`] on
 //!   any [`crate::fluid::backend::Backend`]).
 //!
@@ -37,6 +38,7 @@
 pub mod driver;
 pub mod gauges;
 pub mod geometry;
+pub mod resources;
 pub mod snapshots;
 pub mod summary;
 pub mod validation;
