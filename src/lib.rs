@@ -23,7 +23,9 @@
 //!   `mls-corr`, `mls`) and the [`fluid::Backend`] trait drivers run it through;
 //! - [`cases`]: the paper's dam break (geometry, Martin & Moyce's data, gauges, outputs, the
 //!   driver); [`io`]: atomic writes, VTU/PVD, PNG snapshots; [`report`]: tables, plots, the
-//!   reproduction report; [`gpu`]: the whole time step in wgpu compute shaders.
+//!   reproduction report; [`gpu`]: the whole time step in wgpu compute shaders;
+//!   [`resources`]: the machine's available memory, for guards that refuse a run too large
+//!   for it.
 //!
 //! Layers, each importing only from those before it: numerics core (`kernel`, `basis`,
 //! `solve`, `mls`, `sph`, `neighbors`, `cloud`) → `fluid` → `io`, `cases`, `gpu`, `report`,
@@ -85,6 +87,7 @@ pub mod operators;
 pub mod poisson;
 pub mod real;
 pub mod report;
+pub mod resources;
 pub mod solve;
 #[cfg(feature = "sparse")]
 pub mod sparse;
