@@ -63,3 +63,85 @@ pub fn kd_tree_list<T: Real, const D: usize>(
         .collect();
     Ok(concat_chunks(n, chunks))
 }
+
+/// The kd-tree of `points` in `f64`, after the checks every builder makes.
+fn checked_tree<T: Real, const D: usize>(
+    points: &[[T; D]],
+) -> Result<(Vec<[f64; D]>, ImmutableKdTree<f64, D>), NeighborError> {
+    check_count(points.len())?;
+    check_finite(points)?;
+    let pts: Vec<[f64; D]> = points.iter().map(|p| p.map(|x| x.f64())).collect();
+    let tree =
+        ImmutableKdTree::new_from_slice(&pts).map_err(|e| NeighborError::KdTree(e.to_string()))?;
+    Ok((pts, tree))
+}
+
+/// The nearest other point of every point, `(index, distance)` (Euclidean, in `f64`), from a
+/// kiddo kd-tree, in parallel. Coincident points are each other's nearest, at distance 0; a
+/// cloud of one point gets `(u32::MAX, ∞)`.
+///
+/// # Errors
+/// [`NeighborError::NonFiniteCoordinate`] naming the first particle with a NaN or infinite
+/// coordinate, [`NeighborError::TooManyParticles`], or [`NeighborError::KdTree`].
+pub fn nearest_neighbors<T: Real, const D: usize>(
+    points: &[[T; D]],
+) -> Result<Vec<(u32, f64)>, NeighborError> {
+    if points.is_empty() {
+        return Ok(Vec::new());
+    }
+    let (pts, tree) = checked_tree(points)?;
+    let two = std::num::NonZeroUsize::new(2).expect("2 is not zero");
+    Ok(pts
+        .par_iter()
+        .enumerate()
+        .map(|(i, q)| {
+            // The two nearest hold the point itself unless two others coincide with it, so the
+            // first hit that is not `i` is the nearest other point.
+            tree.query(q)
+                .nearest_n::<SquaredEuclidean<f64>>(two)
+                .execute()
+                .iter()
+                .find(|hit| hit.item as usize != i)
+                .map_or((u32::MAX, f64::INFINITY), |hit| {
+                    (hit.item as u32, hit.distance.sqrt())
+                })
+        })
+        .collect())
+}
+
+/// The number of (centre, neighbour) pairs closer than `radius`, self-pairs included (the
+/// length of [`kd_tree_list`]'s `indices`, give or take pairs at the radius up to rounding),
+/// counted with a kd-tree without storing them. Counting stops soon after the total passes
+/// `limit`: the result is then some number above `limit`, so that a cloud with far too many
+/// pairs costs about `limit` tree visits, not its pair count.
+///
+/// # Errors
+/// As [`kd_tree_list`].
+pub fn count_pairs<T: Real, const D: usize>(
+    points: &[[T; D]],
+    radius: f64,
+    limit: u64,
+) -> Result<u64, NeighborError> {
+    check_radius(radius)?;
+    if points.is_empty() {
+        return Ok(0);
+    }
+    let (pts, tree) = checked_tree(points)?;
+    let r2 = radius * radius;
+    let total = std::sync::atomic::AtomicU64::new(0);
+    let relaxed = std::sync::atomic::Ordering::Relaxed;
+    pts.par_chunks(chunk_target(pts.len())).for_each(|qs| {
+        for q in qs {
+            if total.load(relaxed) > limit {
+                return;
+            }
+            let mut c = 0u64;
+            tree.query(q)
+                .within::<SquaredEuclidean<f64>>(r2)
+                .unsorted()
+                .visit(|_| c += 1);
+            total.fetch_add(c, relaxed);
+        }
+    });
+    Ok(total.into_inner())
+}

@@ -244,4 +244,4 @@ mod grid;
 mod kdtree;
 
 pub use grid::{CellGrid, cell_list, cell_list_unsorted};
-pub use kdtree::kd_tree_list;
+pub use kdtree::{count_pairs, kd_tree_list, nearest_neighbors};
