@@ -44,48 +44,28 @@ pub(super) fn generated<const D: usize>(kind: CloudKind, n: usize, seed: u64) ->
     }
 }
 
-/// A user cloud; the domain is its bounding box and the volumes are equal.
+/// A user cloud, moved and scaled into the unit box ([`UserCloud::geometry`]): the domain is
+/// its mapped bounding box, `Δp` its median nearest-neighbour distance, and the volumes equal
+/// (the box's volume over the number of points).
 pub(super) fn user<const D: usize>(u: &UserCloud) -> Result<Prepared<D>, String> {
-    let points: Vec<[f64; D]> = u
+    let g = u
+        .geometry(D)
+        .map_err(|e| format!("the cloud '{}': {e}", u.name))?;
+    let points: Vec<[f64; D]> = g
         .points
         .iter()
         .map(|p| std::array::from_fn(|a| p[a]))
         .collect();
-    let mut lo = [f64::INFINITY; D];
-    let mut hi = [f64::NEG_INFINITY; D];
-    for (k, p) in points.iter().enumerate() {
-        for a in 0..D {
-            if !p[a].is_finite() {
-                return Err(format!(
-                    "point {k} of '{}' has a non-finite coordinate; fix or remove it",
-                    u.name
-                ));
-            }
-            lo[a] = lo[a].min(p[a]);
-            hi[a] = hi[a].max(p[a]);
-        }
-    }
-    let mut vol = 1.0;
-    for a in 0..D {
-        let ext = hi[a] - lo[a];
-        if !(ext > 0.0) {
-            return Err(format!(
-                "the points of '{}' all have the same coordinate {a}; give a cloud that spans \
-                 {D} dimensions or lower --dim",
-                u.name
-            ));
-        }
-        vol *= ext;
-    }
     let n = points.len();
+    let vol: f64 = g.upper.iter().product();
     Ok(Prepared {
         name: u.name.clone(),
         level: 0,
         volumes: vec![vol / n as f64; n],
-        dp: (vol / n as f64).powf(1.0 / D as f64),
+        dp: g.spacing,
         points,
-        lo,
-        hi,
+        lo: [0.0; D],
+        hi: std::array::from_fn(|a| g.upper[a]),
     })
 }
 

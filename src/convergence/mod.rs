@@ -38,12 +38,45 @@
 //! [`MlsStencil::build`](crate::mls::MlsStencil::build)), so that a row whose matrix LDLᵀ finds
 //! singular is counted as a failure and left out of the errors instead of failing the level.
 //!
+//! # User clouds
+//!
+//! A user cloud ([`Config::user_cloud`], `--points FILE.csv`) is one level. The analytic fields
+//! are defined on the unit box, so the study first moves and scales it there with one factor,
+//! keeping its aspect ratio: `x' = (x − lo) · s`, `lo` the lower corner of its bounding box,
+//! `s = 1/L`, `L` the box's longest side ([`UnitBoxMap`]; `summary.md` gives `s` and `lo`).
+//! A cloud scaled by `1e-12` or `1e12` thus gives the errors of the unscaled one. Its spacing is
+//!
+//! `Δp = median_i min_{j ≠ i} |x'_i − x'_j|`, and `h = h/Δp · Δp`,
+//!
+//! the median nearest-neighbour distance (the median, so that a few isolated points do not
+//! inflate it); for a lattice it is the lattice step, for the jittered lattices of the study
+//! about 0.8 of it, for a uniform random cloud about half of `(V/n)^{1/D}`. Volumes are equal,
+//! the mapped bounding box's volume over `n`. [`UserCloud::geometry`] rejects two points closer
+//! than [`DUPLICATE_FRACTION`] `· Δp` and a flat cloud (RMS spread across its thinnest principal
+//! direction below [`FLAT_FRACTION`] `· Δp`: points on a line in 2D, on a plane in 3D), naming
+//! the points ([`CloudProblem`]).
+//!
+//! # Memory
+//!
+//! [`estimate_memory`] adds up, before anything is allocated, the largest phase of the study:
+//! for the error table the clouds of every level (they are built up front) and the largest
+//! level's neighbour list with the stencil rows aligned with it ([`bytes_per_pair`]: 4 bytes of
+//! index and `d_M` scalars of order-2 rows, twice while a build is timed more than once), for
+//! the sweeps their cloud, for the Poisson sub-study its stencil, matrices and sparse LU
+//! ([`LU_FILL`]). Pairs are `n^D · min(n^D, ν)` for a generated level, `ν` from
+//! [`expected_neighbors`] (`1 + 1.25 ω_D (R/Δp)^D`, at least a lattice's count), and counted with a
+//! kd-tree for a user cloud. The sum is raised by [`MARGIN`] and [`BASE_BYTES`] added;
+//! [`check_memory`] refuses a study whose estimate exceeds the available memory
+//! ([`available_memory_bytes`](crate::resources::available_memory_bytes)).
+//!
 //! The code is split by job:
 //!
 //! | module | what it does |
 //! |---|---|
 //! | `axes` | [`Operator`], [`Region`], [`Precision`]: the axes of the tables |
 //! | `config` | [`Config`], its sweeps ([`EpsSweep`], [`SupportSweep`]) and [`UserCloud`] |
+//! | `user` | a user cloud's map into the unit box, its spacing `Δp` and checks ([`UserCloud::geometry`]) |
+//! | `resources` | the study's memory, estimated before it runs ([`estimate_memory`], [`check_memory`]) |
 //! | `rows` | the CSV headers, one row type per table, [`Study`] |
 //! | `study` | [`run`]: kernel and dimension dispatch, the error table |
 //! | `level` | the clouds and a level (neighbour list, regions, exact fields) |
@@ -65,18 +98,24 @@ mod level;
 mod output;
 mod plots;
 mod poisson;
+mod resources;
 mod rows;
 mod spectra;
 mod study;
 mod summary;
 mod sweeps;
 mod tables;
+mod user;
 
 pub use axes::{Operator, Precision, Region};
 pub use config::{Config, EpsSweep, SupportSweep, UserCloud, quadratic_len};
 pub use fits::{fit_rate, fit_rates};
 pub use output::{Written, write_outputs};
 pub use poisson::{POISSON_HEADER, PoissonRow, PoissonStudy, poisson_rates};
+pub use resources::{
+    BASE_BYTES, LU_FILL, MARGIN, MemoryEstimate, NEIGHBOR_SLACK, bytes_per_pair, check_memory,
+    check_memory_here, estimate_memory, expected_neighbors,
+};
 pub use rows::{
     EPS_HEADER, ERRORS_HEADER, EpsRow, ErrorRow, RATES_HEADER, RateRow, SUPPORT_HEADER, Study,
     SupportRow,
@@ -85,5 +124,6 @@ pub use spectra::SpectrumRow;
 pub use study::run;
 pub use summary::summary_markdown;
 pub use tables::{EpsWindow, eps_windows, rate_table};
+pub use user::{CloudGeometry, CloudProblem, DUPLICATE_FRACTION, FLAT_FRACTION, UnitBoxMap};
 
 use level::Level;

@@ -67,7 +67,36 @@ fn header(study: &Study) -> String {
         study.seconds,
         study.threads,
     ));
+    let user = user_cloud_line(study);
+    if !user.is_empty() {
+        md.pop(); // the line joins the list above
+        md.push_str(&user);
+    }
     md
+}
+
+/// How the user cloud was moved into the unit box and its spacing (empty without one).
+fn user_cloud_line(study: &Study) -> String {
+    let c = &study.config;
+    let Some(u) = &c.user_cloud else {
+        return String::new();
+    };
+    let Ok(g) = u.geometry(c.dim) else {
+        return String::new();
+    };
+    let offset: Vec<String> = g.map.offset.iter().map(|&o| sig(o, 6)).collect();
+    format!(
+        "- User cloud `{}` ({} points), moved and scaled into the unit box, where the analytic \
+         fields are defined: `x' = (x − o) · s` with `o = ({})` and `s = {}` (one factor, the \
+         aspect ratio kept); its spacing `Δp` (the median nearest-neighbour distance) is {} \
+         there, so `h = {}`.\n\n",
+        u.name,
+        g.points.len(),
+        offset.join(", "),
+        sig(g.map.scale(), 6),
+        sig(g.spacing, 4),
+        sig(g.spacing * c.h_over_dp, 4),
+    )
 }
 
 /// The main rate table with the theory.
