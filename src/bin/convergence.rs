@@ -33,12 +33,13 @@ struct Args {
     /// MLS support over SPH smoothing length, h_mls/h, for the error table.
     #[arg(long, default_value_t = 1.0)]
     h_mls_over_h: f64,
-    /// Points per side of each level, comma separated (overrides the default levels).
-    #[arg(long, value_delimiter = ',')]
-    levels: Option<Vec<usize>>,
-    /// Base seed of the clouds.
-    #[arg(long, default_value_t = 2011)]
-    seed: u64,
+    /// Points per side of each level, comma separated (overrides the default levels): whole
+    /// numbers from 2 up to the largest n with n^dim ≤ 2^32 − 1 (65535 in 2D, 1625 in 3D).
+    #[arg(long, value_delimiter = ',', value_name = "N,N,...")]
+    levels: Option<Vec<String>>,
+    /// Base seed of the generated clouds [default: 2011].
+    #[arg(long)]
+    seed: Option<u64>,
     /// Smoothing kernel of SPH and of the MLS weights: wendland-c2 (the paper's, the default),
     /// cubic-spline, wendland-c4 or quintic-spline.
     #[arg(long, value_name = "NAME", value_parser = KernelKind::parse)]
@@ -118,10 +119,96 @@ fn read_points(path: &Path, dim: Option<usize>) -> Result<(usize, UserCloud), Us
         .file_stem()
         .map(|s| s.to_string_lossy().into_owned())
         .unwrap_or_else(|| "user".into());
-    Ok((file_dim, UserCloud { name, points }))
+    let cloud = UserCloud { name, points };
+    // Duplicates and flat clouds, with the points named by their line in the file.
+    let g = cloud.geometry(file_dim).map_err(|p| {
+        Usage(format!(
+            "--points {shown}: {}",
+            p.message(&|k| format!("line {}", t.lines[k]))
+        ))
+    })?;
+    if g.map.scale() != 1.0 || g.map.offset.iter().any(|&o| o != 0.0) {
+        let o: Vec<String> = g.map.offset.iter().map(|o| format!("{o:e}")).collect();
+        eprintln!(
+            "note: --points {shown} is moved and scaled into the unit box, where the analytic \
+             fields are defined: x' = (x - ({})) * {:e} (summary.md says so too)",
+            o.join(", "),
+            g.map.scale()
+        );
+    }
+    Ok((file_dim, cloud))
+}
+
+/// The largest points per side of a level in `dim` dimensions: `n^dim` points must fit the
+/// neighbour lists' `u32` indices.
+fn max_level(dim: usize) -> u64 {
+    let mut n: u64 = 1;
+    while (n + 1)
+        .checked_pow(dim as u32)
+        .is_some_and(|p| p <= u32::MAX as u64)
+    {
+        n = if dim == 1 { u32::MAX as u64 } else { n + 1 };
+    }
+    n
+}
+
+/// The `--levels` values, range-checked before any arithmetic on them.
+fn parse_levels(values: &[String], dim: usize) -> Result<Vec<usize>, Usage> {
+    let max = max_level(dim);
+    let range = format!(
+        "give whole numbers of points per side from 2 to {max} in {dim}D (n^{dim} points must \
+         fit u32 indices)"
+    );
+    values
+        .iter()
+        .map(|v| match v.trim().parse::<u64>() {
+            Ok(n) if (2..=max).contains(&n) => Ok(n as usize),
+            Ok(n) => Err(Usage(format!("--levels {n} is out of range; {range}"))),
+            Err(_) => Err(Usage(format!(
+                "--levels '{v}' is not a whole number; {range}"
+            ))),
+        })
+        .collect()
+}
+
+/// A flag that must be a finite number > 0.
+fn positive(flag: &str, x: f64) -> Result<f64, Usage> {
+    if x.is_finite() && x > 0.0 {
+        Ok(x)
+    } else {
+        Err(Usage(format!(
+            "{flag} must be a finite number > 0, not {x}"
+        )))
+    }
+}
+
+/// Flags that a combination ignores: an error where the user asked for something that would
+/// not happen, a warning on stderr where nothing is lost.
+fn check_combinations(args: &Args) -> Result<(), Usage> {
+    if args.points.is_some() && args.levels.is_some() {
+        return Err(Usage(
+            "--levels sets the generated levels, but --points runs one level on the given \
+             cloud; drop --levels or --points"
+                .into(),
+        ));
+    }
+    if args.poisson_only && args.levels.is_some() {
+        return Err(Usage(
+            "--levels sets the levels of the operator study, which --poisson-only skips (the \
+             Poisson levels are fixed); drop --levels or --poisson-only"
+                .into(),
+        ));
+    }
+    if args.points.is_some() && args.seed.is_some() {
+        eprintln!("warning: --seed has no effect with --points: no cloud is generated");
+    }
+    Ok(())
 }
 
 fn config(args: &Args) -> Result<Config, Usage> {
+    check_combinations(args)?;
+    positive("--h-over-dp", args.h_over_dp)?;
+    positive("--h-mls-over-h", args.h_mls_over_h)?;
     let dim_arg = args.dim.as_deref().map(parse_dim).transpose()?;
     let (dim, user) = match &args.points {
         Some(p) => {
@@ -137,12 +224,14 @@ fn config(args: &Args) -> Result<Config, Usage> {
     };
     cfg.h_over_dp = args.h_over_dp;
     cfg.h_mls_over_h = args.h_mls_over_h;
-    cfg.seed = args.seed;
+    if let Some(seed) = args.seed {
+        cfg.seed = seed;
+    }
     if let Some(k) = args.kernel {
         cfg.kernel = k;
     }
     if let Some(l) = &args.levels {
-        cfg.levels = l.clone();
+        cfg.levels = parse_levels(l, dim)?;
     }
     cfg.user_cloud = user;
     if args.poisson || args.poisson_only {
@@ -159,6 +248,8 @@ fn config(args: &Args) -> Result<Config, Usage> {
         cfg.support_sweep = None;
     }
     cfg.validate().map_err(|e| Usage(format!("{e}.")))?;
+    // Before anything the size of a level is allocated.
+    convergence::check_memory_here(&cfg).map_err(|e| Usage(format!("{e}.")))?;
     Ok(cfg)
 }
 
