@@ -1,0 +1,2 @@
+#[path = "faults/convergence.rs"]
+mod convergence;
