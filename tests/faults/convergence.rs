@@ -262,10 +262,6 @@ fn a_scaled_cloud_gives_the_errors_of_the_unscaled_one() {
     for (name, pts) in [("tiny", &tiny), ("huge", &huge)] {
         let file = s.cloud(&format!("{name}.csv"), pts);
         let (_, rows, summary) = error_rows(&s, &file, name);
-        assert!(
-            summary.contains("moved and scaled into the unit box"),
-            "{summary}"
-        );
         assert_eq!(rows.len(), reference.len(), "{name}");
         // The scaled clouds map onto the unit-box points of the unscaled one to a few ulps
         // (the scaling and the map round once each), so the errors agree to rounding: 3e-10
@@ -292,6 +288,10 @@ fn a_scaled_cloud_gives_the_errors_of_the_unscaled_one() {
                 }
             }
         }
+        assert!(
+            summary.contains("moved and scaled into the unit box"),
+            "{summary}"
+        );
     }
 }
 
