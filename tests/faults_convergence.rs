@@ -1,2 +1,0 @@
-#[path = "faults/convergence.rs"]
-mod convergence;
