@@ -429,7 +429,13 @@ fn tempdir(name: &str) -> std::path::PathBuf {
 /// The summary without what differs between two identical runs: the clock and the run's id.
 fn without_timings(v: &mut serde_json::Value) {
     let o = v.as_object_mut().unwrap();
-    for k in ["wall_s", "particle_steps_per_s", "step_s", "timings_s", "run_id"] {
+    for k in [
+        "wall_s",
+        "particle_steps_per_s",
+        "step_s",
+        "timings_s",
+        "run_id",
+    ] {
         o.remove(k);
     }
 }
@@ -594,6 +600,20 @@ fn config_errors_say_what_moved_where_and_where_the_error_is() {
     let err = Params::from_toml("[case]\nt_end = 1.0\n\n[numerics]\ndp = \"fine\"\n").unwrap_err();
     let msg = err.to_string();
     assert!(msg.contains("line 5, column 6"), "{msg}");
+    assert!(msg.contains("config key `numerics.dp`"), "{msg}");
+    // The key, not the value the message quotes; a syntax error with no key names the file.
+    let err = Params::from_toml("[case]\ndim = -1\n").unwrap_err();
+    assert!(
+        err.to_string()
+            .contains("config key `case.dim`: line 2, column 7"),
+        "{err}"
+    );
+    let err = Params::from_toml("[numerics\ndp = 1\n").unwrap_err();
+    assert!(
+        err.to_string()
+            .starts_with("the config file: line 1, column 10"),
+        "{err}"
+    );
     let err = Params::from_toml("[mls]\nsolverr = \"ldlt\"\n").unwrap_err();
     assert!(err.to_string().contains("solverr"), "{err}");
     let err = Params::from_toml("[numerics]\ndp = -1.0\n")

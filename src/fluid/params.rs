@@ -383,12 +383,49 @@ pub fn box_size<const D: usize>(p: &Params) -> [f64; D] {
 
 /// A configuration value out of range (one sentence naming the key).
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("config key `{key}`{}: {message}", table_suffix(.key))]
+#[error("{}: {message}", subject(.key))]
 pub struct ConfigError {
-    /// The offending key (its table is named in the message).
+    /// The offending key, as `table.key` or a bare key (its table is then named in the
+    /// message); `(file)` for an error of the file's syntax that no key is at.
     pub key: String,
     /// What is wrong and what to change.
     pub message: String,
+}
+
+/// `config key `k` in [table]`, or `the config file` when no key is at fault.
+fn subject(key: &str) -> String {
+    if key.is_empty() || key == "(file)" {
+        "the config file".into()
+    } else {
+        format!("config key `{key}`{}", table_suffix(key))
+    }
+}
+
+/// The key path (`table.key`) of the TOML line holding byte `at` of `text`: the key before
+/// that line's `=`, and the last `[table]` header above it. None when the line has no key
+/// before `at` (a header, a syntax error before any key).
+fn key_path_at(text: &str, at: usize) -> Option<String> {
+    let at = at.min(text.len());
+    let start = text[..at].rfind('\n').map_or(0, |k| k + 1);
+    let line = &text[start..];
+    let line = &line[..line.find('\n').unwrap_or(line.len())];
+    let eq = line.find('=')?;
+    if start + eq > at {
+        return None;
+    }
+    let key = line[..eq].trim().trim_matches('"').trim_matches('\'');
+    if key.is_empty() || key.starts_with('[') || key.starts_with('#') {
+        return None;
+    }
+    let table = text[..start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        l.starts_with('[')
+            .then(|| l.trim_matches(|c| c == '[' || c == ']').trim().to_string())
+    });
+    Some(match table {
+        Some(t) if !t.is_empty() => format!("{t}.{key}"),
+        _ => key.to_string(),
+    })
 }
 
 /// ` in [table]` for a key of a table, empty otherwise.
@@ -423,9 +460,14 @@ impl Params {
                 None => String::new(),
             }
         };
+        let key_of = |e: &toml::de::Error| {
+            e.span()
+                .and_then(|s| key_path_at(text, s.start))
+                .unwrap_or_else(|| "(file)".to_string())
+        };
         let table: toml::Table = toml::from_str(text).map_err(|e| {
             bad(
-                "(file)",
+                &key_of(&e),
                 format!("{}{} — fix the TOML syntax", located(&e), e.message()),
             )
         })?;
@@ -461,10 +503,17 @@ impl Params {
         }
         toml::from_str::<Params>(text).map_err(|e| {
             let msg = e.message().to_string();
-            let key = msg
-                .split('`')
-                .nth(1)
-                .map(str::to_string)
+            // The key from the error's place in the file; else a key the message names (an
+            // unknown field), never a value the message quotes.
+            let key = e
+                .span()
+                .and_then(|s| key_path_at(text, s.start))
+                .or_else(|| {
+                    msg.split('`')
+                        .nth(1)
+                        .filter(|k| KEY_TABLES.iter().any(|(key, _)| key == k))
+                        .map(str::to_string)
+                })
                 .unwrap_or_else(|| "(file)".to_string());
             bad(&key, format!("{}{msg} — fix the TOML file", located(&e)))
         })

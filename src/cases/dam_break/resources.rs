@@ -122,7 +122,10 @@ mod tests {
         assert!(e.bytes > 1e12, "{}", e.bytes);
         if available_memory_bytes().is_some() {
             let msg = check_memory(&p).unwrap_err().to_string();
-            assert!(msg.contains("available") && msg.contains("neighbours"), "{msg}");
+            assert!(
+                msg.contains("available") && msg.contains("neighbours"),
+                "{msg}"
+            );
         }
         assert!(check_memory(&Params::default()).is_ok());
     }
