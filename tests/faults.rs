@@ -487,6 +487,30 @@ fn flags_a_combination_ignores_are_refused_or_warned() {
         e.contains("warning: --gpu-batch has no effect without --gpu"),
         "{e}"
     );
+    // An output folder that cannot be created is an I/O error (exit 1) naming the path, and
+    // the convergence study reports it before it computes anything.
+    let file = d.join("a-file");
+    std::fs::write(&file, "x").unwrap();
+    let bad = file.join("out");
+    let o = run(
+        DAM,
+        &["--quick", "--t-end", "0.01", "--out", bad.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("cannot write") && stderr(&o).contains("a-file"),
+        "{}",
+        stderr(&o)
+    );
+    let o = run_conv(&["--out", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("a-file"), "{}", stderr(&o));
+    // The full study takes minutes and prints its rates when done: nothing was computed.
+    assert!(
+        o.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
     // A folder that is not a run's is never replaced.
     let foreign = d.join("thesis");
     std::fs::create_dir_all(foreign.join("sph")).unwrap();
