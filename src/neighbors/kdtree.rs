@@ -103,7 +103,7 @@ pub fn nearest_neighbors<T: Real, const D: usize>(
                 .iter()
                 .find(|hit| hit.item as usize != i)
                 .map_or((u32::MAX, f64::INFINITY), |hit| {
-                    (hit.item as u32, hit.distance.sqrt())
+                    (hit.item, hit.distance.sqrt())
                 })
         })
         .collect())
