@@ -33,7 +33,10 @@ pub struct SupportSweep {
     pub solvers: Vec<SolverKind>,
 }
 
-/// A cloud the user supplies (`--points FILE.csv`): one level; the domain is its bounding box.
+/// A cloud the user supplies (`--points FILE.csv`): one level, run after it is moved and scaled
+/// into the unit box (the domain is then its mapped bounding box) with `Δp` its median
+/// nearest-neighbour distance; see [`UserCloud::geometry`] and the
+/// [module docs](crate::convergence#user-clouds).
 #[derive(Clone, Debug, PartialEq)]
 pub struct UserCloud {
     /// Name used in reports (the file's stem).
