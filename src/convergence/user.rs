@@ -401,6 +401,7 @@ mod tests {
             pairs.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>(),
             vec![(7, 25), (12, 26)]
         );
+        // Step 1 over side 4, to rounding of the map (a few ulps of O(1) numbers).
         assert!((spacing - 0.25).abs() < 1e-12);
         let m = e.to_string();
         assert!(
@@ -447,6 +448,8 @@ mod tests {
             .map(|k| vec![(k % 50) as f64 * 0.02, (k / 50) as f64 * 0.02])
             .collect();
         let g = cloud(two_rows).geometry(2).unwrap();
+        // Half the rows at each of two heights one step apart: spread 0.5 step exactly, up to
+        // the rounding of the covariance and its Jacobi eigenvalues (1e-9 is generous).
         assert!((g.thickness / g.spacing - 0.5).abs() < 1e-9);
         // The same line in 1D is fine.
         let e1: Vec<Vec<f64>> = line.iter().map(|p| vec![p[0]]).collect();
