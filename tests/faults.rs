@@ -119,6 +119,14 @@ fn short_run(out: &Path) -> Value {
     summary(&out.join("sph"))
 }
 
+/// The reduced 1D convergence study (a fraction of a second) into `out`; returns its
+/// manifest.
+fn short_study(out: &Path) -> String {
+    let o = run_conv(&["--quick", "--dim", "1", "--out", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    std::fs::read_to_string(out.join("manifest.json")).unwrap()
+}
+
 #[test]
 fn a_second_run_into_a_live_folder_is_refused_and_sigterm_publishes_an_interrupted_run() {
     let d = scratch("concurrent");
@@ -236,9 +244,7 @@ fn a_write_error_fails_with_exit_1_and_keeps_the_previous_run() {
     assert!(leftovers(&d).is_empty(), "{:?}", leftovers(&d));
     // The same for the convergence study's plots.
     let conv = d.join("conv");
-    let ok = run_conv(&["--quick", "--dim", "1", "--out", conv.to_str().unwrap()]);
-    assert!(ok.status.success(), "{}", stderr(&ok));
-    let before = std::fs::read_to_string(conv.join("manifest.json")).unwrap();
+    let before = short_study(&conv);
     let o = run_with_file_limit(
         CONV,
         &["--quick", "--dim", "1", "--out", conv.to_str().unwrap()],
@@ -257,9 +263,7 @@ fn a_write_error_fails_with_exit_1_and_keeps_the_previous_run() {
 fn an_interrupted_convergence_study_leaves_the_previous_folder() {
     let d = scratch("conv-int");
     let out = d.join("conv");
-    let ok = run_conv(&["--quick", "--dim", "1", "--out", out.to_str().unwrap()]);
-    assert!(ok.status.success(), "{}", stderr(&ok));
-    let before = std::fs::read_to_string(out.join("manifest.json")).unwrap();
+    let before = short_study(&out);
     let mut c = spawn(CONV, &["--no-plots", "--out", out.to_str().unwrap()]);
     wait_for("the study's staging folder", || has_staging(&d, "conv"));
     signal(&c, "-INT");
@@ -541,8 +545,7 @@ fn the_report_refuses_a_mixed_or_truncated_folder() {
     let dam = d.join("dam");
     short_run(&dam);
     let conv = d.join("conv");
-    let o = run_conv(&["--quick", "--dim", "1", "--out", conv.to_str().unwrap()]);
-    assert!(o.status.success(), "{}", stderr(&o));
+    short_study(&conv);
     let report = |paper: &Path| {
         Command::new(REPORT)
             .args(["--convergence", conv.to_str().unwrap()])

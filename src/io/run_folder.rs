@@ -39,6 +39,7 @@ pub struct RunFolder {
     staging: PathBuf,
     lock: PathBuf,
     run_id: String,
+    commit: String,
     published: bool,
 }
 
@@ -214,6 +215,7 @@ impl RunFolder {
             staging,
             lock,
             run_id: format!("{me}-{}", unix_nanos()),
+            commit: super::commit(),
             published: false,
         })
     }
@@ -233,6 +235,12 @@ impl RunFolder {
         &self.run_id
     }
 
+    /// The commit of the working tree when the run began ([`super::commit`]), written into
+    /// the manifest.
+    pub fn commit(&self) -> &str {
+        &self.commit
+    }
+
     /// Writes the manifest and puts the staging folder in place of the target (the previous
     /// folder, if any, is removed). Returns the target.
     pub fn publish(mut self) -> Result<PathBuf, IoFailure> {
@@ -244,7 +252,7 @@ impl RunFolder {
             .collect();
         let manifest = Manifest {
             run_id: self.run_id.clone(),
-            commit: super::commit(),
+            commit: self.commit.clone(),
             files,
         };
         let text = serde_json::to_string_pretty(&manifest).map_err(|e| {

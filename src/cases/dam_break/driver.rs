@@ -151,7 +151,7 @@ pub fn drive_with<B: Backend<D>, const D: usize>(
     )?;
     let mut result = drive_into(backend, params, opts, folder.path())?;
     result.summary.run_id = folder.run_id().to_string();
-    result.summary.commit = crate::io::commit();
+    result.summary.commit = folder.commit().to_string();
     super::summary::write_summary(folder.path(), &result.summary)?;
     extra(backend, folder.path(), &result)?;
     folder.publish()?;
