@@ -587,3 +587,26 @@ fn the_report_refuses_a_mixed_or_truncated_folder() {
     assert!(stderr(&o).contains("summary.md is empty"), "{}", stderr(&o));
     std::fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn the_poisson_solve_alone_writes_no_empty_tables() {
+    let d = scratch("poisson-only");
+    let out = d.join("conv");
+    let o = run_conv(&[
+        "--poisson-only",
+        "--quick",
+        "--no-plots",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(out.join("poisson.csv").is_file());
+    for absent in ["errors.csv", "rates.csv"] {
+        assert!(!out.join(absent).exists(), "{absent} written empty");
+    }
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(!summary.contains("errors.csv"), "{summary}");
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(!stdout.contains("Rates (RMS error)"), "{stdout}");
+    std::fs::remove_dir_all(&d).unwrap();
+}

@@ -155,7 +155,7 @@ fn max_level(dim: usize) -> u64 {
     n
 }
 
-/// The `--levels` values, range-checked before any arithmetic on them.
+/// The `--levels` values, range-checked before any arithmetic on them, coarse to fine.
 fn parse_levels(values: &[String], dim: usize) -> Result<Vec<usize>, Usage> {
     let max = max_level(dim);
     let range = format!(
@@ -171,7 +171,17 @@ fn parse_levels(values: &[String], dim: usize) -> Result<Vec<usize>, Usage> {
                 "--levels '{v}' is not a whole number; {range}"
             ))),
         })
-        .collect()
+        .collect::<Result<Vec<usize>, Usage>>()
+        .and_then(|levels| {
+            // A rate is fitted across the levels: each must be finer than the one before.
+            match levels.windows(2).find(|w| w[1] <= w[0]) {
+                Some(w) => Err(Usage(format!(
+                    "--levels must increase, coarse to fine, each level once: {} comes after {}",
+                    w[1], w[0]
+                ))),
+                None => Ok(levels),
+            }
+        })
 }
 
 /// A flag that must be a finite number > 0.
@@ -315,8 +325,13 @@ fn main() -> ExitCode {
     for w in &written.warnings {
         eprintln!("warning: {w}");
     }
+    let heading = if study.errors.is_empty() {
+        ""
+    } else {
+        " Rates (RMS error):\n"
+    };
     println!(
-        "Convergence study, {}D, {:.1} s. Rates (RMS error):\n",
+        "Convergence study, {}D, {:.1} s.{heading}",
         cfg.dim, study.seconds
     );
     if !study.errors.is_empty() {

@@ -21,7 +21,7 @@ pub struct Written {
     pub warnings: Vec<String>,
 }
 
-/// Writes `errors.csv`, `rates.csv`, `eps_sweep.csv`, `support_sweep.csv`, `poisson.csv` (with
+/// Writes `errors.csv` and `rates.csv` (with the operator study), `eps_sweep.csv`, `support_sweep.csv`, `poisson.csv` (with
 /// the Poisson sub-study), `summary.md` and (with `plots`) the PNG/SVG plots into `dir`,
 /// creating it if missing. Every file is written atomically.
 pub fn write_outputs(study: &Study, dir: &Path, plots: bool) -> io::Result<Written> {
@@ -33,16 +33,19 @@ pub fn write_outputs(study: &Study, dir: &Path, plots: bool) -> io::Result<Writt
         w.files.push(p);
         Ok(())
     };
-    put(
-        "errors.csv",
-        &ERRORS_HEADER,
-        study.errors.iter().map(|r| r.csv()).collect(),
-    )?;
-    put(
-        "rates.csv",
-        &RATES_HEADER,
-        study.rates.iter().map(|r| r.csv()).collect(),
-    )?;
+    // The operator study's tables (absent with the Poisson solve alone, which has no levels).
+    if !study.config.levels.is_empty() || study.config.user_cloud.is_some() {
+        put(
+            "errors.csv",
+            &ERRORS_HEADER,
+            study.errors.iter().map(|r| r.csv()).collect(),
+        )?;
+        put(
+            "rates.csv",
+            &RATES_HEADER,
+            study.rates.iter().map(|r| r.csv()).collect(),
+        )?;
+    }
     if study.config.eps_sweep.is_some() {
         put(
             "eps_sweep.csv",

@@ -22,7 +22,7 @@ pub fn summary_markdown(study: &Study) -> String {
     md.push_str(&spectra(study));
     md.push_str(&support_sweep(study));
     md.push_str(&super::poisson::poisson_summary(study));
-    md.push_str(&files());
+    md.push_str(&files(study));
     md
 }
 
@@ -513,20 +513,32 @@ fn support_sweep(study: &Study) -> String {
     md
 }
 
-/// The list of files.
-fn files() -> String {
-    let mut md = String::new();
-    md.push_str(
-        "## Files\n\n\
-         - `errors.csv`: one row per operator, solver, precision, cloud, field, region and level.\n\
-         - `rates.csv`: the fitted rates.\n\
-         - `eps_sweep.csv`, `support_sweep.csv`: the sweeps.\n\
-         - `errors_grad_*`, `errors_lap_*` (PNG, SVG): error against h, interior (solid) and \
-         boundary (dashed), reference slopes in grey; `errors_precision_*`: f32/f64 × \
-         LDLᵀ/Jacobi; `eps_sweep_*`: error against ε with the paper's window shaded; \
-         `support_sweep`: error against h_mls/h.\n\
-         - With `--poisson`: `poisson.csv` (one row per level) and `poisson` (PNG, SVG): the \
-         Poisson solve's error against h_mls.\n",
-    );
+/// The list of the files this study wrote (the plots unless `--no-plots`).
+fn files(study: &Study) -> String {
+    let c = &study.config;
+    let mut md = String::from("## Files\n\n");
+    if !c.levels.is_empty() || c.user_cloud.is_some() {
+        md.push_str(
+            "- `errors.csv`: one row per operator, solver, precision, cloud, field, region and \
+             level.\n\
+             - `rates.csv`: the fitted rates.\n\
+             - `errors_grad_*`, `errors_lap_*` (PNG, SVG): error against h, interior (solid) and \
+             boundary (dashed), reference slopes in grey; `errors_precision_*`: f32/f64 × \
+             LDLᵀ/Jacobi.\n",
+        );
+    }
+    if c.eps_sweep.is_some() || c.support_sweep.is_some() {
+        md.push_str(
+            "- `eps_sweep.csv`, `support_sweep.csv`: the sweeps; `eps_sweep_*`: error against ε \
+             with the paper's window shaded; `support_sweep`: error against h_mls/h.\n",
+        );
+    }
+    if c.poisson.is_some() {
+        md.push_str(
+            "- `poisson.csv` (one row per level) and `poisson` (PNG, SVG): the Poisson solve's \
+             error against h_mls.\n",
+        );
+    }
+    md.push_str("- `manifest.json`: the run's id, commit, and every file with its size.\n");
     md
 }

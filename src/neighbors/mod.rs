@@ -35,10 +35,10 @@ pub enum NeighborError {
     },
     /// The search radius is not finite and positive, or its square is not a positive finite
     /// number (underflow or overflow).
-    #[error("invalid search radius {0}: it must be finite and positive")]
+    #[error("invalid search radius {0:e}: it must be finite and positive")]
     InvalidRadius(f64),
     /// The cell size is not finite and positive.
-    #[error("invalid cell size {0}: it must be finite and positive")]
+    #[error("invalid cell size {0:e}: it must be finite and positive")]
     InvalidCellSize(f64),
     /// More particles than `u32` indices can address.
     #[error("too many particles: {0} (at most {max})", max = u32::MAX)]

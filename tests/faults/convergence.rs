@@ -93,6 +93,13 @@ fn overflowing_levels_are_refused_with_the_allowed_range() {
             &["--levels", range],
         );
     }
+    // Out of order or repeated: a rate fitted across them would mean nothing.
+    for levels in ["32,16", "16,16"] {
+        assert_refused(
+            &["--levels", levels, "--no-plots", "--out", &out],
+            &["--levels must increase", "16 comes after"],
+        );
+    }
     // In range, but 65535² points do not fit in memory: refused by the estimate, not by an
     // abort (skipped where the available memory cannot be read).
     if mlsph::resources::available_memory_bytes().is_some() {
