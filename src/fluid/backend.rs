@@ -22,8 +22,11 @@ pub struct Counters {
     pub mls_fallbacks: usize,
     /// Particle evaluations that used plain SPH (too few MLS neighbours).
     pub sph_fallbacks: usize,
-    /// Neighbour-list builds.
+    /// Neighbour-list builds at the start of a step.
     pub neighbor_builds: usize,
+    /// Extra builds inside a step, for the predictor's positions (a particle moved beyond the
+    /// skin within the step; the next step then builds again).
+    pub predictor_builds: usize,
     /// Particle evaluations of the forces (fluid particles × force evaluations): the
     /// denominator of the fallback fractions.
     pub evaluations: usize,
@@ -113,6 +116,7 @@ where
             mls_fallbacks: self.fallbacks,
             sph_fallbacks: self.sph_fallbacks,
             neighbor_builds: self.builds,
+            predictor_builds: self.predictor_builds,
             evaluations: self.evaluations,
         }
     }

@@ -191,8 +191,12 @@ pub struct Simulation<T: Real, const D: usize = 2> {
     x_build: Vec<[T; D]>,
     stale: bool,
     last_sort: Option<usize>,
-    /// Neighbour-list builds so far.
+    /// Neighbour-list builds so far (at the start of a step).
     pub builds: usize,
+    /// Builds for the predictor's positions so far (see [`Counters::predictor_builds`]).
+    ///
+    /// [`Counters::predictor_builds`]: crate::fluid::backend::Counters::predictor_builds
+    pub predictor_builds: usize,
     d1: Derivs<T, D>,
     d2: Derivs<T, D>,
     pred: State<T, D>,
@@ -239,6 +243,7 @@ where
             stale: true,
             last_sort: None,
             builds: 0,
+            predictor_builds: 0,
             d1: Derivs::default(),
             d2: Derivs::default(),
             pred: State::default(),
@@ -327,26 +332,49 @@ where
     /// last list build (squared distances in `T`, compared with `(skin · h)²`; in parallel, and
     /// the largest of them does not depend on the order).
     fn moved_beyond_skin(&self, pos: &[[T; D]]) -> bool {
+        self.beyond_skin(pos, None)
+    }
+
+    /// [`moved_beyond_skin`](Self::moved_beyond_skin) for the positions `x + τ v` a time `τ`
+    /// ahead (with `ahead = Some((vel, τ))`).
+    fn beyond_skin(&self, pos: &[[T; D]], ahead: Option<(&[[T; D]], T)>) -> bool {
         let allowed = self.params.numerics.skin * self.params.numerics.h;
-        let d2max = pos
-            .par_iter()
-            .zip(self.x_build.par_iter())
-            .with_min_len(2048)
-            .map(|(a, b)| {
-                let e = super::forces::diff(a, b);
-                super::forces::dot(&e, &e)
-            })
-            .reduce(T::zero, |x, y| x.max(y));
+        let d2 = |a: &[T; D], b: &[T; D]| {
+            let e = super::forces::diff(a, b);
+            super::forces::dot(&e, &e)
+        };
+        let d2max = match ahead {
+            None => pos
+                .par_iter()
+                .zip(self.x_build.par_iter())
+                .with_min_len(2048)
+                .map(|(a, b)| d2(a, b))
+                .reduce(T::zero, |x, y| x.max(y)),
+            Some((vel, tau)) => pos
+                .par_iter()
+                .zip(vel.par_iter())
+                .zip(self.x_build.par_iter())
+                .with_min_len(2048)
+                .map(|((x, v), b)| d2(&std::array::from_fn(|k| x[k] + tau * v[k]), b))
+                .reduce(T::zero, |x, y| x.max(y)),
+        };
         d2max.f64() > allowed * allowed
     }
 
     /// Keeps the neighbour list while no particle has moved more than `skin · h` since it was
     /// built (then every pair closer than `2h` is still in the list of radius `2h(1 + skin)`);
     /// otherwise rebuilds it. The ghosts are re-placed from the current state either way.
+    ///
+    /// The test looks one predictor step ahead: it rebuilds when `x + τ v`, with `τ` 1.25 times
+    /// the last step, would be beyond the skin. Without that, nearly every build came from the
+    /// predictor's positions crossing the skin inside the step, and the next step built again
+    /// from the corrected positions (two builds per crossing; 195 of 196 at the paper's
+    /// resolution to t = 0.3 s). The predictor's own check stays, for a step that grew more.
     fn refresh(&mut self) -> Result<(), FluidError> {
+        let tau = T::c(1.25 * self.last_dt);
         if self.stale
             || self.x_build.len() != self.state.len()
-            || self.moved_beyond_skin(&self.state.pos)
+            || self.beyond_skin(&self.state.pos, Some((&self.state.vel, tau)))
         {
             return self.prepare();
         }
@@ -433,6 +461,7 @@ where
         if self.moved_beyond_skin(&self.pred.pos) {
             // The predictor moved a particle beyond the skin: the list no longer covers 2h.
             self.stale = true;
+            self.predictor_builds += 1;
             let nerr = |source| FluidError::Neighbors { step, time, source };
             self.nl = cell_list_unsorted(&self.tmp.pos, self.search_radius()).map_err(nerr)?;
         }

@@ -124,6 +124,7 @@ impl Backend for GpuBackend {
             mls_fallbacks: self.gpu.fallbacks,
             sph_fallbacks: self.gpu.sph_fallbacks,
             neighbor_builds: self.gpu.builds,
+            predictor_builds: 0,
             // Two force evaluations of every particle per step, as on the CPU.
             evaluations: 2 * self.gpu.step * self.gpu.len(),
         }

@@ -149,8 +149,11 @@ pub struct Summary {
     pub solver: String,
     /// Rows solved by the pseudo-inverse after an LDLᵀ failure.
     pub mls_fallbacks: usize,
-    /// Neighbour-list builds.
+    /// Neighbour-list builds at the start of a step.
     pub neighbor_builds: usize,
+    /// Extra builds within a step for the predictor's positions (CPU).
+    #[serde(default)]
+    pub predictor_builds: usize,
     /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours).
     #[serde(default)]
     pub sph_fallbacks: usize,
@@ -416,6 +419,7 @@ pub fn summary_of(
         mls_fallbacks: rec.counters.mls_fallbacks,
         sph_fallbacks: rec.counters.sph_fallbacks,
         neighbor_builds: rec.counters.neighbor_builds,
+        predictor_builds: rec.counters.predictor_builds,
         evaluations: rec.counters.evaluations,
         min_dt: rec.min_dt,
         max_mean_density_dev,
