@@ -53,18 +53,18 @@ struct Cli {
     /// Write a VTU series with a .pvd index (ParaView).
     #[arg(long)]
     vtk: bool,
-    /// Working precision on the CPU: f64 | f32.
-    #[arg(long, default_value = "f64")]
-    precision: String,
+    /// Working precision on the CPU: f64 | f32 (default f64).
+    #[arg(long)]
+    precision: Option<String>,
     /// No progress bar.
     #[arg(long)]
     no_progress: bool,
     /// Run on the GPU (wgpu, f32): the whole step on the device.
     #[arg(long)]
     gpu: bool,
-    /// GPU: steps per submission (and per diagnostic sample), 1 to 256.
-    #[arg(long, default_value_t = mlsph::gpu::dam_break::DEFAULT_BATCH)]
-    gpu_batch: u32,
+    /// GPU: steps per submission (and per diagnostic sample), 1 to 256 (default 50).
+    #[arg(long)]
+    gpu_batch: Option<u32>,
     /// Print the adapter --gpu would use (`key: value` lines: adapter, backend, device_type,
     /// driver, shader_f64, timestamp_query, limits, software yes/no) and exit: 0 with an
     /// adapter, 1 without.
@@ -76,19 +76,20 @@ struct Cli {
 /// would be silently dropped, a warning (printed) for one that replaces what a config set.
 fn check_combinations(cli: &Cli) -> Result<Vec<String>, String> {
     let mut warnings = vec![];
-    if cli.gpu && cli.precision != "f32" && std::env::args().any(|a| a.starts_with("--precision")) {
+    if cli.gpu
+        && let Some(p) = cli.precision.as_deref().filter(|p| *p != "f32")
+    {
         return Err(format!(
-            "the GPU runs in f32 only: drop --precision {} or --gpu",
-            cli.precision
+            "the GPU runs in f32 only: drop --precision {p} or --gpu"
         ));
     }
-    if !(1..=256).contains(&cli.gpu_batch) {
+    if !(1..=256).contains(&cli.batch()) {
         return Err(format!(
             "--gpu-batch must be 1 to 256 steps per submission, got {}",
-            cli.gpu_batch
+            cli.batch()
         ));
     }
-    if !cli.gpu && std::env::args().any(|a| a.starts_with("--gpu-batch")) {
+    if !cli.gpu && cli.gpu_batch.is_some() {
         warnings.push("--gpu-batch has no effect without --gpu".to_string());
     }
     if cli.quick && cli.config.is_some() {
@@ -103,6 +104,18 @@ fn check_combinations(cli: &Cli) -> Result<Vec<String>, String> {
         );
     }
     Ok(warnings)
+}
+
+impl Cli {
+    /// `--precision` (f64 when not given).
+    fn precision(&self) -> &str {
+        self.precision.as_deref().unwrap_or("f64")
+    }
+    /// `--gpu-batch` (the default when not given).
+    fn batch(&self) -> u32 {
+        self.gpu_batch
+            .unwrap_or(mlsph::gpu::dam_break::DEFAULT_BATCH)
+    }
 }
 
 fn params_of(cli: &Cli) -> Result<Params, String> {
@@ -187,10 +200,10 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    if cli.precision != "f64" && cli.precision != "f32" {
+    if cli.precision() != "f64" && cli.precision() != "f32" {
         eprintln!(
             "error: --precision must be f64 or f32, got '{}'",
-            cli.precision
+            cli.precision()
         );
         return ExitCode::from(2);
     }
@@ -234,11 +247,11 @@ fn main() -> ExitCode {
             p.case.t_end,
             match &gpu {
                 Some(c) => format!("f32 on the GPU '{}'", c.adapter_name),
-                None => format!("{} on the CPU", cli.precision),
+                None => format!("{} on the CPU", cli.precision()),
             }
         );
         let r = if let Some(ctx) = &gpu {
-            match mlsph::gpu::dam_break::run(ctx, &p, &opts, cli.gpu_batch) {
+            match mlsph::gpu::dam_break::run(ctx, &p, &opts, cli.batch()) {
                 Ok(g) => {
                     gpu_timings.push((m.name(), g.batches));
                     Ok(g.result)
@@ -252,7 +265,7 @@ fn main() -> ExitCode {
         } else {
             // The CPU's Figure 4, into the run's folder before it is published (the GPU driver
             // writes its own).
-            let dev = format!("CPU ({})", cli.precision);
+            let dev = format!("CPU ({})", cli.precision());
             let name = m.name();
             let figure = |dir: &std::path::Path, r: &mlsph::cases::dam_break::RunResult| {
                 write_timings(
@@ -261,7 +274,7 @@ fn main() -> ExitCode {
                     &dev,
                 )
             };
-            if cli.precision == "f32" {
+            if cli.precision() == "f32" {
                 run_with::<f32>(&p, &opts, figure)
             } else {
                 run_with::<f64>(&p, &opts, figure)
@@ -331,7 +344,7 @@ fn main() -> ExitCode {
     // Figure 4 of all the methods run, side by side.
     let device = match &gpu {
         Some(c) => format!("{} (GPU, f32)", c.adapter_name),
-        None => format!("CPU ({})", cli.precision),
+        None => format!("CPU ({})", cli.precision()),
     };
     if gpu_timings.len() > 1 {
         let runs: Vec<_> = gpu_timings
