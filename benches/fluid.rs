@@ -1,8 +1,9 @@
 //! One force evaluation and one neighbour-list build of the paper's dam break (12 800 fluid
-//! particles plus ghosts), per method: `cargo bench --bench fluid`.
+//! particles plus ghosts), per method, and one diagnostic sample (`series.csv`'s row, taken
+//! every `diag_every` steps): `cargo bench --bench fluid`.
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
-use mlsph::cases::dam_break::water_column;
+use mlsph::cases::dam_break::{measure, water_column};
 use mlsph::fluid::{Method, Params, Simulation};
 use mlsph::solve::SolverKind;
 use std::hint::black_box;
@@ -33,6 +34,13 @@ fn fluid(c: &mut Criterion) {
     let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
     g.bench_function("neighbors_and_ghosts", |b| {
         b.iter(|| sim.prepare().unwrap())
+    });
+    // The sample after 50 steps, when the column has begun to move.
+    for _ in 0..50 {
+        sim.step().unwrap();
+    }
+    g.bench_function("diagnostic_sample", |b| {
+        b.iter(|| black_box(measure(&sim.state, &sim.nl, &p)))
     });
     g.finish();
 }

@@ -106,6 +106,48 @@ fn bench_grad_lap<T: Real, S: SymSolver>(c: &mut Criterion, cs: &Case<T, 2>) {
             })
         },
     );
+    struct Rows<'a, T: Real> {
+        cs: &'a Case<T, 2>,
+        proj: &'a [[T; 5]; 3],
+        eps: T,
+    }
+    impl<T: Real> mlsph::wide::Task for Rows<'_, T> {
+        type Output = ();
+        #[inline(always)]
+        fn call(self) {
+            let mut scratch = [[T::zero(); 5]; 512];
+            let mut out = [[T::zero(); 3]; 512];
+            let cs = self.cs;
+            for &i in &cs.centres {
+                let nb = cs.nl.neighbors(i);
+                stencil_row_projected::<T, 2, 5, 3, Quadratic, WendlandC2, Ldlt>(
+                    i,
+                    nb,
+                    &cs.points,
+                    &cs.volumes,
+                    cs.h,
+                    self.eps,
+                    self.proj,
+                    &mut scratch,
+                    &mut out[..nb.len()],
+                )
+                .unwrap();
+                black_box(&out);
+            }
+        }
+    }
+    g.bench_function(
+        BenchmarkId::from_parameter(format!("order2_gradlap_wide_{}", T::NAME)),
+        |b| {
+            b.iter(|| {
+                mlsph::wide::run(Rows {
+                    cs,
+                    proj: &proj,
+                    eps,
+                })
+            })
+        },
+    );
     g.finish();
 }
 

@@ -92,5 +92,6 @@ pub mod solve;
 #[cfg(feature = "sparse")]
 pub mod sparse;
 pub mod sph;
+pub mod wide;
 
 pub use real::Real;

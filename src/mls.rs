@@ -199,7 +199,7 @@ fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B:
 ///
 /// This is the building block that [`MlsStencil::build`] runs for every particle.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub fn stencil_row<T, const D: usize, const N: usize, B, K, S>(
     i: usize,
     nbrs: &[u32],
@@ -229,12 +229,47 @@ where
     })
 }
 
+/// [`stencil_row`] as a [`crate::wide::Task`].
+struct StencilRow<'a, T, const D: usize, const N: usize, B, K, S> {
+    i: usize,
+    nb: &'a [u32],
+    points: &'a [[T; D]],
+    volumes: &'a [T],
+    h: T,
+    eps: T,
+    row: &'a mut [[T; N]],
+    _m: PhantomData<(B, K, S)>,
+}
+
+impl<T, const D: usize, const N: usize, B, K, S> crate::wide::Task
+    for StencilRow<'_, T, D, N, B, K, S>
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+    S: SymSolver,
+{
+    type Output = Result<RowInfo, SolveError>;
+    #[inline(always)]
+    fn call(self) -> Self::Output {
+        stencil_row::<T, D, N, B, K, S>(
+            self.i,
+            self.nb,
+            self.points,
+            self.volumes,
+            self.h,
+            self.eps,
+            self.row,
+        )
+    }
+}
+
 /// Like [`stencil_row`], but only the `R` combinations `proj · c_i` of the solution components
 /// (for instance the gradient and the Laplacian, see [`grad_lap_projection`]): `out[j] =
 /// proj · α_ij`. `scratch` needs `nbrs.len()` entries. Cheaper than the full stencil when
 /// `R < N`; the fluid uses it inside its own particle loop.
 #[allow(clippy::too_many_arguments)]
-#[inline]
+#[inline(always)]
 pub fn stencil_row_projected<T, const D: usize, const N: usize, const R: usize, B, K, S>(
     i: usize,
     nbrs: &[u32],
@@ -391,23 +426,32 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
             .enumerate()
             .map(|(i, row)| {
                 let nb = nl.neighbors(i);
-                stencil_row::<T, D, N, B, K, S>(i, nb, points, volumes, h, eps, row).map_err(
-                    |source| {
-                        let r2max = K::radius(h) * K::radius(h);
-                        let in_support = nb
-                            .iter()
-                            .filter(|&&j| {
-                                j as usize != i && dist2(&points[j as usize], &points[i]) < r2max
-                            })
-                            .count();
-                        StencilError::Singular {
-                            particle: i,
-                            in_support,
-                            basis_len: N,
-                            source,
-                        }
-                    },
-                )
+                // The row compiled for AVX2 where the CPU has it (`crate::wide`: same bits).
+                crate::wide::run(StencilRow::<T, D, N, B, K, S> {
+                    i,
+                    nb,
+                    points,
+                    volumes,
+                    h,
+                    eps,
+                    row,
+                    _m: PhantomData,
+                })
+                .map_err(|source| {
+                    let r2max = K::radius(h) * K::radius(h);
+                    let in_support = nb
+                        .iter()
+                        .filter(|&&j| {
+                            j as usize != i && dist2(&points[j as usize], &points[i]) < r2max
+                        })
+                        .count();
+                    StencilError::Singular {
+                        particle: i,
+                        in_support,
+                        basis_len: N,
+                        source,
+                    }
+                })
             })
             .collect();
         let mut fallbacks = 0;
@@ -635,7 +679,7 @@ macro_rules! mls_dim {
             fn zero_row<T: Real>() -> [T; $d + 1] {
                 [T::zero(); $d + 1]
             }
-            #[inline]
+            #[inline(always)]
             fn grad_lap_rows<T: Real, K: Kernel, S: SymSolver>(
                 i: usize,
                 nbrs: &[u32],

@@ -522,3 +522,46 @@ fn f32_agrees_with_f64() {
         );
     }
 }
+
+/// `MlsStencil::build` runs each row through `mlsph::wide::run`, which takes a copy compiled for
+/// AVX2 where the CPU has it; this test calls `stencil_row` directly, compiled for the portable
+/// baseline. The claim of `mlsph::wide` is that both give the same bits (no fused
+/// multiply-adds, the same operations in the same order): the rows must be equal exactly, not
+/// to a tolerance. On a CPU without AVX2 both sides take the baseline and the test is trivial.
+#[test]
+fn wide_copy_gives_the_same_bits() {
+    use mlsph::mls::stencil_row;
+    fn check<S: SymSolver>() {
+        for random in [false, true] {
+            let c = cloud::<2>(11, random);
+            let h = h_of(&c, random);
+            let nl = NeighborList::brute_force(&c.points, WendlandC2::radius(h));
+            let st = MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, S>(
+                &c.points,
+                &c.volumes,
+                &nl,
+                h,
+                Epsilon::Paper,
+            )
+            .unwrap();
+            let eps = Epsilon::Paper.value::<f64>(5);
+            for i in 0..c.points.len() {
+                let nb = nl.neighbors(i);
+                let mut row = vec![[0.0; 5]; nb.len()];
+                stencil_row::<f64, 2, 5, Quadratic, WendlandC2, S>(
+                    i, nb, &c.points, &c.volumes, h, eps, &mut row,
+                )
+                .unwrap();
+                let (_, built) = st.row(i);
+                for (a, b) in built.iter().zip(&row) {
+                    for k in 0..5 {
+                        assert_eq!(a[k].to_bits(), b[k].to_bits(), "row {i}, term {k}");
+                    }
+                }
+            }
+        }
+    }
+    check::<Ldlt>();
+    check::<Jacobi>();
+    println!("AVX2 copy taken: {}", mlsph::wide::avx2());
+}

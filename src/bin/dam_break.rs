@@ -300,14 +300,15 @@ fn main() -> ExitCode {
                     failed = true;
                 } else {
                     eprintln!(
-                        "{}: {} steps in {:.1} s, {:.3e} particle-steps/s (neighbours {:.1} s, forces {:.1} s, integration {:.1} s)",
+                        "{}: {} steps in {:.1} s, {:.3e} particle-steps/s (neighbours {:.1} s, forces {:.1} s, integration {:.1} s, diagnostics {:.1} s)",
                         s.method,
                         s.steps,
                         s.wall_s,
                         s.particle_steps_per_s,
                         s.timings_s.neighbors,
                         s.timings_s.forces,
-                        s.timings_s.integrate
+                        s.timings_s.integrate,
+                        s.timings_s.diagnostics
                     );
                 }
                 if !s.warnings.is_empty() {

@@ -122,10 +122,20 @@ pub fn density_noise<T: Real, const D: usize>(
     use rayon::prelude::*;
     let n = state.len();
     let r2 = FluidKernel::radius(h).powi(2);
+    // ρ̄_i = Σ_j m_j W_ij / Σ_j V_j W_ij: the kernel's normaliser σ_D / h^D cancels, so the
+    // sums take w(r/h) alone.
+    let inv_h = 1.0 / h;
+    let w0 = FluidKernel::w(0.0f64);
+    let vol: Vec<f64> = (0..n)
+        .into_par_iter()
+        .with_min_len(4096)
+        .map(|k| (state.mass[k] / state.rho[k]).f64())
+        .collect();
     // Per particle in parallel, summed serially in index order: the same bits for any thread
     // count.
     let devs: Vec<Option<f64>> = (0..n.min(nl.len()))
         .into_par_iter()
+        .with_min_len(256)
         .map(|i| {
             if !mask[i] {
                 return None;
@@ -139,18 +149,17 @@ pub fn density_noise<T: Real, const D: usize>(
                     continue;
                 }
                 self_seen |= j == i;
-                let xj = state.pos[j];
-                let d2 = dist2_f64(&xi, &xj);
-                if d2 < r2 {
-                    let w = FluidKernel::value::<f64, D>(d2.sqrt(), h);
-                    num += state.mass[j].f64() * w;
-                    den += (state.mass[j] / state.rho[j]).f64() * w;
-                }
+                let d2 = dist2_f64(&xi, &state.pos[j]);
+                // Computed for every entry and selected without a branch (the list reaches
+                // beyond 2h, so the test is unpredictable).
+                let w = FluidKernel::w(d2.sqrt() * inv_h);
+                let w = if d2 < r2 { w } else { 0.0 };
+                num += state.mass[j].f64() * w;
+                den += vol[j] * w;
             }
             if !self_seen {
-                let w = FluidKernel::value::<f64, D>(0.0, h);
-                num += state.mass[i].f64() * w;
-                den += (state.mass[i] / state.rho[i]).f64() * w;
+                num += state.mass[i].f64() * w0;
+                den += vol[i] * w0;
             }
             (den > 0.0).then(|| (state.rho[i].f64() - num / den) / rho0)
         })
@@ -193,24 +202,30 @@ pub fn main_body<T: Real, const D: usize>(
     nl: &NeighborList,
     link: f64,
 ) -> Vec<bool> {
+    use rayon::prelude::*;
     let n = state.len();
-    let mut parent: Vec<u32> = (0..n as u32).collect();
     let l2 = link * link;
-    for i in 0..n.min(nl.len()) {
-        for &j in nl.neighbors(i) {
-            let j = j as usize;
-            if j <= i || j >= n {
-                continue;
-            }
-            let d2 = dist2_f64(&state.pos[i], &state.pos[j]);
-            if d2 < l2 {
-                let (ri, rj) = (find(&mut parent, i as u32), find(&mut parent, j as u32));
-                if ri != rj {
-                    // Union by smaller root index: deterministic.
-                    let (lo, hi) = if ri < rj { (ri, rj) } else { (rj, ri) };
-                    parent[hi as usize] = lo;
-                }
-            }
+    // The links, found in parallel and kept in row order (rayon's `collect` keeps it), then
+    // joined serially in that order: the same forest for any thread count. Each pair once,
+    // from its smaller index (the row's `upper` part).
+    let links: Vec<(u32, u32)> = (0..n.min(nl.len()))
+        .into_par_iter()
+        .with_min_len(256)
+        .flat_map_iter(|i| {
+            let xi = &state.pos[i];
+            nl.upper(i).iter().filter_map(move |&j| {
+                let jj = j as usize;
+                (jj > i && jj < n && dist2_f64(xi, &state.pos[jj]) < l2).then_some((i as u32, j))
+            })
+        })
+        .collect();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    for (i, j) in links {
+        let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
+        if ri != rj {
+            // Union by smaller root index: deterministic.
+            let (lo, hi) = if ri < rj { (ri, rj) } else { (rj, ri) };
+            parent[hi as usize] = lo;
         }
     }
     let mut size = vec![0u32; n];

@@ -371,14 +371,15 @@ where
     /// from the corrected positions (two builds per crossing; 195 of 196 at the paper's
     /// resolution to t = 0.3 s). The predictor's own check stays, for a step that grew more.
     fn refresh(&mut self) -> Result<(), FluidError> {
+        let t0 = Instant::now();
         let tau = T::c(1.25 * self.last_dt);
         if self.stale
             || self.x_build.len() != self.state.len()
             || self.beyond_skin(&self.state.pos, Some((&self.state.vel, tau)))
         {
+            self.timings.neighbors += t0.elapsed().as_secs_f64();
             return self.prepare();
         }
-        let t0 = Instant::now();
         Self::assemble(
             &self.fp,
             &self.model,
@@ -402,7 +403,7 @@ where
     pub fn step(&mut self) -> Result<f64, FluidError> {
         let (step, time) = (self.step, self.time);
         self.refresh()?;
-        let ids = self.state.id.clone();
+        let ids = &self.state.id;
         let ferr = |source: ForceError| {
             let source = match source {
                 ForceError::Singular {
@@ -434,20 +435,25 @@ where
         }
         let dt1t = T::c(dt1);
         let s = &self.state;
-        self.pred.pos.clear();
-        self.pred.vel.clear();
-        self.pred.rho.clear();
-        for i in 0..s.len() {
-            let (x, v, a) = (s.pos[i], s.vel[i], self.d1.acc[i]);
-            self.pred
-                .pos
-                .push(std::array::from_fn(|k| x[k] + dt1t * v[k]));
-            self.pred
-                .vel
-                .push(std::array::from_fn(|k| v[k] + dt1t * a[k]));
-            self.pred.rho.push(s.rho[i] + dt1t * self.d1.drho[i]);
-        }
-        self.pred.mass.clone_from(&s.mass);
+        let n = s.len();
+        let pred = &mut self.pred;
+        pred.pos.resize(n, [T::zero(); D]);
+        pred.vel.resize(n, [T::zero(); D]);
+        pred.rho.resize(n, T::zero());
+        let d1 = &self.d1;
+        pred.pos
+            .par_iter_mut()
+            .zip(pred.vel.par_iter_mut())
+            .zip(pred.rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(i, ((xp, vp), rp))| {
+                let (x, v, a) = (s.pos[i], s.vel[i], d1.acc[i]);
+                *xp = std::array::from_fn(|k| x[k] + dt1t * v[k]);
+                *vp = std::array::from_fn(|k| v[k] + dt1t * a[k]);
+                *rp = s.rho[i] + dt1t * d1.drho[i];
+            });
+        pred.mass.clone_from(&s.mass);
         self.timings.integrate += t1.elapsed().as_secs_f64();
 
         let t2 = Instant::now();
@@ -479,17 +485,22 @@ where
         let dtt = T::c(dt);
         let half = T::c(0.5);
         let s = &mut self.state;
-        for i in 0..s.len() {
-            let a1 = self.d1.acc[i];
-            let a2 = self.d2.acc[i];
-            let v0 = s.vel[i];
-            let v1: [T; D] = std::array::from_fn(|k| v0[k] + dtt * half * (a1[k] + a2[k]));
-            for k in 0..D {
-                s.pos[i][k] += dtt * half * (v0[k] + v1[k]);
-            }
-            s.vel[i] = v1;
-            s.rho[i] += dtt * half * (self.d1.drho[i] + self.d2.drho[i]);
-        }
+        let (d1, d2) = (&self.d1, &self.d2);
+        s.pos
+            .par_iter_mut()
+            .zip(s.vel.par_iter_mut())
+            .zip(s.rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(2048)
+            .for_each(|(i, ((x, v), r))| {
+                let (a1, a2, v0) = (d1.acc[i], d2.acc[i], *v);
+                let v1: [T; D] = std::array::from_fn(|k| v0[k] + dtt * half * (a1[k] + a2[k]));
+                for k in 0..D {
+                    x[k] += dtt * half * (v0[k] + v1[k]);
+                }
+                *v = v1;
+                *r += dtt * half * (d1.drho[i] + d2.drho[i]);
+            });
         self.fallbacks += self.d1.fallbacks + self.d2.fallbacks;
         self.sph_fallbacks += self.d1.sph_fallbacks + self.d2.sph_fallbacks;
         self.evaluations += 2 * s.len();
@@ -522,6 +533,18 @@ where
                 k,
                 format!("has the largest acceleration and the time step collapsed to {dt:e} s"),
             ));
+        }
+        let sound = |k: usize| {
+            let (x, v, r) = (&s.pos[k], &s.vel[k], s.rho[k]);
+            x.iter().all(|c| c.is_finite())
+                && v.iter().all(|c| c.is_finite())
+                && r.is_finite()
+                && r > T::zero()
+                && self.model.boundary.as_ref().is_none_or(|b| b.contains(x))
+        };
+        // In parallel when all is well (every step); the first offender is then found serially.
+        if (0..s.len()).into_par_iter().with_min_len(2048).all(sound) {
+            return Ok(());
         }
         for k in 0..s.len() {
             let (x, v, r) = (s.pos[k], s.vel[k], s.rho[k]);

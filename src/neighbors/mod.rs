@@ -98,6 +98,28 @@ impl NeighborList {
         &self.indices[self.offsets[i]..self.offsets[i + 1]]
     }
 
+    /// The part of row `i` that can hold the neighbours `j > i`: when the row starts with the
+    /// centre (the rows of [`cell_list_unsorted`]: centre, larger indices, smaller indices),
+    /// the run of larger indices after it; otherwise the whole row. A pair-once loop still
+    /// tests `j > i`, but reads about half the entries.
+    ///
+    /// # Panics
+    /// If `i >= self.len()`.
+    #[inline]
+    pub fn upper(&self, i: usize) -> &[u32] {
+        let row = self.neighbors(i);
+        match row.first() {
+            Some(&c) if c as usize == i => {
+                let end = row[1..]
+                    .iter()
+                    .position(|&j| (j as usize) < i)
+                    .map_or(row.len(), |p| p + 1);
+                &row[1..end]
+            }
+            _ => row,
+        }
+    }
+
     /// The number of (centre, neighbour) pairs, self-pairs included.
     #[inline]
     pub fn n_pairs(&self) -> usize {

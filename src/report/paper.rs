@@ -422,14 +422,14 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
     );
     let _ = writeln!(
         md,
-        "| method | steps | wall (s) | per step (ms) | neighbours (ms/step) | forces (ms/step) | integration (ms/step) | particle-steps/s |"
+        "| method | steps | wall (s) | per step (ms) | neighbours (ms/step) | forces (ms/step) | integration (ms/step) | diagnostics (ms/step) | particle-steps/s |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
     for r in &runs {
         let n = r.steps.max(1) as f64;
         let _ = writeln!(
             md,
-            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3e} |",
+            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3e} |",
             r.method,
             r.steps,
             r.wall_s,
@@ -437,6 +437,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             1e3 * r.timings_s.neighbors / n,
             1e3 * r.timings_s.forces / n,
             1e3 * r.timings_s.integrate / n,
+            1e3 * r.timings_s.diagnostics / n,
             r.particle_steps_per_s
         );
     }

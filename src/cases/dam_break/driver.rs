@@ -199,9 +199,12 @@ fn drive_into<B: Backend<D>, const D: usize>(
     let mut error = None;
     let mut timing_samples = vec![];
     let mut profiles = WallProfiles::default();
+    let diag_s = std::cell::Cell::new(0.0f64);
     let record = |b: &B, series: &mut Vec<Sample>, timing: &mut Vec<_>| {
+        let t0 = Instant::now();
         series.push(sample_of(b, params));
         timing.push((b.time(), b.steps(), b.counters().timings));
+        diag_s.set(diag_s.get() + t0.elapsed().as_secs_f64());
     };
     let tag = if backend.name() == "cpu" {
         String::new()
@@ -337,6 +340,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
         mass0,
         wall,
         min_dt: if min_dt.is_finite() { min_dt } else { 0.0 },
+        diagnostics: diag_s.get(),
     };
     let mut summary = summary_of(params, rec, &series, error.as_ref());
     summary.wall_layer.clone_from(&profiles.layers);

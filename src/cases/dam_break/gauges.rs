@@ -89,15 +89,20 @@ pub fn measure<T: Real, const D: usize>(
         .map(|r| (r.f64() / rho0 - 1.0).abs())
         .sum::<f64>()
         / state.len().max(1) as f64;
+    // The two serial gauges beside the parallel density noise.
+    let gauge = |x: f64| surface_gauge_at(state, &gauge_line(x, a), p.numerics.h, dp) / h0;
+    let ((column, column_near), noise) = rayon::join(
+        || rayon::join(|| gauge(GAUGE_X_OVER_A * a), || gauge(2.0 * p.numerics.h)),
+        || density_noise(state, nl, &body, p.numerics.h, p.physics.rho0),
+    );
     Sample {
         front: front / a,
-        column: surface_gauge_at(state, &gauge_line(GAUGE_X_OVER_A * a, a), p.numerics.h, dp) / h0,
-        column_near: surface_gauge_at(state, &gauge_line(2.0 * p.numerics.h, a), p.numerics.h, dp)
-            / h0,
+        column,
+        column_near,
         column_wall: wall / h0,
         kinetic_energy: state.kinetic_energy(),
         max_density_ratio: max_rho / p.physics.rho0,
-        density_noise: density_noise(state, nl, &body, p.numerics.h, p.physics.rho0),
+        density_noise: noise,
         mean_density_dev: mean_dev,
         ..Sample::default()
     }

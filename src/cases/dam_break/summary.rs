@@ -91,6 +91,10 @@ pub struct TimingsJson {
     pub forces: f64,
     /// Integration and checks (s).
     pub integrate: f64,
+    /// The diagnostic samples of `series.csv` (front, gauges, main body, density noise),
+    /// taken by the driver between steps (s); 0 in summaries older than this field.
+    #[serde(default)]
+    pub diagnostics: f64,
 }
 
 /// `summary.json`.
@@ -214,6 +218,8 @@ pub struct RunRecord<'a> {
     pub wall: f64,
     /// The smallest step taken (s).
     pub min_dt: f64,
+    /// Wall-clock time of the diagnostic samples (s).
+    pub diagnostics: f64,
 }
 
 /// The bounds of [`trust_warnings`].
@@ -406,6 +412,7 @@ pub fn summary_of(
             neighbors,
             forces,
             integrate,
+            diagnostics: rec.diagnostics,
         },
         front: crossings(true, &front_series),
         column: crossings(false, &column_series),

@@ -42,7 +42,7 @@ where
 }
 
 /// The scheme's terms for fluid particle `i` from its neighbours `nb` and their MLS rows.
-#[inline]
+#[inline(always)]
 fn particle<T: Real, const D: usize>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,

@@ -158,6 +158,7 @@ where
 /// The order-2 MLS gradient and Laplacian rows of fluid particle `i` over its neighbours
 /// within `2h` (the Verlet list reaches `2h (1 + skin)`; `2h` ≥ the MLS support `2 h_mls`):
 /// afterwards `sc.close` holds those neighbours and `sc.rows[..sc.close.len()]` their rows.
+#[inline(always)]
 pub fn mls_rows<T: Real, const D: usize, S: SymSolver>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,
@@ -227,6 +228,52 @@ where
     F: Fn(usize, &[u32], &[MlsRow<T, D>], RowInfo) -> One<T, D> + Sync + Send,
 {
     per_particle(parts.n_fluid, out, MlsScratch::<T, D>::default, |sc, i| {
+        // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits either way).
+        crate::wide::run(MlsParticle::<T, D, S, F> {
+            fp,
+            parts,
+            nl,
+            i,
+            sc,
+            particle: &particle,
+            _s: std::marker::PhantomData,
+        })
+    })
+}
+
+/// One particle of [`mls_interactions`], as a [`crate::wide::Task`].
+struct MlsParticle<'a, T: Real, const D: usize, S, F>
+where
+    Dim<D>: MlsDim<D>,
+{
+    fp: &'a ForceParams<T>,
+    parts: &'a Particles<T, D>,
+    nl: &'a NeighborList,
+    i: usize,
+    sc: &'a mut MlsScratch<T, D>,
+    particle: &'a F,
+    _s: std::marker::PhantomData<S>,
+}
+
+impl<T, const D: usize, S, F> crate::wide::Task for MlsParticle<'_, T, D, S, F>
+where
+    T: Real,
+    S: SymSolver,
+    Dim<D>: MlsDim<D>,
+    F: Fn(usize, &[u32], &[MlsRow<T, D>], RowInfo) -> One<T, D>,
+{
+    type Output = Result<One<T, D>, ForceError>;
+    #[inline(always)]
+    fn call(self) -> Self::Output {
+        let MlsParticle {
+            fp,
+            parts,
+            nl,
+            i,
+            sc,
+            particle,
+            ..
+        } = self;
         let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
         if info.in_support < fp.min_mls_neighbors {
             let mut one = sph_particle(fp, parts, nl, i);
@@ -235,5 +282,5 @@ where
         }
         let n = sc.close.len();
         Ok(particle(i, &sc.close, &sc.rows[..n], info))
-    })
+    }
 }

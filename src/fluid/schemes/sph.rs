@@ -58,11 +58,11 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
                 // The kept neighbours of the current particle: index, x_ij, r².
                 let mut cand: Vec<(u32, [T; D], T)> = Vec::new();
                 for i in lo..hi {
-                    let row = nl.neighbors(i);
                     // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i. In the
                     // fluid's list (`cell_list_unsorted`) the larger indices follow the centre
-                    // as one run; any other list order works too, only more slowly.
-                    let upper = upper_run(row, i);
+                    // as one run (`NeighborList::upper`); any other list order works too, only
+                    // more slowly.
+                    let upper = nl.upper(i);
                     if cand.len() < upper.len() {
                         cand.resize(upper.len(), (0, [T::zero(); D], T::zero()));
                     }
@@ -126,21 +126,5 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
             });
         out.max_mu = bufs.iter().fold(out.max_mu, |m, b| m.max(b.2));
         Ok(())
-    }
-}
-
-/// The part of row `i` that can hold indices `j > i`: the run of larger indices after the
-/// centre when the row starts with the centre (the fluid's list), else the whole row.
-#[inline]
-fn upper_run(row: &[u32], i: usize) -> &[u32] {
-    match row.first() {
-        Some(&c) if c as usize == i => {
-            let end = row[1..]
-                .iter()
-                .position(|&j| (j as usize) < i)
-                .map_or(row.len(), |p| p + 1);
-            &row[1..end]
-        }
-        _ => row,
     }
 }
