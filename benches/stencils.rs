@@ -76,77 +76,60 @@ fn bench_one<T: Real, const D: usize, const N: usize, B: Basis<D, N>, S: SymSolv
 }
 
 /// The fluid's case: only the gradient and the Laplacian rows (2D, order 2, R = 3).
+/// The order-2 gradient-and-Laplacian rows of every centre: as written (the portable copy) or
+/// through `mlsph::wide::run` (the AVX2 copy where the CPU has it).
+struct GradLapRows<'a, T: Real, S> {
+    cs: &'a Case<T, 2>,
+    proj: &'a [[T; 5]; 3],
+    eps: T,
+    _s: std::marker::PhantomData<S>,
+}
+
+impl<T: Real, S: SymSolver> mlsph::wide::Task for GradLapRows<'_, T, S> {
+    type Output = ();
+    #[inline(always)]
+    fn call(self) {
+        let mut scratch = [[T::zero(); 5]; 512];
+        let mut out = [[T::zero(); 3]; 512];
+        let cs = self.cs;
+        for &i in &cs.centres {
+            let nb = cs.nl.neighbors(i);
+            stencil_row_projected::<T, 2, 5, 3, Quadratic, WendlandC2, S>(
+                i,
+                nb,
+                &cs.points,
+                &cs.volumes,
+                cs.h,
+                self.eps,
+                self.proj,
+                &mut scratch,
+                &mut out[..nb.len()],
+            )
+            .unwrap();
+            black_box(&out);
+        }
+    }
+}
+
 fn bench_grad_lap<T: Real, S: SymSolver>(c: &mut Criterion, cs: &Case<T, 2>) {
+    use mlsph::wide::Task;
     let mut g = c.benchmark_group("stencil_2d");
     g.throughput(Throughput::Elements(cs.centres.len() as u64));
     let proj = grad_lap_projection::<T, 2, 5, 3, Quadratic>();
-    let mut scratch = [[T::zero(); 5]; 512];
-    let mut out = [[T::zero(); 3]; 512];
     let eps = paper_epsilon::<T>(5);
+    let rows = || GradLapRows::<T, S> {
+        cs,
+        proj: &proj,
+        eps,
+        _s: std::marker::PhantomData,
+    };
     g.bench_function(
         BenchmarkId::from_parameter(format!("order2_gradlap_{}_{}", S::NAME, T::NAME)),
-        |b| {
-            b.iter(|| {
-                for &i in &cs.centres {
-                    let nb = cs.nl.neighbors(i);
-                    stencil_row_projected::<T, 2, 5, 3, Quadratic, WendlandC2, S>(
-                        i,
-                        nb,
-                        &cs.points,
-                        &cs.volumes,
-                        cs.h,
-                        eps,
-                        &proj,
-                        &mut scratch,
-                        &mut out[..nb.len()],
-                    )
-                    .unwrap();
-                    black_box(&out);
-                }
-            })
-        },
+        |b| b.iter(|| rows().call()),
     );
-    struct Rows<'a, T: Real> {
-        cs: &'a Case<T, 2>,
-        proj: &'a [[T; 5]; 3],
-        eps: T,
-    }
-    impl<T: Real> mlsph::wide::Task for Rows<'_, T> {
-        type Output = ();
-        #[inline(always)]
-        fn call(self) {
-            let mut scratch = [[T::zero(); 5]; 512];
-            let mut out = [[T::zero(); 3]; 512];
-            let cs = self.cs;
-            for &i in &cs.centres {
-                let nb = cs.nl.neighbors(i);
-                stencil_row_projected::<T, 2, 5, 3, Quadratic, WendlandC2, Ldlt>(
-                    i,
-                    nb,
-                    &cs.points,
-                    &cs.volumes,
-                    cs.h,
-                    self.eps,
-                    self.proj,
-                    &mut scratch,
-                    &mut out[..nb.len()],
-                )
-                .unwrap();
-                black_box(&out);
-            }
-        }
-    }
     g.bench_function(
         BenchmarkId::from_parameter(format!("order2_gradlap_wide_{}", T::NAME)),
-        |b| {
-            b.iter(|| {
-                mlsph::wide::run(Rows {
-                    cs,
-                    proj: &proj,
-                    eps,
-                })
-            })
-        },
+        |b| b.iter(|| mlsph::wide::run(rows())),
     );
     g.finish();
 }

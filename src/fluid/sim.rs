@@ -542,38 +542,40 @@ where
                 && r > T::zero()
                 && self.model.boundary.as_ref().is_none_or(|b| b.contains(x))
         };
-        // In parallel when all is well (every step); the first offender is then found serially.
-        if (0..s.len()).into_par_iter().with_min_len(2048).all(sound) {
+        // The first offender (lowest index), found in parallel; then what is wrong with it.
+        let Some(k) = (0..s.len())
+            .into_par_iter()
+            .with_min_len(2048)
+            .position_first(|k| !sound(k))
+        else {
             return Ok(());
+        };
+        let (x, v, r) = (s.pos[k], s.vel[k], s.rho[k]);
+        if !x.iter().all(|c| c.is_finite()) {
+            return Err(blow(
+                k,
+                format!("has a non-finite position {:?}", x.map(|c| c.f64())),
+            ));
         }
-        for k in 0..s.len() {
-            let (x, v, r) = (s.pos[k], s.vel[k], s.rho[k]);
-            if !x.iter().all(|c| c.is_finite()) {
+        if !v.iter().all(|c| c.is_finite()) {
+            return Err(blow(
+                k,
+                format!("has a non-finite velocity {:?}", v.map(|c| c.f64())),
+            ));
+        }
+        if !(r.is_finite() && r > T::zero()) {
+            return Err(blow(
+                k,
+                format!("has density {} (not finite and positive)", r.f64()),
+            ));
+        }
+        if let Some(b) = &self.model.boundary {
+            if !b.contains(&x) {
+                let at: Vec<String> = x.iter().map(|c| format!("{:.4}", c.f64())).collect();
                 return Err(blow(
                     k,
-                    format!("has a non-finite position {:?}", x.map(|c| c.f64())),
+                    format!("left the {} at ({}) m", b.name(), at.join(", ")),
                 ));
-            }
-            if !v.iter().all(|c| c.is_finite()) {
-                return Err(blow(
-                    k,
-                    format!("has a non-finite velocity {:?}", v.map(|c| c.f64())),
-                ));
-            }
-            if !(r.is_finite() && r > T::zero()) {
-                return Err(blow(
-                    k,
-                    format!("has density {} (not finite and positive)", r.f64()),
-                ));
-            }
-            if let Some(b) = &self.model.boundary {
-                if !b.contains(&x) {
-                    let at: Vec<String> = x.iter().map(|c| format!("{:.4}", c.f64())).collect();
-                    return Err(blow(
-                        k,
-                        format!("left the {} at ({}) m", b.name(), at.join(", ")),
-                    ));
-                }
             }
         }
         Ok(())
