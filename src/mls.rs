@@ -131,7 +131,10 @@ where
         }
         // Square roots of all lanes at once (padding: √∞ = ∞, whose weight is discarded), then
         // the kernel, selected without branches.
-        let q: [T; LANES] = std::array::from_fn(|l| q2[l].sqrt());
+        let mut q = [T::zero(); LANES];
+        for l in 0..LANES {
+            q[l] = q2[l].sqrt();
+        }
         let mut w = [T::zero(); LANES];
         for l in 0..LANES {
             let wl = vol[l] * norm * K::w(q[l]);
@@ -139,7 +142,10 @@ where
         }
         let mut p = [[T::zero(); LANES]; N];
         for l in 0..LANES {
-            let yl: [T; D] = std::array::from_fn(|k| y[k][l]);
+            let mut yl = [T::zero(); D];
+            for k in 0..D {
+                yl[k] = y[k][l];
+            }
             let pl = B::eval(&yl);
             for a in 0..N {
                 p[a][l] = pl[a];
@@ -191,7 +197,15 @@ fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B:
     for (k, s) in scale.iter_mut().enumerate() {
         *s = inv_h.powi(B::degree(k) as i32);
     }
-    std::array::from_fn(|r| factor.solve(&std::array::from_fn(|k| proj[r][k] * scale[k])))
+    let mut p = [[T::zero(); N]; R];
+    for r in 0..R {
+        let mut b = [T::zero(); N];
+        for k in 0..N {
+            b[k] = proj[r][k] * scale[k];
+        }
+        p[r] = factor.solve(&b);
+    }
+    p
 }
 
 /// Computes the stencil row `α_ij` of centre `i` over its neighbours `nbrs` into `out`
@@ -217,8 +231,10 @@ where
 {
     let (m, in_support) = assemble::<T, D, N, B, K>(i, nbrs, points, volumes, h, out);
     let factor = S::factor(&m, eps)?;
-    let identity: [[T; N]; N] =
-        std::array::from_fn(|r| std::array::from_fn(|c| if r == c { T::one() } else { T::zero() }));
+    let mut identity = [[T::zero(); N]; N];
+    for (r, row) in identity.iter_mut().enumerate() {
+        row[r] = T::one();
+    }
     let p = projected_inverse::<T, D, N, N, B>(&factor, &identity, h);
     for o in out.iter_mut().take(nbrs.len()) {
         *o = mat_vec_rows(&p, o);
@@ -229,16 +245,16 @@ where
     })
 }
 
-/// [`stencil_row`] as a [`crate::wide::Task`].
-struct StencilRow<'a, T, const D: usize, const N: usize, B, K, S> {
-    i: usize,
-    nb: &'a [u32],
-    points: &'a [[T; D]],
-    volumes: &'a [T],
-    h: T,
-    eps: T,
-    row: &'a mut [[T; N]],
-    _m: PhantomData<(B, K, S)>,
+/// [`stencil_row`] as a [`crate::wide::Task`] (also run by the convergence study).
+pub(crate) struct StencilRow<'a, T, const D: usize, const N: usize, B, K, S> {
+    pub(crate) i: usize,
+    pub(crate) nb: &'a [u32],
+    pub(crate) points: &'a [[T; D]],
+    pub(crate) volumes: &'a [T],
+    pub(crate) h: T,
+    pub(crate) eps: T,
+    pub(crate) row: &'a mut [[T; N]],
+    pub(crate) _m: PhantomData<(B, K, S)>,
 }
 
 impl<T, const D: usize, const N: usize, B, K, S> crate::wide::Task

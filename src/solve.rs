@@ -108,7 +108,7 @@ pub enum Factor<T: Real, const N: usize> {
 
 impl<T: Real, const N: usize> Factor<T, N> {
     /// Solves `M x = b` (or `x = M⁺ b`).
-    #[inline]
+    #[inline(always)]
     pub fn solve(&self, b: &[T; N]) -> [T; N] {
         match self {
             Factor::Ldlt { l, d_inv } => {
@@ -180,6 +180,7 @@ fn mat_vec<T: Real, const N: usize>(m: &[[T; N]; N], b: &[T; N]) -> [T; N] {
     x
 }
 
+#[inline(always)]
 fn check_finite<T: Real, const N: usize>(m: &[[T; N]; N]) -> Result<(), SolveError> {
     for (row, r) in m.iter().enumerate() {
         for (col, v) in r.iter().enumerate() {
@@ -192,7 +193,9 @@ fn check_finite<T: Real, const N: usize>(m: &[[T; N]; N]) -> Result<(), SolveErr
 }
 
 /// LDLᵀ of a symmetric matrix (only the lower triangle of `m` is read). Fails when a pivot is
-/// below `eps` (this includes negative pivots).
+/// below `eps` (this includes negative pivots). Inlined into its callers, so that the MLS
+/// rows run it in their vector copy (`crate::wide`) and interleave it with the solves.
+#[inline(always)]
 pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T, N>, SolveError> {
     check_finite(m)?;
     let mut l = [[T::zero(); N]; N];
@@ -366,7 +369,7 @@ pub struct Auto;
 
 impl SymSolver for Ldlt {
     const NAME: &'static str = "ldlt";
-    #[inline]
+    #[inline(always)]
     fn factor<T: Real, const N: usize>(
         m: &[[T; N]; N],
         eps: T,
@@ -388,7 +391,7 @@ impl SymSolver for Jacobi {
 
 impl SymSolver for Auto {
     const NAME: &'static str = "auto";
-    #[inline]
+    #[inline(always)]
     fn factor<T: Real, const N: usize>(
         m: &[[T; N]; N],
         eps: T,

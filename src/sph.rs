@@ -42,15 +42,27 @@ pub fn kernel_gradients<T: Real, const D: usize, K: Kernel>(
     nl: &NeighborList,
     h: T,
 ) -> Vec<[T; D]> {
-    let mut g = vec![[T::zero(); D]; nl.indices.len()];
-    let rows = crate::mls::split_rows_mut(&mut g, &nl.offsets);
+    let mut g = Vec::new();
+    kernel_gradients_into::<T, D, K>(points, nl, h, &mut g);
+    g
+}
+
+/// [`kernel_gradients`] into `g` (resized to the list; its allocation is reused, as a
+/// time-stepping code rebuilds the gradients every step).
+pub fn kernel_gradients_into<T: Real, const D: usize, K: Kernel>(
+    points: &[[T; D]],
+    nl: &NeighborList,
+    h: T,
+    g: &mut Vec<[T; D]>,
+) {
+    g.resize(nl.indices.len(), [T::zero(); D]);
+    let rows = crate::mls::split_rows_mut(g, &nl.offsets);
     rows.into_par_iter().enumerate().for_each(|(i, row)| {
         for (o, &j) in row.iter_mut().zip(nl.neighbors(i)) {
             let x_ij = sub(&points[i], &points[j as usize]);
             *o = K::gradient::<T, D>(&x_ij, h);
         }
     });
-    g
 }
 
 /// `W_ij` for every pair of the list, aligned with its CSR indices.

@@ -7,7 +7,7 @@ use super::{Config, Level, Operator, Precision, Study};
 use crate::Real;
 use crate::basis::{Basis, Linear, Quadratic};
 use crate::kernel::Kernel;
-use crate::mls::{split_rows_mut, stencil_row};
+use crate::mls::{StencilRow, split_rows_mut};
 use crate::neighbors::NeighborList;
 use crate::solve::{Epsilon, SolverKind, SolverVisitor, SymSolver};
 use crate::sph::{self, GradientForm};
@@ -34,31 +34,43 @@ struct Rows<T, const N: usize> {
     ok: Vec<bool>,
 }
 
-/// Builds every stencil row of a cloud with the basis `B`, kernel `K` and solver `S`.
+/// Builds every stencil row of a cloud with the basis `B`, kernel `K` and solver `S` into
+/// `alpha` (resized to the neighbour list; its allocation is kept between the timed repeats, so
+/// that only the first pays the page faults of fresh memory), as the library's
+/// [`MlsStencil::build`](crate::mls::MlsStencil::build) does: each row in the copy compiled
+/// for AVX2 where the CPU has it (`crate::wide`, the same bits). Returns each row's success.
 fn build_rows<T, const D: usize, const N: usize, B, K, S>(
     points: &[[T; D]],
     volumes: &[T],
     nl: &NeighborList,
     h_mls: T,
     eps: T,
-) -> Rows<T, N>
+    alpha: &mut Vec<[T; N]>,
+) -> Vec<bool>
 where
     T: Real,
     B: Basis<D, N>,
     K: Kernel,
     S: SymSolver,
 {
-    let mut alpha = vec![[T::zero(); N]; nl.indices.len()];
-    let rows = split_rows_mut(&mut alpha, &nl.offsets);
-    let ok = rows
-        .into_par_iter()
+    alpha.resize(nl.indices.len(), [T::zero(); N]);
+    let rows = split_rows_mut(alpha, &nl.offsets);
+    rows.into_par_iter()
         .enumerate()
         .map(|(i, row)| {
-            stencil_row::<T, D, N, B, K, S>(i, nl.neighbors(i), points, volumes, h_mls, eps, row)
-                .is_ok()
+            crate::wide::run(StencilRow::<T, D, N, B, K, S> {
+                i,
+                nb: nl.neighbors(i),
+                points,
+                volumes,
+                h: h_mls,
+                eps,
+                row,
+                _m: PhantomData,
+            })
+            .is_ok()
         })
-        .collect();
-    Rows { alpha, ok }
+        .collect()
 }
 
 /// [`build_rows`] for a solver chosen at run time (see [`SolverKind::dispatch`]).
@@ -68,6 +80,7 @@ struct BuildRows<'a, T, const D: usize, const N: usize, B, K> {
     nl: &'a NeighborList,
     h_mls: T,
     eps: T,
+    alpha: &'a mut Vec<[T; N]>,
     types: PhantomData<(B, K)>,
 }
 
@@ -77,33 +90,48 @@ where
     B: Basis<D, N>,
     K: Kernel,
 {
-    type Output = Rows<T, N>;
-    fn visit<S: SymSolver>(self) -> Rows<T, N> {
-        build_rows::<T, D, N, B, K, S>(self.points, self.volumes, self.nl, self.h_mls, self.eps)
+    type Output = Vec<bool>;
+    fn visit<S: SymSolver>(self) -> Vec<bool> {
+        build_rows::<T, D, N, B, K, S>(
+            self.points,
+            self.volumes,
+            self.nl,
+            self.h_mls,
+            self.eps,
+            self.alpha,
+        )
     }
 }
 
+/// The stencil rows of a whole cloud for a solver chosen at run time, timed: the best of
+/// `repeats` builds into one buffer, and the rows.
 fn build_with<T, const D: usize, const N: usize, B, K>(
+    repeats: usize,
     solver: SolverKind,
     points: &[[T; D]],
     volumes: &[T],
     nl: &NeighborList,
     h_mls: T,
     eps: T,
-) -> Rows<T, N>
+) -> (Rows<T, N>, f64)
 where
     T: Real,
     B: Basis<D, N>,
     K: Kernel,
 {
-    solver.dispatch(BuildRows::<T, D, N, B, K> {
-        points,
-        volumes,
-        nl,
-        h_mls,
-        eps,
-        types: PhantomData,
-    })
+    let mut alpha = Vec::new();
+    let (ok, t) = timed(repeats, || {
+        solver.dispatch(BuildRows::<T, D, N, B, K> {
+            points,
+            volumes,
+            nl,
+            h_mls,
+            eps,
+            alpha: &mut alpha,
+            types: PhantomData,
+        })
+    });
+    (Rows { alpha, ok }, t)
 }
 
 /// `c_i = Σ_j α_ij (u_j − u_i)`, then `pick(c)` at every centre.
@@ -228,8 +256,11 @@ where
     let sph_support = lvl.h;
     let mls_support = lvl.h * h_mls_over_h;
     if has(Operator::SphGrad) || has(Operator::SphLap) {
-        let (gw, t) = timed(cfg.timing_repeats, || {
-            sph::kernel_gradients::<T, D, K>(&pts, nl, h)
+        // Into one buffer, as the MLS rows (`build_with`): only the first repeat pays the
+        // page faults of fresh memory.
+        let mut gw = Vec::new();
+        let ((), t) = timed(cfg.timing_repeats, || {
+            sph::kernel_gradients_into::<T, D, K>(&pts, nl, h, &mut gw)
         });
         for (k, (u, ex)) in us.iter().zip(&lvl.exact).enumerate() {
             if has(Operator::SphGrad) {
@@ -261,9 +292,15 @@ where
     for &solver in solvers {
         if has(Operator::Mls1Grad) || has(Operator::Mls1Lap) {
             let eps = epsilon.value::<T>(D);
-            let (rows, t1) = timed(cfg.timing_repeats, || {
-                build_with::<T, D, D, Linear, K>(solver, &pts, &vol, nl, h_mls, eps)
-            });
+            let (rows, t1) = build_with::<T, D, D, Linear, K>(
+                cfg.timing_repeats,
+                solver,
+                &pts,
+                &vol,
+                nl,
+                h_mls,
+                eps,
+            );
             let errs = mls_errors::<T, D, D, Linear>(&rows, nl, &us, &lvl.exact);
             let (cg, tcg) = timed(1, || -> Vec<[T; D]> {
                 nl.indices
@@ -304,9 +341,15 @@ where
         }
         if has(Operator::Mls2Grad) || has(Operator::Mls2Lap) {
             let eps = epsilon.value::<T>(N2);
-            let (rows, t2) = timed(cfg.timing_repeats, || {
-                build_with::<T, D, N2, Quadratic, K>(solver, &pts, &vol, nl, h_mls, eps)
-            });
+            let (rows, t2) = build_with::<T, D, N2, Quadratic, K>(
+                cfg.timing_repeats,
+                solver,
+                &pts,
+                &vol,
+                nl,
+                h_mls,
+                eps,
+            );
             let errs = mls_errors::<T, D, N2, Quadratic>(&rows, nl, &us, &lvl.exact);
             for (k, (ge, le)) in errs.into_iter().enumerate() {
                 if has(Operator::Mls2Grad) {

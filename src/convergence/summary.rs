@@ -225,8 +225,11 @@ fn stencil_cost(study: &Study, c0: &str) -> String {
     md.push_str(&format!(
         "## Stencil cost and accuracy at the finest level ({c0}, {})\n\n\
          `stencil_ns_per_point`: wall time to build the stencils of the whole cloud divided \
-         by its number of points ({} thread(s); best of {} build(s)). For `mls1_lap` it \
-         includes the corrected kernel gradients; for SPH, the kernel gradients.\n\n",
+         by its number of points ({} thread(s); best of {} build(s) into one output buffer, \
+         so that with more than one build the first-touch page faults of a fresh allocation \
+         are not counted, as in a time-stepping code that rebuilds its stencils in place). \
+         For `mls1_lap` it includes the corrected kernel gradients; for SPH, the kernel \
+         gradients.\n\n",
         f.name(),
         study.threads,
         c.timing_repeats.max(1)
