@@ -33,16 +33,19 @@ pub trait Basis<const D: usize, const N: usize>:
     /// component is rescaled when offsets are scaled by `h`.
     fn multi_index(k: usize) -> [usize; D];
     /// Degree `|α|` of component `k`.
+    #[inline(always)]
     fn degree(k: usize) -> usize {
         Self::multi_index(k).iter().sum()
     }
     /// Index of the component holding `∂u/∂x_a`, if the basis has it.
+    #[inline(always)]
     fn gradient_index(a: usize) -> Option<usize> {
         let mut want = [0usize; D];
         want[a] = 1;
         (0..N).find(|&k| Self::multi_index(k) == want)
     }
     /// Index of the component holding `∂²u/∂x_a∂x_b`, if the basis has it.
+    #[inline(always)]
     fn hessian_index(a: usize, b: usize) -> Option<usize> {
         let mut want = [0usize; D];
         want[a] += 1;
@@ -62,6 +65,7 @@ impl<const D: usize> Basis<D, D> for Linear {
     fn eval<T: Real>(x: &[T; D]) -> [T; D] {
         *x
     }
+    #[inline(always)]
     fn multi_index(k: usize) -> [usize; D] {
         let mut a = [0; D];
         a[k] = 1;
@@ -78,6 +82,7 @@ pub struct Quadratic;
 const PAIRS_2D: [(usize, usize); 3] = [(0, 0), (0, 1), (1, 1)];
 const PAIRS_3D: [(usize, usize); 6] = [(0, 0), (0, 1), (0, 2), (1, 1), (1, 2), (2, 2)];
 
+#[inline(always)]
 fn quad_multi_index<const D: usize>(k: usize, pairs: &[(usize, usize)]) -> [usize; D] {
     let mut a = [0; D];
     if k < D {
@@ -97,6 +102,7 @@ impl Basis<1, 2> for Quadratic {
     fn eval<T: Real>(x: &[T; 1]) -> [T; 2] {
         [x[0], T::c(0.5) * x[0] * x[0]]
     }
+    #[inline(always)]
     fn multi_index(k: usize) -> [usize; 1] {
         quad_multi_index::<1>(k, &[(0, 0)])
     }
@@ -116,6 +122,7 @@ impl Basis<2, 5> for Quadratic {
             half * x[1] * x[1],
         ]
     }
+    #[inline(always)]
     fn multi_index(k: usize) -> [usize; 2] {
         quad_multi_index::<2>(k, &PAIRS_2D)
     }
@@ -139,6 +146,7 @@ impl Basis<3, 9> for Quadratic {
             half * x[2] * x[2],
         ]
     }
+    #[inline(always)]
     fn multi_index(k: usize) -> [usize; 3] {
         quad_multi_index::<3>(k, &PAIRS_3D)
     }
@@ -159,6 +167,7 @@ macro_rules! affine_impl {
                 p[1..].copy_from_slice(x);
                 p
             }
+            #[inline(always)]
             fn multi_index(k: usize) -> [usize; $d] {
                 let mut a = [0; $d];
                 if k > 0 {

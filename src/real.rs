@@ -57,6 +57,18 @@ impl Real for f32 {
     }
 }
 
+/// `[f(0), …, f(D − 1)]`, as `std::array::from_fn` builds it, but always inlined: the closure
+/// of `from_fn` is not always inlined into the hot loops (seen in profiles as a call per
+/// element), this one is. `D ≥ 1` (`f(0)` is always called).
+#[inline(always)]
+pub fn arr<X: Copy, const D: usize>(mut f: impl FnMut(usize) -> X) -> [X; D] {
+    let mut a = [f(0); D];
+    for (k, e) in a.iter_mut().enumerate().skip(1) {
+        *e = f(k);
+    }
+    a
+}
+
 /// Squared Euclidean distance between two points.
 #[inline(always)]
 pub fn dist2<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> T {

@@ -355,7 +355,7 @@ where
                 .zip(vel.par_iter())
                 .zip(self.x_build.par_iter())
                 .with_min_len(2048)
-                .map(|((x, v), b)| d2(&std::array::from_fn(|k| x[k] + tau * v[k]), b))
+                .map(|((x, v), b)| d2(&crate::real::arr(|k| x[k] + tau * v[k]), b))
                 .reduce(T::zero, |x, y| x.max(y)),
         };
         d2max.f64() > allowed * allowed
@@ -449,8 +449,8 @@ where
             .with_min_len(2048)
             .for_each(|(i, ((xp, vp), rp))| {
                 let (x, v, a) = (s.pos[i], s.vel[i], d1.acc[i]);
-                *xp = std::array::from_fn(|k| x[k] + dt1t * v[k]);
-                *vp = std::array::from_fn(|k| v[k] + dt1t * a[k]);
+                *xp = crate::real::arr(|k| x[k] + dt1t * v[k]);
+                *vp = crate::real::arr(|k| v[k] + dt1t * a[k]);
                 *rp = s.rho[i] + dt1t * d1.drho[i];
             });
         pred.mass.clone_from(&s.mass);
@@ -494,7 +494,7 @@ where
             .with_min_len(2048)
             .for_each(|(i, ((x, v), r))| {
                 let (a1, a2, v0) = (d1.acc[i], d2.acc[i], *v);
-                let v1: [T; D] = std::array::from_fn(|k| v0[k] + dtt * half * (a1[k] + a2[k]));
+                let v1: [T; D] = crate::real::arr(|k| v0[k] + dtt * half * (a1[k] + a2[k]));
                 for k in 0..D {
                     x[k] += dtt * half * (v0[k] + v1[k]);
                 }

@@ -406,7 +406,7 @@ impl<const D: usize> CellGrid<D> {
                     let m_cand = cand_idx.len();
                     d2.resize(m_cand, T::zero());
                     for s in members {
-                        let p: [T; D] = std::array::from_fn(|k| soa[k * n + s]);
+                        let p: [T; D] = crate::real::arr(|k| soa[k * n + s]);
                         let start = idx.len();
                         idx.resize(start + m_cand, 0);
                         let out = &mut idx[start..];

@@ -73,7 +73,7 @@ where
         if j == i {
             continue;
         }
-        let grad: [T; D] = std::array::from_fn(|k| row[k]);
+        let grad: [T; D] = crate::real::arr(|k| row[k]);
         let alap = row[D];
         let x = diff(&xi, &parts.pos[j]);
         let r2 = dot(&x, &x);
