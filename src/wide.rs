@@ -4,9 +4,11 @@
 //! neighbours, which the compiler turns into vector code. The portable x86-64 baseline (SSE2)
 //! holds 2 `f64` per register; [`run`] compiles the code a second time with AVX2 enabled (4
 //! `f64`, 8 `f32`) and takes that copy when the CPU reports AVX2. It is used per row by
-//! [`crate::mls::MlsStencil::build`] and per particle by the MLS fluid schemes: 1.2–1.7× on the
-//! order-2 rows (`cargo bench --bench stencils -- order2_gradlap`, `ldlt_f64` against
-//! `wide_f64`), about 15 % on an `mls-corr` force evaluation. The SPH pair loop gained nothing
+//! [`crate::mls::MlsStencil::build`], by the convergence study, and per particle by the MLS
+//! fluid schemes. On the order-2 rows (`cargo bench --bench stencils -- order2_gradlap`,
+//! `ldlt_f64` against `wide_f64`, six interleaved one-thread pairs on a 2-core AMD EPYC) the
+//! AVX2 copy was faster in five pairs (1.17–1.82×) and slower in one (0.83×); an `mls-corr`
+//! force evaluation gained about 15 %. The SPH pair loop gained nothing
 //! from it (measured), and does not use it.
 //!
 //! **The results do not depend on the copy taken**: both execute the same IEEE operations in

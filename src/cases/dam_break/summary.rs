@@ -245,8 +245,9 @@ pub mod bounds {
     /// twice its density is no longer weakly compressible.
     pub const DENSITY_RATIO: f64 = 2.0;
     /// The smallest step, as a fraction of the acoustic step `k h / c_s`: 1 %. The
-    /// paper-resolution runs go down to 10–17 % of it in the wall impacts; a step a hundred
-    /// times smaller means that the wall force or a velocity far beyond `c_s` sets it.
+    /// paper-resolution runs go down to about 9–17 % of it in the wall impacts (direct MLS
+    /// the lowest); a step a hundred times smaller means that the wall force or a velocity far
+    /// beyond `c_s` sets it.
     pub const DT_FLOOR: f64 = 0.01;
 }
 
