@@ -131,10 +131,7 @@ where
         }
         // Square roots of all lanes at once (padding: √∞ = ∞, whose weight is discarded), then
         // the kernel, selected without branches.
-        let mut q = [T::zero(); LANES];
-        for l in 0..LANES {
-            q[l] = q2[l].sqrt();
-        }
+        let q: [T; LANES] = crate::real::arr(|l| q2[l].sqrt());
         let mut w = [T::zero(); LANES];
         for l in 0..LANES {
             let wl = vol[l] * norm * K::w(q[l]);
@@ -142,10 +139,7 @@ where
         }
         let mut p = [[T::zero(); LANES]; N];
         for l in 0..LANES {
-            let mut yl = [T::zero(); D];
-            for k in 0..D {
-                yl[k] = y[k][l];
-            }
+            let yl: [T; D] = crate::real::arr(|k| y[k][l]);
             let pl = B::eval(&yl);
             for a in 0..N {
                 p[a][l] = pl[a];
@@ -197,15 +191,7 @@ fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B:
     for (k, s) in scale.iter_mut().enumerate() {
         *s = inv_h.powi(B::degree(k) as i32);
     }
-    let mut p = [[T::zero(); N]; R];
-    for r in 0..R {
-        let mut b = [T::zero(); N];
-        for k in 0..N {
-            b[k] = proj[r][k] * scale[k];
-        }
-        p[r] = factor.solve(&b);
-    }
-    p
+    crate::real::arr(|r| factor.solve(&crate::real::arr(|k| proj[r][k] * scale[k])))
 }
 
 /// Computes the stencil row `α_ij` of centre `i` over its neighbours `nbrs` into `out`
@@ -231,10 +217,8 @@ where
 {
     let (m, in_support) = assemble::<T, D, N, B, K>(i, nbrs, points, volumes, h, out);
     let factor = S::factor(&m, eps)?;
-    let mut identity = [[T::zero(); N]; N];
-    for (r, row) in identity.iter_mut().enumerate() {
-        row[r] = T::one();
-    }
+    let identity: [[T; N]; N] =
+        crate::real::arr(|r| crate::real::arr(|c| if r == c { T::one() } else { T::zero() }));
     let p = projected_inverse::<T, D, N, N, B>(&factor, &identity, h);
     for o in out.iter_mut().take(nbrs.len()) {
         *o = mat_vec_rows(&p, o);
@@ -245,16 +229,53 @@ where
     })
 }
 
-/// [`stencil_row`] as a [`crate::wide::Task`] (also run by the convergence study).
-pub(crate) struct StencilRow<'a, T, const D: usize, const N: usize, B, K, S> {
-    pub(crate) i: usize,
-    pub(crate) nb: &'a [u32],
-    pub(crate) points: &'a [[T; D]],
-    pub(crate) volumes: &'a [T],
-    pub(crate) h: T,
-    pub(crate) eps: T,
-    pub(crate) row: &'a mut [[T; N]],
-    pub(crate) _m: PhantomData<(B, K, S)>,
+/// [`stencil_row`] as a [`crate::wide::Task`].
+struct StencilRow<'a, T, const D: usize, const N: usize, B, K, S> {
+    i: usize,
+    nb: &'a [u32],
+    points: &'a [[T; D]],
+    volumes: &'a [T],
+    h: T,
+    eps: T,
+    row: &'a mut [[T; N]],
+    _m: PhantomData<(B, K, S)>,
+}
+
+/// Every stencil row of a cloud into `alpha` (resized to the neighbour list, so that a buffer
+/// kept between builds is reused), in parallel, each row in the copy compiled for AVX2 where
+/// the CPU has it (`crate::wide`: the same bits); each row's outcome, in row order. The loop of
+/// [`MlsStencil::build`] and of the convergence study.
+pub(crate) fn build_rows_into<T, const D: usize, const N: usize, B, K, S>(
+    points: &[[T; D]],
+    volumes: &[T],
+    nl: &NeighborList,
+    h: T,
+    eps: T,
+    alpha: &mut Vec<[T; N]>,
+) -> Vec<Result<RowInfo, SolveError>>
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+    S: SymSolver,
+{
+    alpha.resize(nl.indices.len(), [T::zero(); N]);
+    split_rows_mut(alpha, &nl.offsets)
+        .into_par_iter()
+        .enumerate()
+        .map(|(i, row)| {
+            crate::wide::run(StencilRow::<T, D, N, B, K, S> {
+                i,
+                nb: nl.neighbors(i),
+                points,
+                volumes,
+                h,
+                eps,
+                row,
+                _m: PhantomData,
+            })
+        })
+        .collect()
 }
 
 impl<T, const D: usize, const N: usize, B, K, S> crate::wide::Task
@@ -435,41 +456,24 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
         check_inputs(points, volumes, nl, h)?;
         epsilon.validate().map_err(StencilError::BadParameter)?;
         let eps = epsilon.value::<T>(N);
-        let mut alpha = vec![[T::zero(); N]; nl.indices.len()];
-        let rows = split_rows_mut(&mut alpha, &nl.offsets);
-        let results: Vec<Result<RowInfo, StencilError>> = rows
-            .into_par_iter()
-            .enumerate()
-            .map(|(i, row)| {
-                let nb = nl.neighbors(i);
-                // The row compiled for AVX2 where the CPU has it (`crate::wide`: same bits).
-                crate::wide::run(StencilRow::<T, D, N, B, K, S> {
-                    i,
-                    nb,
-                    points,
-                    volumes,
-                    h,
-                    eps,
-                    row,
-                    _m: PhantomData,
-                })
-                .map_err(|source| {
-                    let r2max = K::radius(h) * K::radius(h);
-                    let in_support = nb
-                        .iter()
-                        .filter(|&&j| {
-                            j as usize != i && dist2(&points[j as usize], &points[i]) < r2max
-                        })
-                        .count();
-                    StencilError::Singular {
-                        particle: i,
-                        in_support,
-                        basis_len: N,
-                        source,
-                    }
-                })
+        let mut alpha = Vec::new();
+        let results = build_rows_into::<T, D, N, B, K, S>(points, volumes, nl, h, eps, &mut alpha);
+        let results = results.into_iter().enumerate().map(|(i, r)| {
+            r.map_err(|source| {
+                let r2max = K::radius(h) * K::radius(h);
+                let in_support = nl
+                    .neighbors(i)
+                    .iter()
+                    .filter(|&&j| j as usize != i && dist2(&points[j as usize], &points[i]) < r2max)
+                    .count();
+                StencilError::Singular {
+                    particle: i,
+                    in_support,
+                    basis_len: N,
+                    source,
+                }
             })
-            .collect();
+        });
         let mut fallbacks = 0;
         for r in results {
             fallbacks += r?.fell_back as usize;

@@ -7,7 +7,7 @@ use super::{Config, Level, Operator, Precision, Study};
 use crate::Real;
 use crate::basis::{Basis, Linear, Quadratic};
 use crate::kernel::Kernel;
-use crate::mls::{StencilRow, split_rows_mut};
+use crate::mls::build_rows_into;
 use crate::neighbors::NeighborList;
 use crate::solve::{Epsilon, SolverKind, SolverVisitor, SymSolver};
 use crate::sph::{self, GradientForm};
@@ -35,10 +35,10 @@ struct Rows<T, const N: usize> {
 }
 
 /// Builds every stencil row of a cloud with the basis `B`, kernel `K` and solver `S` into
-/// `alpha` (resized to the neighbour list; its allocation is kept between the timed repeats, so
-/// that only the first pays the page faults of fresh memory), as the library's
-/// [`MlsStencil::build`](crate::mls::MlsStencil::build) does: each row in the copy compiled
-/// for AVX2 where the CPU has it (`crate::wide`, the same bits). Returns each row's success.
+/// `alpha` with the library's loop ([`build_rows_into`], as
+/// [`MlsStencil::build`](crate::mls::MlsStencil::build) runs it); the allocation is kept
+/// between the timed repeats, so that only the first pays the page faults of fresh memory.
+/// Returns each row's success.
 fn build_rows<T, const D: usize, const N: usize, B, K, S>(
     points: &[[T; D]],
     volumes: &[T],
@@ -53,23 +53,9 @@ where
     K: Kernel,
     S: SymSolver,
 {
-    alpha.resize(nl.indices.len(), [T::zero(); N]);
-    let rows = split_rows_mut(alpha, &nl.offsets);
-    rows.into_par_iter()
-        .enumerate()
-        .map(|(i, row)| {
-            crate::wide::run(StencilRow::<T, D, N, B, K, S> {
-                i,
-                nb: nl.neighbors(i),
-                points,
-                volumes,
-                h: h_mls,
-                eps,
-                row,
-                _m: PhantomData,
-            })
-            .is_ok()
-        })
+    build_rows_into::<T, D, N, B, K, S>(points, volumes, nl, h_mls, eps, alpha)
+        .iter()
+        .map(Result::is_ok)
         .collect()
 }
 
