@@ -38,6 +38,21 @@ pub trait Kernel: Copy + Default + Send + Sync + std::fmt::Debug + 'static {
     /// Normalisation `σ_D` for dimension `D ∈ {1, 2, 3}`.
     fn sigma(dim: usize) -> f64;
 
+    /// [`w`](Self::w) for `q < SUPPORT`, without the test for the support (any value for
+    /// `q ≥ SUPPORT`): for loops that select the in-support values themselves, where the test is
+    /// a branch the CPU cannot predict and keeps the loop from being vector code. The same
+    /// value as `w` inside the support.
+    #[inline(always)]
+    fn w_inside<T: Real>(q: T) -> T {
+        Self::w(q)
+    }
+    /// [`f`](Self::f) for `q < SUPPORT`, without the test for the support (any value for
+    /// `q ≥ SUPPORT`), as [`w_inside`](Self::w_inside).
+    #[inline(always)]
+    fn f_inside<T: Real>(q: T) -> T {
+        Self::f(q)
+    }
+
     /// `W(r, h)` in `D` dimensions.
     #[inline(always)]
     fn value<T: Real, const D: usize>(r: T, h: T) -> T {
@@ -82,19 +97,27 @@ impl Kernel for WendlandC2 {
     const SUPPORT: f64 = 2.0;
     #[inline(always)]
     fn w<T: Real>(q: T) -> T {
-        let t = T::one() - q * T::c(0.5);
-        if t <= T::zero() {
+        if T::one() - q * T::c(0.5) <= T::zero() {
             return T::zero();
         }
+        Self::w_inside(q)
+    }
+    #[inline(always)]
+    fn f<T: Real>(q: T) -> T {
+        if T::one() - q * T::c(0.5) <= T::zero() {
+            return T::zero();
+        }
+        Self::f_inside(q)
+    }
+    #[inline(always)]
+    fn w_inside<T: Real>(q: T) -> T {
+        let t = T::one() - q * T::c(0.5);
         let t2 = t * t;
         t2 * t2 * (T::c(2.0) * q + T::one())
     }
     #[inline(always)]
-    fn f<T: Real>(q: T) -> T {
+    fn f_inside<T: Real>(q: T) -> T {
         let t = T::one() - q * T::c(0.5);
-        if t <= T::zero() {
-            return T::zero();
-        }
         T::c(-5.0) * t * t * t
     }
     fn sigma(dim: usize) -> f64 {

@@ -8,8 +8,11 @@
 //! fluid schemes. On the order-2 rows (`cargo bench --bench stencils -- order2_gradlap`,
 //! `ldlt_f64` against `wide_f64`, six interleaved one-thread pairs on a 2-core AMD EPYC) the
 //! AVX2 copy was faster in five pairs (1.17–1.82×) and slower in one (0.83×); an `mls-corr`
-//! force evaluation gained about 15 %. The SPH pair loop gained nothing
-//! from it (measured), and does not use it.
+//! force evaluation gained about 15 %. The SPH pair loop computes its pair terms in blocks of 4
+//! pairs in the AVX2 copy: on its own that gained nothing measurable (an in-process best-of-30
+//! timing on a 2-core Xeon; most of the loop's time is its first pass over the neighbour list).
+//! The density-noise diagnostic computes its kernel weights in it (with the in-support kernel
+//! [`crate::kernel::Kernel::w_inside`], no branch: 2.5 → 1.1 ms per sample of the paper case).
 //!
 //! **The results do not depend on the copy taken**: both execute the same IEEE operations in
 //! the same order (Rust never fuses `a * b + c` into an FMA on its own, and AVX2 adds no other

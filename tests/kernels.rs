@@ -102,6 +102,53 @@ fn gradient_factor_matches_finite_differences() {
     check_gradient_factor::<QuinticSpline>();
 }
 
+/// `w_inside` and `f_inside` give the same bits as `w` and `f` everywhere inside the support,
+/// in f64 and f32 (they only drop the support test), on 20 001 points of `[0, SUPPORT)` and the
+/// largest `q` below it.
+fn check_inside<K: Kernel>() {
+    let top = K::SUPPORT;
+    let qs = (0..20_001)
+        .map(|k| top * k as f64 / 20_001.0)
+        .chain([f64::from_bits(top.to_bits() - 1)]);
+    for q in qs {
+        assert_eq!(
+            K::w_inside(q).to_bits(),
+            K::w(q).to_bits(),
+            "{} w({q})",
+            K::NAME
+        );
+        assert_eq!(
+            K::f_inside(q).to_bits(),
+            K::f(q).to_bits(),
+            "{} f({q})",
+            K::NAME
+        );
+        let q32 = q as f32;
+        if (q32 as f64) < top {
+            assert_eq!(
+                K::w_inside(q32).to_bits(),
+                K::w(q32).to_bits(),
+                "{} w({q32})",
+                K::NAME
+            );
+            assert_eq!(
+                K::f_inside(q32).to_bits(),
+                K::f(q32).to_bits(),
+                "{} f({q32})",
+                K::NAME
+            );
+        }
+    }
+}
+
+#[test]
+fn inside_support_shapes_equal_the_tested_ones() {
+    check_inside::<WendlandC2>();
+    check_inside::<CubicSpline>();
+    check_inside::<WendlandC4>();
+    check_inside::<QuinticSpline>();
+}
+
 #[test]
 fn f32_kernels_match_f64() {
     let h = 0.02;

@@ -132,36 +132,26 @@ pub fn density_noise<T: Real, const D: usize>(
         .map(|k| (state.mass[k] / state.rho[k]).f64())
         .collect();
     // Per particle in parallel, summed serially in index order: the same bits for any thread
-    // count.
+    // count. The weights of a row are computed first, as vector code (the AVX2 copy of
+    // `crate::wide` where the CPU has it), then summed in row order.
     let devs: Vec<Option<f64>> = (0..n.min(nl.len()))
         .into_par_iter()
         .with_min_len(256)
-        .map(|i| {
+        .map_init(Vec::new, |w, i| {
             if !mask[i] {
                 return None;
             }
-            let xi = state.pos[i];
-            let (mut num, mut den) = (0.0f64, 0.0f64);
-            let mut self_seen = false;
-            for &j in nl.neighbors(i) {
-                let j = j as usize;
-                if j >= n {
-                    continue;
-                }
-                self_seen |= j == i;
-                let d2 = dist2_f64(&xi, &state.pos[j]);
-                // Computed for every entry and selected without a branch (the list reaches
-                // beyond 2h, so the test is unpredictable).
-                let w = FluidKernel::w(d2.sqrt() * inv_h);
-                let w = if d2 < r2 { w } else { 0.0 };
-                num += state.mass[j].f64() * w;
-                den += vol[j] * w;
-            }
-            if !self_seen {
-                num += state.mass[i].f64() * w0;
-                den += vol[i] * w0;
-            }
-            (den > 0.0).then(|| (state.rho[i].f64() - num / den) / rho0)
+            crate::wide::run(NoiseRow {
+                state,
+                nl,
+                vol: &vol,
+                w,
+                i,
+                r2,
+                inv_h,
+                w0,
+            })
+            .map(|rho_bar| (state.rho[i].f64() - rho_bar) / rho0)
         })
         .collect();
     let (mut sum, mut count) = (0.0f64, 0usize);
@@ -176,7 +166,68 @@ pub fn density_noise<T: Real, const D: usize>(
     }
 }
 
+/// The Shepard density `Σ_j m_j w_ij / Σ_j V_j w_ij` of particle `i` over its fluid neighbours
+/// within `2h` ([`density_noise`]), as a [`crate::wide::Task`]; `None` when the sum of the
+/// volumes is not positive.
+struct NoiseRow<'a, T, const D: usize> {
+    state: &'a State<T, D>,
+    nl: &'a NeighborList,
+    vol: &'a [f64],
+    /// Scratch: the weights of the row.
+    w: &'a mut Vec<f64>,
+    i: usize,
+    r2: f64,
+    inv_h: f64,
+    w0: f64,
+}
+
+impl<T: Real, const D: usize> crate::wide::Task for NoiseRow<'_, T, D> {
+    type Output = Option<f64>;
+
+    #[inline(always)]
+    fn call(self) -> Option<f64> {
+        let NoiseRow {
+            state,
+            nl,
+            vol,
+            w,
+            i,
+            r2,
+            inv_h,
+            w0,
+        } = self;
+        let n = state.len();
+        let row = nl.neighbors(i);
+        let xi = state.pos[i];
+        // The weights, without branches: 0 for a ghost (j ≥ n) and beyond 2h (the list reaches
+        // beyond 2h, so the test is unpredictable).
+        w.resize(row.len(), 0.0);
+        for (wj, &j) in w.iter_mut().zip(row) {
+            let j = j as usize;
+            let d2 = dist2_f64(&xi, &state.pos[j.min(n - 1)]);
+            let v = FluidKernel::w_inside(d2.sqrt() * inv_h);
+            *wj = if (d2 < r2) & (j < n) { v } else { 0.0 };
+        }
+        // The sums in row order (a zero weight adds +0 to a sum ≥ 0: the same as skipping it).
+        let (mut num, mut den) = (0.0f64, 0.0f64);
+        let mut self_seen = false;
+        for (&j, &wj) in row.iter().zip(w.iter()) {
+            let j = j as usize;
+            self_seen |= j == i;
+            let j = j.min(n - 1);
+            num += state.mass[j].f64() * wj;
+            den += vol[j] * wj;
+        }
+        if !self_seen {
+            num += state.mass[i].f64() * w0;
+            den += vol[i] * w0;
+        }
+        (den > 0.0).then(|| num / den)
+    }
+}
+
 /// `|a − b|²` in f64, summed from the first component (`D = 2`: `dx² + dy²`).
+#[inline(always)]
 fn dist2_f64<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> f64 {
     let mut s = (a[0] - b[0]).f64().powi(2);
     for k in 1..D {

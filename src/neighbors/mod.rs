@@ -100,7 +100,8 @@ impl NeighborList {
 
     /// The part of row `i` that can hold the neighbours `j > i`: when the row starts with the
     /// centre (the rows of [`cell_list_unsorted`]: centre, larger indices, smaller indices),
-    /// the run of larger indices after it; otherwise the whole row. A pair-once loop still
+    /// the run of larger indices after it, found by bisection (so a row that starts with its
+    /// centre must hold its larger indices as one run after it); otherwise the whole row. A pair-once loop still
     /// tests `j > i`, but reads about half the entries.
     ///
     /// # Panics
@@ -110,11 +111,10 @@ impl NeighborList {
         let row = self.neighbors(i);
         match row.first() {
             Some(&c) if c as usize == i => {
-                let end = row[1..]
-                    .iter()
-                    .position(|&j| (j as usize) < i)
-                    .map_or(row.len(), |p| p + 1);
-                &row[1..end]
+                // The larger indices come first after the centre: a binary search finds
+                // where they end.
+                let rest = &row[1..];
+                &rest[..rest.partition_point(|&j| j as usize > i)]
             }
             _ => row,
         }

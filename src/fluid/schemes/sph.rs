@@ -5,14 +5,20 @@
 use super::Scheme;
 use crate::Real;
 use crate::fluid::forces::{
-    Derivs, ForceError, ForceParams, Particles, SphConsts, diff, dot, pair_terms,
+    Derivs, FluidKernel, ForceError, ForceParams, Particles, SphConsts, diff, dot,
 };
+use crate::kernel::Kernel;
 use crate::neighbors::NeighborList;
 use rayon::prelude::*;
 
 /// Fixed chunks of the pair-once SPH evaluation (independent of the thread count, so that the
 /// sums, and the runs, are reproducible).
 const SPH_CHUNKS: usize = 8;
+
+/// Pairs per block of the pair loop: the pair terms of a block are computed as straight-line
+/// code over `LANES` pairs, which the compiler turns into vector code (one AVX2 register of
+/// `f64`).
+const LANES: usize = 4;
 
 /// Standard SPH.
 #[derive(Clone, Copy, Debug, Default)]
@@ -30,10 +36,16 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
     /// on the scheduling. Equal to [`crate::fluid::forces::sph_particle`] for every particle up
     /// to rounding (tests/fluid.rs).
     ///
-    /// Per particle `i`, a first pass keeps the neighbours `j > i` inside the support, with
-    /// their `x_ij` and `r²`, without branches (the list's skin makes about a third of them
-    /// fall outside, an unpredictable test); the second pass evaluates the pair terms of those
-    /// only. A chunk's buffer spans only the indices its pairs reach (from its first particle to
+    /// Per particle `i`:
+    /// 1. a first pass keeps the neighbours `j > i` inside the support, with their `x_ij` and
+    ///    `r²`, without branches (the list's skin makes about a third of them fall outside, an
+    ///    unpredictable test), into blocks of `LANES` (4) pairs, one array per quantity;
+    /// 2. per block, the pair terms of its 4 pairs are computed together, as vector code (the
+    ///    AVX2 copy of [`crate::wide`] where the CPU has it): the same operations, in the same
+    ///    order, as [`crate::fluid::forces::pair_terms`], so the same bits;
+    /// 3. then they are added, pair by pair in list order, to `i`'s sums and to `j`'s.
+    ///
+    /// A chunk's buffer spans only the indices its pairs reach (from its first particle to
     /// its largest fluid neighbour: a few cell rows beyond the chunk when the particles are
     /// sorted by cell), not all the particles.
     fn interactions(
@@ -47,62 +59,18 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
         let c = SphConsts::new::<D>(fp);
         let chunk = n.div_ceil(SPH_CHUNKS).max(1);
         let zero = ([T::zero(); D], T::zero());
-        // Per chunk: its first particle, dv/dt and dρ/dt from that index on, the largest |μ|.
-        type Buf<T, const D: usize> = (usize, Vec<([T; D], T)>, T);
         let bufs: Vec<Buf<T, D>> = (0..n.div_ceil(chunk))
             .into_par_iter()
             .map(|ck| {
                 let (lo, hi) = (ck * chunk, ((ck + 1) * chunk).min(n));
-                let mut b = vec![zero; hi - lo];
-                let mut mu_max = T::zero();
-                // The kept neighbours of the current particle: index, x_ij, r².
-                let mut cand: Vec<(u32, [T; D], T)> = Vec::new();
-                for i in lo..hi {
-                    // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i. In the
-                    // fluid's list (`cell_list_unsorted`) the larger indices follow the centre
-                    // as one run (`NeighborList::upper`); any other list order works too, only
-                    // more slowly.
-                    let upper = nl.upper(i);
-                    if cand.len() < upper.len() {
-                        cand.resize(upper.len(), (0, [T::zero(); D], T::zero()));
-                    }
-                    let xi = parts.pos[i];
-                    let mut m = 0;
-                    for &j in upper {
-                        let x = diff(&xi, &parts.pos[j as usize]);
-                        let r2 = dot(&x, &x);
-                        cand[m] = (j, x, r2);
-                        m += ((j as usize > i) & (r2 < c.r2max)) as usize;
-                    }
-                    let mi = parts.mass[i];
-                    let mut ai = zero;
-                    for &(j, x, r2) in &cand[..m] {
-                        let j = j as usize;
-                        let t = pair_terms(fp, &c, parts, i, j, x, r2);
-                        mu_max = mu_max.max(t.mu);
-                        let mj = parts.mass[j];
-                        for k in 0..D {
-                            ai.0[k] += mj * (t.k * t.v[k] - t.g * t.x[k]);
-                        }
-                        ai.1 += mj * t.fd;
-                        if j < n {
-                            if j - lo >= b.len() {
-                                b.resize(j - lo + 1, zero);
-                            }
-                            let bj = &mut b[j - lo];
-                            for k in 0..D {
-                                bj.0[k] += mi * (t.g * t.x[k] - t.k * t.v[k]);
-                            }
-                            bj.1 += mi * t.fd;
-                        }
-                    }
-                    let bi = &mut b[i - lo];
-                    for k in 0..D {
-                        bi.0[k] += ai.0[k];
-                    }
-                    bi.1 += ai.1;
-                }
-                (lo, b, mu_max)
+                crate::wide::run(SphChunk {
+                    fp,
+                    c: &c,
+                    parts,
+                    nl,
+                    lo,
+                    hi,
+                })
             })
             .collect();
         out.acc
@@ -127,4 +95,183 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
         out.max_mu = bufs.iter().fold(out.max_mu, |m, b| m.max(b.2));
         Ok(())
     }
+}
+
+/// What a chunk gives: its first particle, `dv/dt` and `dρ/dt` from that index on, the largest
+/// `|μ|`.
+type Buf<T, const D: usize> = (usize, Vec<([T; D], T)>, T);
+
+/// `LANES` kept neighbours of one particle: their indices, `x_ij` and `r²`, one array per
+/// quantity (lanes past the particle's count hold stale values, computed and ignored).
+#[derive(Clone, Copy)]
+struct Block<T, const D: usize> {
+    j: [u32; LANES],
+    x: [[T; LANES]; D],
+    r2: [T; LANES],
+}
+
+/// The particles `lo..hi` of the pair-once loop, as a [`crate::wide::Task`].
+struct SphChunk<'a, T, const D: usize> {
+    fp: &'a ForceParams<T>,
+    c: &'a SphConsts<T>,
+    parts: &'a Particles<T, D>,
+    nl: &'a NeighborList,
+    lo: usize,
+    hi: usize,
+}
+
+impl<T: Real, const D: usize> crate::wide::Task for SphChunk<'_, T, D> {
+    type Output = Buf<T, D>;
+
+    #[inline(always)]
+    fn call(self) -> Buf<T, D> {
+        let SphChunk {
+            fp,
+            c,
+            parts,
+            nl,
+            lo,
+            hi,
+        } = self;
+        let n = parts.n_fluid;
+        let zero = ([T::zero(); D], T::zero());
+        let mut b = vec![zero; hi - lo];
+        let mut mu_max = T::zero();
+        let empty = Block {
+            j: [0; LANES],
+            x: [[T::zero(); LANES]; D],
+            r2: [T::zero(); LANES],
+        };
+        // The kept neighbours of the current particle, in blocks of LANES.
+        let mut cand: Vec<Block<T, D>> = Vec::new();
+        for i in lo..hi {
+            // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i. In the fluid's list
+            // (`cell_list_unsorted`) the larger indices follow the centre as one run
+            // (`NeighborList::upper`); any other list order works too, only more slowly.
+            let upper = nl.upper(i);
+            let blocks = upper.len().div_ceil(LANES);
+            if cand.len() < blocks {
+                cand.resize(blocks, empty);
+            }
+            let xi = parts.pos[i];
+            let mut m = 0;
+            for &j in upper {
+                let x = diff(&xi, &parts.pos[j as usize]);
+                let r2 = dot(&x, &x);
+                let (bk, l) = (m / LANES, m % LANES);
+                let blk = &mut cand[bk];
+                blk.j[l] = j;
+                for k in 0..D {
+                    blk.x[k][l] = x[k];
+                }
+                blk.r2[l] = r2;
+                m += ((j as usize > i) & (r2 < c.r2max)) as usize;
+            }
+            let mut ai = zero;
+            for (bk, blk) in cand[..m.div_ceil(LANES)].iter().enumerate() {
+                let t = block_terms(fp, c, parts, i, blk);
+                for l in 0..(m - bk * LANES).min(LANES) {
+                    mu_max = mu_max.max(t.mu[l]);
+                    for k in 0..D {
+                        ai.0[k] += t.a[k][l];
+                    }
+                    ai.1 += t.afd[l];
+                    let j = blk.j[l] as usize;
+                    if j < n {
+                        if j - lo >= b.len() {
+                            b.resize(j - lo + 1, zero);
+                        }
+                        let bj = &mut b[j - lo];
+                        for k in 0..D {
+                            bj.0[k] += t.b[k][l];
+                        }
+                        bj.1 += t.bfd[l];
+                    }
+                }
+            }
+            let bi = &mut b[i - lo];
+            for k in 0..D {
+                bi.0[k] += ai.0[k];
+            }
+            bi.1 += ai.1;
+        }
+        (lo, b, mu_max)
+    }
+}
+
+/// The pair terms of a block, per lane: what `i` gains (`a`, `afd`), what `j` gains (`b`,
+/// `bfd`) and `|μ_ij|`.
+struct BlockTerms<T, const D: usize> {
+    a: [[T; LANES]; D],
+    afd: [T; LANES],
+    b: [[T; LANES]; D],
+    bfd: [T; LANES],
+    mu: [T; LANES],
+}
+
+/// The pair terms of `i` with the `LANES` neighbours of `blk`, as
+/// [`crate::fluid::forces::pair_terms`] computes them (the same operations in the same order),
+/// lane by lane: `i` gains `m_j (k v − g x)` and `m_j fd`, `j` gains `m_i (g x − k v)` and
+/// `m_i fd`.
+#[inline(always)]
+fn block_terms<T: Real, const D: usize>(
+    fp: &ForceParams<T>,
+    c: &SphConsts<T>,
+    parts: &Particles<T, D>,
+    i: usize,
+    blk: &Block<T, D>,
+) -> BlockTerms<T, D> {
+    // Gather the neighbours' quantities into one array per quantity.
+    let z = [T::zero(); LANES];
+    let (mut vj, mut rj, mut pj, mut sj, mut mj) = ([z; D], z, z, z, z);
+    for l in 0..LANES {
+        let j = blk.j[l] as usize;
+        let v = parts.vel[j];
+        for k in 0..D {
+            vj[k][l] = v[k];
+        }
+        rj[l] = parts.rho[j];
+        pj[l] = parts.p_rho2[j];
+        sj[l] = parts.sound[j];
+        mj[l] = parts.mass[j];
+    }
+    let (vi, ri, pi, si, mi) = (
+        parts.vel[i],
+        parts.rho[i],
+        parts.p_rho2[i],
+        parts.sound[i],
+        parts.mass[i],
+    );
+    let mut t = BlockTerms {
+        a: [z; D],
+        afd: z,
+        b: [z; D],
+        bfd: z,
+        mu: z,
+    };
+    for l in 0..LANES {
+        let r2 = blk.r2[l];
+        // Every kept pair is inside the support (r² < (2h)²).
+        let f = c.fnorm * FluidKernel::f_inside(r2.sqrt() * c.inv_h);
+        let v: [T; D] = crate::real::arr(|k| vi[k] - vj[k][l]);
+        let mut vdx = v[0] * blk.x[0][l];
+        for k in 1..D {
+            vdx += v[k] * blk.x[k][l];
+        }
+        let inv_e = T::one() / (r2 + c.eta2);
+        let inv_rs = T::one() / (ri + rj[l]);
+        let mu = fp.h * vdx.min(T::zero()) * inv_e;
+        let pi_ij = -fp.alpha * (si + sj[l]) * inv_rs * mu;
+        let g = f * (pi + pj[l] + pi_ij);
+        let kv = f * c.four_nu * inv_rs * r2 * inv_e;
+        let fd = f * vdx;
+        for k in 0..D {
+            t.a[k][l] = mj[l] * (kv * v[k] - g * blk.x[k][l]);
+            t.b[k][l] = mi * (g * blk.x[k][l] - kv * v[k]);
+        }
+        t.afd[l] = mj[l] * fd;
+        t.bfd[l] = mi * fd;
+        t.mu[l] = -mu;
+    }
+    t
 }
