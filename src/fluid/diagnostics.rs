@@ -256,22 +256,31 @@ pub fn main_body<T: Real, const D: usize>(
     use rayon::prelude::*;
     let n = state.len();
     let l2 = link * link;
-    // The links, found in parallel and kept in row order (rayon's `collect` keeps it), then
-    // joined serially in that order: the same forest for any thread count. Each pair once,
-    // from its smaller index (the row's `upper` part).
-    let links: Vec<(u32, u32)> = (0..n.min(nl.len()))
+    // The links, found in parallel and kept in row order (rayon's `fold` then `collect` keep
+    // it), then joined serially in that order: the same forest for any thread count. Each pair
+    // once, from its smaller index (the row's `upper` part), kept without branches (the test
+    // is unpredictable once the fluid moves).
+    let links: Vec<Vec<(u32, u32)>> = (0..n.min(nl.len()))
         .into_par_iter()
         .with_min_len(256)
-        .flat_map_iter(|i| {
+        .fold(Vec::new, |mut v: Vec<(u32, u32)>, i| {
             let xi = &state.pos[i];
-            nl.upper(i).iter().filter_map(move |&j| {
+            let up = nl.upper(i);
+            let start = v.len();
+            v.resize(start + up.len(), (0, 0));
+            let mut m = start;
+            for &j in up {
                 let jj = j as usize;
-                (jj > i && jj < n && dist2_f64(xi, &state.pos[jj]) < l2).then_some((i as u32, j))
-            })
+                v[m] = (i as u32, j);
+                let d2 = dist2_f64(xi, &state.pos[jj.min(n - 1)]);
+                m += ((jj > i) & (jj < n) & (d2 < l2)) as usize;
+            }
+            v.truncate(m);
+            v
         })
         .collect();
     let mut parent: Vec<u32> = (0..n as u32).collect();
-    for (i, j) in links {
+    for (i, j) in links.into_iter().flatten() {
         let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
         if ri != rj {
             // Union by smaller root index: deterministic.
