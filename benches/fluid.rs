@@ -1,6 +1,11 @@
 //! One force evaluation and one neighbour-list build of the paper's dam break (12 800 fluid
 //! particles plus ghosts), per method, and one diagnostic sample (`series.csv`'s row, taken
 //! every `diag_every` steps): `cargo bench --bench fluid`.
+//!
+//! All are taken on the state after 2000 SPH steps (t ≈ 0.18 s), with the column collapsing,
+//! not on the initial lattice: on the lattice the distances take a few values only, so the
+//! branches of the loops are predicted perfectly, which flatters branchy code (the density noise
+//! ran twice as fast there as after 2000 steps).
 
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use mlsph::cases::dam_break::{measure, water_column};
@@ -8,7 +13,16 @@ use mlsph::fluid::{Method, Params, Simulation};
 use mlsph::solve::SolverKind;
 use std::hint::black_box;
 
+/// SPH steps taken before the benches.
+const STEPS: usize = 2000;
+
 fn fluid(c: &mut Criterion) {
+    let p = Params::default();
+    let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
+    for _ in 0..STEPS {
+        sim.step().unwrap();
+    }
+    let moved = sim.state.clone();
     let mut g = c.benchmark_group("dam_break_12800");
     g.throughput(Throughput::Elements(12_800));
     for (method, solver) in [
@@ -24,21 +38,15 @@ fn fluid(c: &mut Criterion) {
             p.mls.epsilon = Some(1e-2);
             p
         };
-        let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
-        sim.prepare().unwrap();
+        let mut s = Simulation::new(p.clone(), moved.clone()).unwrap();
+        s.prepare().unwrap();
         g.bench_function(format!("forces_{}_{}", method.name(), solver.name()), |b| {
-            b.iter(|| black_box(sim.derivatives().unwrap()))
+            b.iter(|| black_box(s.derivatives().unwrap()))
         });
     }
-    let p = Params::default();
-    let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
     g.bench_function("neighbors_and_ghosts", |b| {
         b.iter(|| sim.prepare().unwrap())
     });
-    // The sample after 50 steps, when the column has begun to move.
-    for _ in 0..50 {
-        sim.step().unwrap();
-    }
     g.bench_function("diagnostic_sample", |b| {
         b.iter(|| black_box(measure(&sim.state, &sim.nl, &p)))
     });
