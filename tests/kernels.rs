@@ -106,37 +106,20 @@ fn gradient_factor_matches_finite_differences() {
 /// in f64 and f32 (they only drop the support test), on 20 001 points of `[0, SUPPORT)` and the
 /// largest `q` below it.
 fn check_inside<K: Kernel>() {
+    fn same<K: Kernel, T: mlsph::Real>(q: T) {
+        // f32 → f64 is exact and keeps the sign of zero: equal f64 bits, equal T bits.
+        let bits = |x: T| x.f64().to_bits();
+        assert_eq!(bits(K::w_inside(q)), bits(K::w(q)), "{} w({q})", K::NAME);
+        assert_eq!(bits(K::f_inside(q)), bits(K::f(q)), "{} f({q})", K::NAME);
+    }
     let top = K::SUPPORT;
     let qs = (0..20_001)
         .map(|k| top * k as f64 / 20_001.0)
         .chain([f64::from_bits(top.to_bits() - 1)]);
     for q in qs {
-        assert_eq!(
-            K::w_inside(q).to_bits(),
-            K::w(q).to_bits(),
-            "{} w({q})",
-            K::NAME
-        );
-        assert_eq!(
-            K::f_inside(q).to_bits(),
-            K::f(q).to_bits(),
-            "{} f({q})",
-            K::NAME
-        );
-        let q32 = q as f32;
-        if (q32 as f64) < top {
-            assert_eq!(
-                K::w_inside(q32).to_bits(),
-                K::w(q32).to_bits(),
-                "{} w({q32})",
-                K::NAME
-            );
-            assert_eq!(
-                K::f_inside(q32).to_bits(),
-                K::f(q32).to_bits(),
-                "{} f({q32})",
-                K::NAME
-            );
+        same::<K, f64>(q);
+        if ((q as f32) as f64) < top {
+            same::<K, f32>(q as f32);
         }
     }
 }

@@ -415,11 +415,20 @@ pub fn artificial<T: Real, const D: usize>(
     inv_e: T,
     inv_rs: T,
 ) -> (T, T) {
+    artificial_of(fp, parts.sound[i] + parts.sound[j], vdx, inv_e, inv_rs)
+}
+
+/// [`artificial`] from the pair's sum of sound speeds `c_i + c_j`.
+#[inline(always)]
+fn artificial_of<T: Real>(
+    fp: &ForceParams<T>,
+    sound_sum: T,
+    vdx: T,
+    inv_e: T,
+    inv_rs: T,
+) -> (T, T) {
     let mu = fp.h * vdx.min(T::zero()) * inv_e;
-    (
-        -fp.alpha * (parts.sound[i] + parts.sound[j]) * inv_rs * mu,
-        -mu,
-    )
+    (-fp.alpha * sound_sum * inv_rs * mu, -mu)
 }
 
 /// The SPH terms of one pair, per unit mass of the other particle: `dv_i/dt` gains
@@ -471,20 +480,43 @@ pub fn pair_terms<T: Real, const D: usize>(
     x: [T; D],
     r2: T,
 ) -> PairTerms<T, D> {
-    let f = c.fnorm * FluidKernel::f(r2.sqrt() * c.inv_h);
     let v = diff(&parts.vel[i], &parts.vel[j]);
-    let vdx = dot(&v, &x);
+    let (g, k, fd, mu) = pair_factors(
+        fp,
+        c,
+        r2,
+        dot(&v, &x),
+        [parts.rho[i], parts.rho[j]],
+        [parts.p_rho2[i], parts.p_rho2[j]],
+        [parts.sound[i], parts.sound[j]],
+    );
+    PairTerms { x, v, g, k, fd, mu }
+}
+
+/// The scalar factors `(g, k, fd, |μ_ij|)` of an SPH pair ([`PairTerms`]) inside the support
+/// (`r2 = |x_ij|² < (2h)²`), from `vdx = v_ij·x_ij` and the two particles' densities, `P/ρ²`
+/// and sound speeds (`[i, j]` each): the one formula of [`pair_terms`] and of the SPH scheme's
+/// blocks of pairs.
+#[inline(always)]
+pub fn pair_factors<T: Real>(
+    fp: &ForceParams<T>,
+    c: &SphConsts<T>,
+    r2: T,
+    vdx: T,
+    rho: [T; 2],
+    p_rho2: [T; 2],
+    sound: [T; 2],
+) -> (T, T, T, T) {
+    let f = c.fnorm * FluidKernel::f_inside(r2.sqrt() * c.inv_h);
     let inv_e = T::one() / (r2 + c.eta2);
-    let inv_rs = T::one() / (parts.rho[i] + parts.rho[j]);
-    let (pi_ij, mu) = artificial(fp, parts, i, j, vdx, inv_e, inv_rs);
-    PairTerms {
-        x,
-        v,
-        g: f * (parts.p_rho2[i] + parts.p_rho2[j] + pi_ij),
-        k: f * c.four_nu * inv_rs * r2 * inv_e,
-        fd: f * vdx,
+    let inv_rs = T::one() / (rho[0] + rho[1]);
+    let (pi_ij, mu) = artificial_of(fp, sound[0] + sound[1], vdx, inv_e, inv_rs);
+    (
+        f * (p_rho2[0] + p_rho2[1] + pi_ij),
+        f * c.four_nu * inv_rs * r2 * inv_e,
+        f * vdx,
         mu,
-    }
+    )
 }
 
 /// What one fluid particle's interactions give (per-particle schemes).

@@ -101,8 +101,8 @@ impl NeighborList {
     /// The part of row `i` that can hold the neighbours `j > i`: when the row starts with the
     /// centre (the rows of [`cell_list_unsorted`]: centre, larger indices, smaller indices),
     /// the run of larger indices after it, found by bisection (so a row that starts with its
-    /// centre must hold its larger indices as one run after it); otherwise the whole row. A pair-once loop still
-    /// tests `j > i`, but reads about half the entries.
+    /// centre must hold its larger indices as one run after it); otherwise the whole row. A
+    /// pair-once loop still tests `j > i`, but reads about half the entries.
     ///
     /// # Panics
     /// If `i >= self.len()`.

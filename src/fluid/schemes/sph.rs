@@ -5,9 +5,8 @@
 use super::Scheme;
 use crate::Real;
 use crate::fluid::forces::{
-    Derivs, FluidKernel, ForceError, ForceParams, Particles, SphConsts, diff, dot,
+    Derivs, ForceError, ForceParams, Particles, SphConsts, diff, dot, pair_factors,
 };
-use crate::kernel::Kernel;
 use crate::neighbors::NeighborList;
 use rayon::prelude::*;
 
@@ -41,8 +40,8 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
     ///    `r²`, without branches (the list's skin makes about a third of them fall outside, an
     ///    unpredictable test), into blocks of `LANES` (4) pairs, one array per quantity;
     /// 2. per block, the pair terms of its 4 pairs are computed together, as vector code (the
-    ///    AVX2 copy of [`crate::wide`] where the CPU has it): the same operations, in the same
-    ///    order, as [`crate::fluid::forces::pair_terms`], so the same bits;
+    ///    AVX2 copy of [`crate::wide`] where the CPU has it), from the same formula as
+    ///    [`crate::fluid::forces::pair_terms`] ([`pair_factors`]), so the same bits;
     /// 3. then they are added, pair by pair in list order, to `i`'s sums and to `j`'s.
     ///
     /// A chunk's buffer spans only the indices its pairs reach (from its first particle to
@@ -209,9 +208,8 @@ struct BlockTerms<T, const D: usize> {
     mu: [T; LANES],
 }
 
-/// The pair terms of `i` with the `LANES` neighbours of `blk`, as
-/// [`crate::fluid::forces::pair_terms`] computes them (the same operations in the same order),
-/// lane by lane: `i` gains `m_j (k v − g x)` and `m_j fd`, `j` gains `m_i (g x − k v)` and
+/// The pair terms of `i` with the `LANES` neighbours of `blk`, lane by lane, from
+/// [`pair_factors`] (the formula of [`crate::fluid::forces::pair_terms`]): `i` gains `m_j (k v − g x)` and `m_j fd`, `j` gains `m_i (g x − k v)` and
 /// `m_i fd`.
 #[inline(always)]
 fn block_terms<T: Real, const D: usize>(
@@ -251,27 +249,24 @@ fn block_terms<T: Real, const D: usize>(
     };
     for l in 0..LANES {
         let r2 = blk.r2[l];
-        // Every kept pair is inside the support (r² < (2h)²).
-        let f = c.fnorm * FluidKernel::f_inside(r2.sqrt() * c.inv_h);
+        let x: [T; D] = crate::real::arr(|k| blk.x[k][l]);
         let v: [T; D] = crate::real::arr(|k| vi[k] - vj[k][l]);
-        let mut vdx = v[0] * blk.x[0][l];
-        for k in 1..D {
-            vdx += v[k] * blk.x[k][l];
-        }
-        let inv_e = T::one() / (r2 + c.eta2);
-        let inv_rs = T::one() / (ri + rj[l]);
-        let mu = fp.h * vdx.min(T::zero()) * inv_e;
-        let pi_ij = -fp.alpha * (si + sj[l]) * inv_rs * mu;
-        let g = f * (pi + pj[l] + pi_ij);
-        let kv = f * c.four_nu * inv_rs * r2 * inv_e;
-        let fd = f * vdx;
+        let (g, kv, fd, mu) = pair_factors(
+            fp,
+            c,
+            r2,
+            dot(&v, &x),
+            [ri, rj[l]],
+            [pi, pj[l]],
+            [si, sj[l]],
+        );
         for k in 0..D {
-            t.a[k][l] = mj[l] * (kv * v[k] - g * blk.x[k][l]);
-            t.b[k][l] = mi * (g * blk.x[k][l] - kv * v[k]);
+            t.a[k][l] = mj[l] * (kv * v[k] - g * x[k]);
+            t.b[k][l] = mi * (g * x[k] - kv * v[k]);
         }
         t.afd[l] = mj[l] * fd;
         t.bfd[l] = mi * fd;
-        t.mu[l] = -mu;
+        t.mu[l] = mu;
     }
     t
 }
