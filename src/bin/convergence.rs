@@ -275,6 +275,10 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    // The handler comes first: a signal while the folder is being taken must still clean up.
+    if let Err(e) = interrupt::install(interrupt::OnSignal::Exit) {
+        eprintln!("warning: {e}");
+    }
     // The output folder is taken (locked, checked writable, staged) before the study runs, so
     // that a bad --out is reported at once; it is published whole at the end, and an
     // interruption leaves the previous folder as it was.
@@ -285,9 +289,6 @@ fn main() -> ExitCode {
             return ExitCode::from(1);
         }
     };
-    if let Err(e) = interrupt::install(interrupt::OnSignal::Exit) {
-        eprintln!("warning: {e}");
-    }
     let bar = ProgressBar::new(cfg.steps() as u64);
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} {msg}")

@@ -24,12 +24,16 @@ use serde::{Deserialize, Serialize};
 use std::io;
 use std::path::{Path, PathBuf};
 use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// The manifest's file name, written last into every published folder.
 pub const MANIFEST: &str = "manifest.json";
 
 /// Staging folders and locks of this process's open run folders.
 static OPEN: Mutex<Vec<(PathBuf, PathBuf)>> = Mutex::new(Vec::new());
+
+/// Set by [`abandon_all`]: no new run folder may begin.
+static ABANDONED: AtomicBool = AtomicBool::new(false);
 
 /// An output folder being written: files go into [`path`](Self::path) (the staging folder),
 /// and [`publish`](Self::publish) puts them in place.
@@ -183,6 +187,17 @@ impl RunFolder {
         std::fs::create_dir_all(&parent).map_err(|e| IoFailure::new(&parent, e))?;
         let me = std::process::id();
         let lock = parent.join(format!(".{name}.lock"));
+        // The register is held from the lock's creation to the staging folder's registration,
+        // so that a signal handler's `abandon_all` (another thread) waits for both to be
+        // registered, or runs first and makes this call fail: no lock or staging folder is
+        // left behind by an interruption during `begin`.
+        let mut open = OPEN.lock().unwrap_or_else(|p| p.into_inner());
+        if ABANDONED.load(Ordering::SeqCst) {
+            return Err(IoFailure::new(
+                target,
+                io::Error::new(io::ErrorKind::Interrupted, "the run was interrupted"),
+            ));
+        }
         take_lock(&lock, target, me)?;
         // From here on, a failure must give the lock back.
         let release = |e: IoFailure| {
@@ -207,9 +222,8 @@ impl RunFolder {
         }
         let staging = parent.join(format!(".{name}.staging-{me}-{}", unix_nanos()));
         std::fs::create_dir(&staging).map_err(|e| release(IoFailure::new(&staging, e)))?;
-        if let Ok(mut open) = OPEN.lock() {
-            open.push((staging.clone(), lock.clone()));
-        }
+        open.push((staging.clone(), lock.clone()));
+        drop(open);
         Ok(RunFolder {
             target: target.to_path_buf(),
             staging,
@@ -290,12 +304,11 @@ impl Drop for RunFolder {
 
 /// Removes the staging folders and locks of every open [`RunFolder`] of this process (for an
 /// exit that will not run their destructors).
+/// After it, [`RunFolder::begin`] fails: a folder begun while the process exits would be left.
 pub fn abandon_all() {
-    let open = match OPEN.lock() {
-        Ok(mut o) => std::mem::take(&mut *o),
-        Err(_) => return,
-    };
-    for (staging, lock) in open {
+    let mut open = OPEN.lock().unwrap_or_else(|p| p.into_inner());
+    ABANDONED.store(true, Ordering::SeqCst);
+    for (staging, lock) in std::mem::take(&mut *open) {
         let _ = std::fs::remove_dir_all(&staging);
         let _ = std::fs::remove_file(&lock);
     }
