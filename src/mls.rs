@@ -89,9 +89,15 @@ const LANES: usize = 4;
 /// lane, only the lower triangle, which is all the solvers read) run as straight-line lane
 /// loops; the lanes are summed in order at the end (a fixed order, the same bits for any thread
 /// count). A neighbour outside the support, or a padding lane of the last block, has `w = 0`.
+/// The whole blocks run with a fixed lane count (straight-line vector code); the last, partial
+/// block is padded with the centre, whose lanes get `q² = ∞`.
+///
+/// `pw[j]` holds neighbour `j`'s `w p(y)`, except with `BLOCKED`, where each whole block of
+/// `LANES` entries holds the block lane-innermost ([`put_block`], read back by [`get_block`]),
+/// for a projection that runs on a block at once; the partial block is per neighbour either way.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn assemble<T, const D: usize, const N: usize, B, K>(
+fn assemble<T, const D: usize, const N: usize, B, K, const BLOCKED: bool>(
     i: usize,
     nbrs: &[u32],
     points: &[[T; D]],
@@ -105,64 +111,41 @@ where
     K: Kernel,
 {
     debug_assert!(pw.len() >= nbrs.len());
-    let xi = points[i];
-    let inv_h = T::one() / h;
-    // W(r, h) = σ_D w(q) / h^D with q = |y|: one normaliser per row.
-    let norm = T::c(K::sigma(D)) * inv_h.powi(D as i32);
-    let q2max = T::c(K::SUPPORT * K::SUPPORT);
+    let c = BlockConsts {
+        i,
+        xi: points[i],
+        inv_h: T::one() / h,
+        // W(r, h) = σ_D w(q) / h^D with q = |y|: one normaliser per row.
+        norm: T::c(K::sigma(D)) * (T::one() / h).powi(D as i32),
+        q2max: T::c(K::SUPPORT * K::SUPPORT),
+    };
     let mut acc = [[[T::zero(); LANES]; N]; N];
     let mut in_support = 0;
-    for (blk, js) in nbrs.chunks(LANES).enumerate() {
-        // Gather: scaled offsets and volumes, lane-innermost; padding lanes get q² = ∞.
-        let mut y = [[T::zero(); LANES]; D];
-        let mut vol = [T::zero(); LANES];
-        let mut q2 = [T::infinity(); LANES];
-        for (l, &j) in js.iter().enumerate() {
-            let j = j as usize;
-            for k in 0..D {
-                y[k][l] = (points[j][k] - xi[k]) * inv_h;
-            }
-            vol[l] = volumes[j];
-            q2[l] = y[0][l] * y[0][l];
-            for k in 1..D {
-                q2[l] += y[k][l] * y[k][l];
-            }
-            in_support += (q2[l] < q2max && j != i) as usize;
-        }
-        // Square roots of all lanes at once (padding: √∞ = ∞, whose weight is discarded), then
-        // the kernel, selected without branches.
-        let q: [T; LANES] = crate::real::arr(|l| q2[l].sqrt());
-        let mut w = [T::zero(); LANES];
-        for l in 0..LANES {
-            let wl = vol[l] * norm * K::w(q[l]);
-            w[l] = if q2[l] < q2max { wl } else { T::zero() };
-        }
-        let mut p = [[T::zero(); LANES]; N];
-        for l in 0..LANES {
-            let yl: [T; D] = crate::real::arr(|k| y[k][l]);
-            let pl = B::eval(&yl);
-            for a in 0..N {
-                p[a][l] = pl[a];
-            }
-        }
-        let mut wp = [[T::zero(); LANES]; N];
-        for a in 0..N {
-            for l in 0..LANES {
-                wp[a][l] = w[l] * p[a][l];
-            }
-        }
-        for a in 0..N {
-            for b in 0..=a {
-                for l in 0..LANES {
-                    acc[a][b][l] += wp[a][l] * p[b][l];
-                }
-            }
-        }
-        for (l, o) in pw[blk * LANES..].iter_mut().take(js.len()).enumerate() {
-            for a in 0..N {
-                o[a] = wp[a][l];
-            }
-        }
+    // Whole blocks first (a fixed lane count: straight-line code), then the last, padded one.
+    let full = nbrs.len() - nbrs.len() % LANES;
+    let (head, tail) = nbrs.split_at(full);
+    let (pw_head, pw_tail) = pw.split_at_mut(full);
+    for (js, o) in head
+        .chunks_exact(LANES)
+        .zip(pw_head.chunks_exact_mut(LANES))
+    {
+        let js: &[u32; LANES] = js.try_into().expect("a whole block");
+        in_support +=
+            assemble_block::<T, D, N, B, K, BLOCKED>(&c, js, LANES, points, volumes, &mut acc, o);
+    }
+    if !tail.is_empty() {
+        let mut js = [i as u32; LANES];
+        js[..tail.len()].copy_from_slice(tail);
+        let o = &mut pw_tail[..tail.len()];
+        in_support += assemble_block::<T, D, N, B, K, BLOCKED>(
+            &c,
+            &js,
+            tail.len(),
+            points,
+            volumes,
+            &mut acc,
+            o,
+        );
     }
     let mut m = [[T::zero(); N]; N];
     for a in 0..N {
@@ -175,6 +158,121 @@ where
         }
     }
     (m, in_support)
+}
+
+/// The per-row constants of [`assemble`].
+struct BlockConsts<T, const D: usize> {
+    i: usize,
+    xi: [T; D],
+    inv_h: T,
+    norm: T,
+    q2max: T,
+}
+
+/// One block of [`assemble`]: the neighbours `js[..valid]` (the lanes from `valid` on are
+/// padding, with `q² = ∞` and so `w = 0`); adds their products to `acc`, writes their
+/// `w p(y)` into `out` and returns how many lie in the support.
+#[inline(always)]
+fn assemble_block<T, const D: usize, const N: usize, B, K, const BLOCKED: bool>(
+    c: &BlockConsts<T, D>,
+    js: &[u32; LANES],
+    valid: usize,
+    points: &[[T; D]],
+    volumes: &[T],
+    acc: &mut [[[T; LANES]; N]; N],
+    out: &mut [[T; N]],
+) -> usize
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+{
+    // Gather: scaled offsets and volumes, lane-innermost.
+    let mut y = [[T::zero(); LANES]; D];
+    let mut vol = [T::zero(); LANES];
+    for l in 0..LANES {
+        let j = js[l] as usize;
+        for k in 0..D {
+            y[k][l] = (points[j][k] - c.xi[k]) * c.inv_h;
+        }
+        vol[l] = volumes[j];
+    }
+    let mut q2 = [T::zero(); LANES];
+    let mut in_support = 0;
+    for l in 0..LANES {
+        let mut s = y[0][l] * y[0][l];
+        for yk in &y[1..] {
+            s += yk[l] * yk[l];
+        }
+        q2[l] = if l < valid { s } else { T::infinity() };
+        in_support += (q2[l] < c.q2max && js[l] as usize != c.i) as usize;
+    }
+    // Square roots of all lanes at once (padding: √∞ = ∞, whose weight is discarded), then
+    // the kernel, selected without branches: q² < SUPPORT² gives q ≤ SUPPORT, where
+    // `w_inside` equals `w` (both 0 at SUPPORT).
+    let q: [T; LANES] = crate::real::arr(|l| q2[l].sqrt());
+    let mut w = [T::zero(); LANES];
+    for l in 0..LANES {
+        let wl = vol[l] * c.norm * K::w_inside(q[l]);
+        w[l] = if q2[l] < c.q2max { wl } else { T::zero() };
+    }
+    let mut p = [[T::zero(); LANES]; N];
+    for l in 0..LANES {
+        let yl: [T; D] = crate::real::arr(|k| y[k][l]);
+        let pl = B::eval(&yl);
+        for a in 0..N {
+            p[a][l] = pl[a];
+        }
+    }
+    let mut wp = [[T::zero(); LANES]; N];
+    for a in 0..N {
+        for l in 0..LANES {
+            wp[a][l] = w[l] * p[a][l];
+        }
+    }
+    for a in 0..N {
+        for b in 0..=a {
+            for l in 0..LANES {
+                acc[a][b][l] += wp[a][l] * p[b][l];
+            }
+        }
+    }
+    if BLOCKED && valid == LANES {
+        put_block(out, &wp);
+    } else {
+        for (l, o) in out.iter_mut().enumerate() {
+            for a in 0..N {
+                o[a] = wp[a][l];
+            }
+        }
+    }
+    in_support
+}
+
+/// Stores a lane-innermost block `[[T; LANES]; N]` in `LANES` entries `[T; N]` of a scratch,
+/// as they lie in memory (entry `l`, component `a` holds element `(l N + a) / LANES`,
+/// `(l N + a) % LANES`: a plain copy), for [`get_block`].
+#[inline(always)]
+fn put_block<T: Real, const N: usize>(dst: &mut [[T; N]], src: &[[T; LANES]; N]) {
+    for a in 0..N {
+        for l in 0..LANES {
+            let f = a * LANES + l;
+            dst[f / N][f % N] = src[a][l];
+        }
+    }
+}
+
+/// The block [`put_block`] stored in `src`.
+#[inline(always)]
+fn get_block<T: Real, const N: usize>(src: &[[T; N]; LANES]) -> [[T; LANES]; N] {
+    let mut b = [[T::zero(); LANES]; N];
+    for (a, row) in b.iter_mut().enumerate() {
+        for (l, v) in row.iter_mut().enumerate() {
+            let f = a * LANES + l;
+            *v = src[f / N][f % N];
+        }
+    }
+    b
 }
 
 /// `P = R · diag(h^{-|α_k|}) · M⁻¹`: the rows `R` of the solution, in physical units. As `M⁻¹` is
@@ -191,7 +289,13 @@ fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B:
     for (k, s) in scale.iter_mut().enumerate() {
         *s = inv_h.powi(B::degree(k) as i32);
     }
-    crate::real::arr(|r| factor.solve(&crate::real::arr(|k| proj[r][k] * scale[k])))
+    let mut rhs = *proj;
+    for row in rhs.iter_mut() {
+        for (v, s) in row.iter_mut().zip(&scale) {
+            *v *= *s;
+        }
+    }
+    factor.solve_many(&rhs)
 }
 
 /// Computes the stencil row `α_ij` of centre `i` over its neighbours `nbrs` into `out`
@@ -215,7 +319,7 @@ where
     K: Kernel,
     S: SymSolver,
 {
-    let (m, in_support) = assemble::<T, D, N, B, K>(i, nbrs, points, volumes, h, out);
+    let (m, in_support) = assemble::<T, D, N, B, K, false>(i, nbrs, points, volumes, h, out);
     let factor = S::factor(&m, eps)?;
     let identity: [[T; N]; N] =
         crate::real::arr(|r| crate::real::arr(|c| if r == c { T::one() } else { T::zero() }));
@@ -324,10 +428,35 @@ where
     K: Kernel,
     S: SymSolver,
 {
-    let (m, in_support) = assemble::<T, D, N, B, K>(i, nbrs, points, volumes, h, scratch);
+    // The whole blocks of `w p(y)` are kept lane-innermost, so that the projection below runs
+    // on `LANES` neighbours at once; the last, partial block is kept per neighbour.
+    let (m, in_support) = assemble::<T, D, N, B, K, true>(i, nbrs, points, volumes, h, scratch);
     let factor = S::factor(&m, eps)?;
     let p = projected_inverse::<T, D, N, R, B>(&factor, proj, h);
-    for (o, pw) in out.iter_mut().zip(scratch.iter()).take(nbrs.len()) {
+    let n = nbrs.len();
+    let full = n - n % LANES;
+    for (o, pw) in out[..full]
+        .chunks_exact_mut(LANES)
+        .zip(scratch[..full].chunks_exact(LANES))
+    {
+        let o: &mut [[T; R]; LANES] = o.try_into().expect("a whole block");
+        let wp = get_block(pw.try_into().expect("a whole block"));
+        // The same sums as `mat_vec_rows`, lane by lane.
+        let mut s = [[T::zero(); LANES]; R];
+        for r in 0..R {
+            for a in 0..N {
+                for l in 0..LANES {
+                    s[r][l] += p[r][a] * wp[a][l];
+                }
+            }
+        }
+        for (l, ol) in o.iter_mut().enumerate() {
+            for r in 0..R {
+                ol[r] = s[r][l];
+            }
+        }
+    }
+    for (o, pw) in out[full..n].iter_mut().zip(&scratch[full..n]) {
         *o = mat_vec_rows(&p, pw);
     }
     Ok(RowInfo {

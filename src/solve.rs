@@ -135,6 +135,48 @@ impl<T: Real, const N: usize> Factor<T, N> {
             Factor::Pinv { m_plus, .. } => mat_vec(m_plus, b),
         }
     }
+    /// Solves `M x_r = b_r` for the `R` right-hand sides at once: the same operations, in the
+    /// same order, as `R` calls of [`solve`](Self::solve) (the same bits), interleaved so that
+    /// the `R` independent chains overlap.
+    #[inline(always)]
+    pub fn solve_many<const R: usize>(&self, b: &[[T; N]; R]) -> [[T; N]; R] {
+        match self {
+            Factor::Ldlt { l, d_inv } => {
+                let mut x = *b;
+                for i in 0..N {
+                    for xr in x.iter_mut() {
+                        let mut s = xr[i];
+                        for k in 0..i {
+                            s -= l[i][k] * xr[k];
+                        }
+                        xr[i] = s;
+                    }
+                }
+                for xr in x.iter_mut() {
+                    for i in 0..N {
+                        xr[i] *= d_inv[i];
+                    }
+                }
+                for i in (0..N).rev() {
+                    for xr in x.iter_mut() {
+                        let mut s = xr[i];
+                        for k in i + 1..N {
+                            s -= l[k][i] * xr[k];
+                        }
+                        xr[i] = s;
+                    }
+                }
+                x
+            }
+            Factor::Pinv { m_plus, .. } => {
+                let mut x = [[T::zero(); N]; R];
+                for (xr, br) in x.iter_mut().zip(b) {
+                    *xr = mat_vec(m_plus, br);
+                }
+                x
+            }
+        }
+    }
     /// The (pseudo-)inverse as an explicit symmetric matrix.
     pub fn inverse(&self) -> [[T; N]; N] {
         match self {

@@ -283,3 +283,27 @@ fn solver_kind_dispatches_to_its_type() {
     }
     assert!(SolverKind::parse("lu").is_err());
 }
+
+/// `Factor::solve_many` interleaves its right-hand sides; each must come out bit for bit as
+/// from `Factor::solve` (the MLS rows rely on it for reproducible results), for the LDLᵀ factor
+/// and for the pseudo-inverse (a rank-deficient matrix).
+#[test]
+fn solve_many_equals_solve_bit_for_bit() {
+    let mut rng = ChaCha8Rng::seed_from_u64(7);
+    for (rank, shift) in [(5, 0.1), (3, 0.0)] {
+        let m = random_psd::<5>(&mut rng, rank, shift);
+        let b: [[f64; 5]; 3] = std::array::from_fn(|_| std::array::from_fn(|_| rng.random()));
+        for f in [Ldlt::factor(&m, 1e-12), Jacobi::factor(&m, 1e-10)] {
+            let Ok(f) = f else {
+                assert!(rank < 5, "LDLᵀ must factor the full-rank matrix");
+                continue;
+            };
+            let many = f.solve_many(&b);
+            for (x, br) in many.iter().zip(&b) {
+                let one = f.solve(br);
+                let same = x.iter().zip(&one).all(|(p, q)| p.to_bits() == q.to_bits());
+                assert!(same, "rank {rank}: {x:?} vs {one:?}");
+            }
+        }
+    }
+}

@@ -80,7 +80,7 @@ pub enum FluidError {
         source: NeighborError,
     },
     /// The time step is so small that reaching `t_end` would take more than
-    /// [`MAX_STEPS`](crate::fluid::sim::MAX_STEPS) steps (checked after the first step, and
+    /// [`MAX_STEPS`] steps (checked after the first step, and
     /// again whenever the run reaches that many steps).
     #[error(
         "the time step is {dt:e} s at step {step} (t = {time:.5} s): reaching t_end = {t_end} s \
