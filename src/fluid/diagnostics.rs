@@ -205,8 +205,15 @@ impl<T: Real, const D: usize> crate::wide::Task for NoiseRow<'_, T, D> {
         for (wj, &j) in w.iter_mut().zip(row) {
             let j = j as usize;
             let d2 = dist2_f64(&xi, &state.pos[j.min(n - 1)]);
-            let v = FluidKernel::w_inside(d2.sqrt() * inv_h);
-            *wj = if (d2 < r2) & (j < n) { v } else { 0.0 };
+            let q = d2.sqrt() * inv_h;
+            let v = FluidKernel::w_inside(q);
+            // `q < SUPPORT` too: the kernel's own test, under which `w_inside = w` (d2 < r2 alone
+            // lets q round up to just past the support).
+            *wj = if (d2 < r2) & (j < n) & (q < FluidKernel::SUPPORT) {
+                v
+            } else {
+                0.0
+            };
         }
         // The sums in row order (a zero weight adds +0 to a sum ≥ 0: the same as skipping it).
         let (mut num, mut den) = (0.0f64, 0.0f64);

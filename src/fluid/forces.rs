@@ -342,31 +342,137 @@ fn add_density_diffusion<T: Real, const D: usize>(
     let c = SphConsts::new::<D>(fp);
     let coef = fp.diffusion_delta * fp.h * fp.tait.c0 * T::c(2.0);
     let hydro = fp.diffusion == DensityDiffusion::Fourtakas;
-    let (g, half) = (fp.gravity, T::c(0.5));
-    drho[..n].par_iter_mut().enumerate().for_each(|(i, d)| {
-        let (xi, ri, ci) = (parts.pos[i], parts.rho[i], parts.sound[i]);
-        let mut sum = T::zero();
-        for &j in nl.neighbors(i) {
-            let j = j as usize;
-            if j >= n || j == i {
-                continue;
-            }
-            let x = diff(&xi, &parts.pos[j]);
-            let r2 = dot(&x, &x);
-            if !(r2 < c.r2max) {
-                continue;
-            }
-            let f = c.fnorm * FluidKernel::f(r2.sqrt() * c.inv_h);
-            let rj = parts.rho[j];
-            let mut psi = rj - ri;
-            if hydro {
-                let cm = half * (ci + parts.sound[j]);
-                psi -= half * (ri + rj) * g * x[1] / (cm * cm);
-            }
-            sum -= psi * f * parts.vol[j];
+    let g = fp.gravity;
+    drho[..n]
+        .par_iter_mut()
+        .enumerate()
+        .for_each_init(Vec::new, |terms, (i, d)| {
+            // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits either way).
+            *d += coef
+                * crate::wide::run(DiffusionRow {
+                    parts,
+                    nl,
+                    c: &c,
+                    i,
+                    hydro,
+                    g,
+                    terms,
+                });
+        });
+}
+
+/// One particle's sum of [`add_density_diffusion`], as a [`crate::wide::Task`].
+struct DiffusionRow<'a, T: Real, const D: usize> {
+    parts: &'a Particles<T, D>,
+    nl: &'a NeighborList,
+    c: &'a SphConsts<T>,
+    i: usize,
+    hydro: bool,
+    g: T,
+    /// Scratch: the row's terms.
+    terms: &'a mut Vec<T>,
+}
+
+impl<T: Real, const D: usize> crate::wide::Task for DiffusionRow<'_, T, D> {
+    type Output = T;
+    #[inline(always)]
+    fn call(self) -> T {
+        let DiffusionRow {
+            parts,
+            nl,
+            c,
+            i,
+            hydro,
+            g,
+            terms,
+        } = self;
+        // The terms without branches (the list reaches beyond 2h, about a third of its
+        // entries, so a test there is one the CPU cannot predict), into a buffer, so that this
+        // loop is vector code; then their sum in row order. A skipped neighbour (a ghost, the
+        // centre, beyond the support) subtracts +0, which leaves any sum as it is: the same bits
+        // as skipping it. `q < SUPPORT` is the kernel's own test, under which `f_inside = f`.
+        let row = nl.neighbors(i);
+        terms.resize(row.len(), T::zero());
+        // One loop per setting, so that neither tests `hydro`.
+        if hydro {
+            diffusion_terms::<T, D, true>(parts, c, i, g, row, terms);
+        } else {
+            diffusion_terms::<T, D, false>(parts, c, i, g, row, terms);
         }
-        *d += coef * sum;
-    });
+        let mut sum = T::zero();
+        for &t in terms.iter() {
+            sum -= t;
+        }
+        sum
+    }
+}
+
+/// The terms `ψ_ij F_ij V_j` of [`DiffusionRow`] (0 for a skipped neighbour), `HYDRO` with the
+/// hydrostatic part of `ψ`: in blocks of 4 neighbours with the lanes innermost (straight-line
+/// code the compiler turns into vector code; a plain loop over the row is not, for its bounds
+/// checks), the last block padded with the centre, which is skipped.
+#[inline(always)]
+fn diffusion_terms<T: Real, const D: usize, const HYDRO: bool>(
+    parts: &Particles<T, D>,
+    c: &SphConsts<T>,
+    i: usize,
+    g: T,
+    row: &[u32],
+    terms: &mut [T],
+) {
+    const L: usize = 4;
+    let full = row.len() - row.len() % L;
+    for (js, t) in row[..full]
+        .chunks_exact(L)
+        .zip(terms[..full].chunks_exact_mut(L))
+    {
+        let js: &[u32; L] = js.try_into().expect("a whole block");
+        let t: &mut [T; L] = t.try_into().expect("a whole block");
+        *t = diffusion_block::<T, D, HYDRO>(parts, c, i, g, js);
+    }
+    if full < row.len() {
+        let mut js = [i as u32; L];
+        js[..row.len() - full].copy_from_slice(&row[full..]);
+        let t = diffusion_block::<T, D, HYDRO>(parts, c, i, g, &js);
+        terms[full..].copy_from_slice(&t[..row.len() - full]);
+    }
+}
+
+/// One block of [`diffusion_terms`].
+#[inline(always)]
+fn diffusion_block<T: Real, const D: usize, const HYDRO: bool>(
+    parts: &Particles<T, D>,
+    c: &SphConsts<T>,
+    i: usize,
+    g: T,
+    js: &[u32; 4],
+) -> [T; 4] {
+    let n = parts.n_fluid;
+    let half = T::c(0.5);
+    let support = T::c(FluidKernel::SUPPORT);
+    let (xi, ri, ci) = (parts.pos[i], parts.rho[i], parts.sound[i]);
+    // The gathers, then lane by lane the operations of the scalar form.
+    let pj: [[T; D]; 4] = crate::real::arr(|l| parts.pos[js[l] as usize]);
+    let rj: [T; 4] = crate::real::arr(|l| parts.rho[js[l] as usize]);
+    let cj: [T; 4] = crate::real::arr(|l| parts.sound[js[l] as usize]);
+    let vj: [T; 4] = crate::real::arr(|l| parts.vol[js[l] as usize]);
+    let mut t = [T::zero(); 4];
+    for l in 0..4 {
+        let j = js[l] as usize;
+        let x = diff(&xi, &pj[l]);
+        let r2 = dot(&x, &x);
+        let q = r2.sqrt() * c.inv_h;
+        let f = c.fnorm * FluidKernel::f_inside(q);
+        let mut psi = rj[l] - ri;
+        if HYDRO {
+            let cm = half * (ci + cj[l]);
+            psi -= half * (ri + rj[l]) * g * x[1] / (cm * cm);
+        }
+        let term = psi * f * vj[l];
+        let keep = (j < n) & (j != i) & (r2 < c.r2max) & (q < support);
+        t[l] = if keep { term } else { T::zero() };
+    }
+    t
 }
 
 /// The per-run constants of the SPH pair terms.
