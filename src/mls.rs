@@ -319,12 +319,25 @@ where
     K: Kernel,
     S: SymSolver,
 {
-    let (m, in_support) = assemble::<T, D, N, B, K, false>(i, nbrs, points, volumes, h, out);
+    // As in `stencil_row_projected`: whole blocks lane-innermost, projected 4 at once (in
+    // place: a block is read whole before it is overwritten).
+    let (m, in_support) = assemble::<T, D, N, B, K, true>(i, nbrs, points, volumes, h, out);
     let factor = S::factor(&m, eps)?;
     let identity: [[T; N]; N] =
         crate::real::arr(|r| crate::real::arr(|c| if r == c { T::one() } else { T::zero() }));
     let p = projected_inverse::<T, D, N, N, B>(&factor, &identity, h);
-    for o in out.iter_mut().take(nbrs.len()) {
+    let n = nbrs.len();
+    let full = n - n % LANES;
+    for o in out[..full].chunks_exact_mut(LANES) {
+        let o: &mut [[T; N]; LANES] = o.try_into().expect("a whole block");
+        let s = project_block(&p, &get_block(o));
+        for (l, ol) in o.iter_mut().enumerate() {
+            for r in 0..N {
+                ol[r] = s[r][l];
+            }
+        }
+    }
+    for o in &mut out[full..n] {
         *o = mat_vec_rows(&p, o);
     }
     Ok(RowInfo {
@@ -440,16 +453,7 @@ where
         .zip(scratch[..full].chunks_exact(LANES))
     {
         let o: &mut [[T; R]; LANES] = o.try_into().expect("a whole block");
-        let wp = get_block(pw.try_into().expect("a whole block"));
-        // The same sums as `mat_vec_rows`, lane by lane.
-        let mut s = [[T::zero(); LANES]; R];
-        for r in 0..R {
-            for a in 0..N {
-                for l in 0..LANES {
-                    s[r][l] += p[r][a] * wp[a][l];
-                }
-            }
-        }
+        let s = project_block(&p, &get_block(pw.try_into().expect("a whole block")));
         for (l, ol) in o.iter_mut().enumerate() {
             for r in 0..R {
                 ol[r] = s[r][l];
@@ -463,6 +467,24 @@ where
         in_support,
         fell_back: factor.fell_back(),
     })
+}
+
+/// `p · wp` for a block of neighbours, lane-innermost: lane by lane the sums of
+/// [`mat_vec_rows`].
+#[inline(always)]
+fn project_block<T: Real, const N: usize, const R: usize>(
+    p: &[[T; N]; R],
+    wp: &[[T; LANES]; N],
+) -> [[T; LANES]; R] {
+    let mut s = [[T::zero(); LANES]; R];
+    for r in 0..R {
+        for a in 0..N {
+            for l in 0..LANES {
+                s[r][l] += p[r][a] * wp[a][l];
+            }
+        }
+    }
+    s
 }
 
 #[inline(always)]
