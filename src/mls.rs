@@ -111,12 +111,13 @@ where
     K: Kernel,
 {
     debug_assert!(pw.len() >= nbrs.len());
+    let inv_h = T::one() / h;
     let c = BlockConsts {
         i,
         xi: points[i],
-        inv_h: T::one() / h,
+        inv_h,
         // W(r, h) = σ_D w(q) / h^D with q = |y|: one normaliser per row.
-        norm: T::c(K::sigma(D)) * (T::one() / h).powi(D as i32),
+        norm: T::c(K::sigma(D)) * inv_h.powi(D as i32),
         q2max: T::c(K::SUPPORT * K::SUPPORT),
     };
     let mut acc = [[[T::zero(); LANES]; N]; N];
@@ -238,7 +239,7 @@ where
         }
     }
     if BLOCKED && valid == LANES {
-        put_block(out, &wp);
+        put_block(out.try_into().expect("a whole block"), &wp);
     } else {
         for (l, o) in out.iter_mut().enumerate() {
             for a in 0..N {
@@ -253,7 +254,7 @@ where
 /// as they lie in memory (entry `l`, component `a` holds element `(l N + a) / LANES`,
 /// `(l N + a) % LANES`: a plain copy), for [`get_block`].
 #[inline(always)]
-fn put_block<T: Real, const N: usize>(dst: &mut [[T; N]], src: &[[T; LANES]; N]) {
+fn put_block<T: Real, const N: usize>(dst: &mut [[T; N]; LANES], src: &[[T; LANES]; N]) {
     for a in 0..N {
         for l in 0..LANES {
             let f = a * LANES + l;
@@ -330,12 +331,8 @@ where
     let full = n - n % LANES;
     for o in out[..full].chunks_exact_mut(LANES) {
         let o: &mut [[T; N]; LANES] = o.try_into().expect("a whole block");
-        let s = project_block(&p, &get_block(o));
-        for (l, ol) in o.iter_mut().enumerate() {
-            for r in 0..N {
-                ol[r] = s[r][l];
-            }
-        }
+        let wp = get_block(o);
+        project_block(&p, &wp, o);
     }
     for o in &mut out[full..n] {
         *o = mat_vec_rows(&p, o);
@@ -453,12 +450,7 @@ where
         .zip(scratch[..full].chunks_exact(LANES))
     {
         let o: &mut [[T; R]; LANES] = o.try_into().expect("a whole block");
-        let s = project_block(&p, &get_block(pw.try_into().expect("a whole block")));
-        for (l, ol) in o.iter_mut().enumerate() {
-            for r in 0..R {
-                ol[r] = s[r][l];
-            }
-        }
+        project_block(&p, &get_block(pw.try_into().expect("a whole block")), o);
     }
     for (o, pw) in out[full..n].iter_mut().zip(&scratch[full..n]) {
         *o = mat_vec_rows(&p, pw);
@@ -469,13 +461,14 @@ where
     })
 }
 
-/// `p · wp` for a block of neighbours, lane-innermost: lane by lane the sums of
-/// [`mat_vec_rows`].
+/// `out[l] = p · wp[·][l]` for a block of neighbours given lane-innermost: lane by lane the
+/// sums of [`mat_vec_rows`].
 #[inline(always)]
 fn project_block<T: Real, const N: usize, const R: usize>(
     p: &[[T; N]; R],
     wp: &[[T; LANES]; N],
-) -> [[T; LANES]; R] {
+    out: &mut [[T; R]; LANES],
+) {
     let mut s = [[T::zero(); LANES]; R];
     for r in 0..R {
         for a in 0..N {
@@ -484,7 +477,11 @@ fn project_block<T: Real, const N: usize, const R: usize>(
             }
         }
     }
-    s
+    for (l, o) in out.iter_mut().enumerate() {
+        for r in 0..R {
+            o[r] = s[r][l];
+        }
+    }
 }
 
 #[inline(always)]
