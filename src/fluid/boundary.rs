@@ -32,6 +32,17 @@ pub trait Boundary<T: Real, const D: usize>: Send + Sync {
     fn ghost_state(&self, g: &Ghost<D>, x: &[T; D], v: &[T; D]) -> ([T; D], [T; D]);
     /// True when `x` is inside the domain (a particle outside stops the run).
     fn contains(&self, x: &[T; D]) -> bool;
+    /// The index of the first of `pos` outside the domain ([`contains`](Self::contains)
+    /// false), if any: one dynamic call for a whole slice, the test inlined (the check after
+    /// each step calls it on chunks of the state).
+    fn first_outside(&self, pos: &[[T; D]]) -> Option<usize> {
+        // Branch-free over the slice, then the position only when something is outside.
+        if pos.iter().fold(true, |all, x| all & self.contains(x)) {
+            None
+        } else {
+            pos.iter().position(|x| !self.contains(x))
+        }
+    }
     /// The acceleration the boundary exerts on a fluid particle at `x` (zero by default).
     fn body_force(&self, x: &[T; D]) -> [T; D] {
         let _ = x;
@@ -41,11 +52,14 @@ pub trait Boundary<T: Real, const D: usize>: Send + Sync {
     /// in parallel: one dynamic call per evaluation, the per-particle force inlined.
     fn add_body_forces(&self, pos: &[[T; D]], acc: &mut [[T; D]]) {
         use rayon::prelude::*;
-        acc.par_iter_mut().zip(pos.par_iter()).for_each(|(a, x)| {
-            let f = self.body_force(x);
-            for k in 0..D {
-                a[k] += f[k];
-            }
-        });
+        acc.par_iter_mut()
+            .zip(pos.par_iter())
+            .with_min_len(super::LIGHT_LOOP_MIN)
+            .for_each(|(a, x)| {
+                let f = self.body_force(x);
+                for k in 0..D {
+                    a[k] += f[k];
+                }
+            });
     }
 }

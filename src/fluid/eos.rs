@@ -25,12 +25,25 @@ impl<T: Real> Tait<T> {
     /// `P(ρ)`.
     #[inline]
     pub fn pressure(&self, rho: T) -> T {
-        self.stiffness() * (pow(rho / self.rho0, self.gamma) - T::one())
+        self.eval().pressure(rho)
     }
     /// The local speed of sound `c(ρ)`.
     #[inline]
     pub fn sound_speed(&self, rho: T) -> T {
-        self.c0 * pow(rho / self.rho0, (self.gamma - T::one()) * T::c(0.5))
+        self.eval().sound_speed(rho)
+    }
+    /// `P` and `c` of many densities: the constants and the exponents' forms worked out once
+    /// (the same values as [`pressure`](Self::pressure) and
+    /// [`sound_speed`](Self::sound_speed)).
+    #[inline]
+    pub(crate) fn eval(&self) -> TaitEval<T> {
+        TaitEval {
+            stiffness: self.stiffness(),
+            rho0: self.rho0,
+            c0: self.c0,
+            gamma: Power::of(self.gamma),
+            sound: Power::of((self.gamma - T::one()) * T::c(0.5)),
+        }
     }
     /// The density for a pressure (the inverse of [`Tait::pressure`]).
     #[inline]
@@ -39,25 +52,73 @@ impl<T: Real> Tait<T> {
     }
 }
 
+/// [`Tait`] with its constants worked out, for loops over particles.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TaitEval<T> {
+    stiffness: T,
+    rho0: T,
+    c0: T,
+    gamma: Power<T>,
+    sound: Power<T>,
+}
+
+impl<T: Real> TaitEval<T> {
+    /// `P(ρ) = B ((ρ/ρ_0)^γ − 1)`.
+    #[inline(always)]
+    pub(crate) fn pressure(&self, rho: T) -> T {
+        self.stiffness * (self.gamma.of_x(rho / self.rho0) - T::one())
+    }
+    /// `c(ρ) = c_s (ρ/ρ_0)^{(γ−1)/2}`.
+    #[inline(always)]
+    pub(crate) fn sound_speed(&self, rho: T) -> T {
+        self.c0 * self.sound.of_x(rho / self.rho0)
+    }
+}
+
+/// An exponent `e` for [`pow`]: whether it is whole (0 to 16), decided once.
+#[derive(Clone, Copy, Debug)]
+struct Power<T> {
+    e: T,
+    /// `Some(e)` when `e` is a whole number from 0 to 16.
+    whole: Option<u32>,
+}
+
+impl<T: Real> Power<T> {
+    fn of(e: T) -> Self {
+        let whole =
+            (e >= T::zero() && e <= T::c(16.0) && e == e.floor()).then(|| e.to_u32().unwrap_or(0));
+        Power { e, whole }
+    }
+    /// `x^e` as [`pow`] computes it.
+    #[inline(always)]
+    fn of_x(&self, x: T) -> T {
+        match self.whole {
+            Some(n) => whole_pow(x, n),
+            None => x.powf(self.e),
+        }
+    }
+}
+
+/// `x^n` for `n ≤ 16` by repeated squaring. Five bits cover 0..=16; a clear bit multiplies by
+/// 1, which leaves the product as it is (exactly, NaN and infinities too): the value of
+/// skipping it, without a branch per particle, so a loop over particles can run in vector
+/// lanes.
+#[inline(always)]
+fn whole_pow<T: Real>(x: T, n: u32) -> T {
+    let (mut acc, mut base) = (T::one(), x);
+    for bit in 0..5 {
+        acc *= if (n >> bit) & 1 == 1 { base } else { T::one() };
+        base *= base;
+    }
+    acc
+}
+
 /// `x^e`: by repeated squaring when `e` is a whole number from 0 to 16 (the paper's `γ = 7`
 /// and its `(γ − 1)/2 = 3`: a few multiplications instead of a `pow` call, within a few ulps of
 /// it), else `powf`.
-#[inline(always)]
+#[cfg(test)]
 fn pow<T: Real>(x: T, e: T) -> T {
-    if e >= T::zero() && e <= T::c(16.0) && e == e.floor() {
-        let mut n = e.to_usize().unwrap_or(0);
-        let (mut acc, mut base) = (T::one(), x);
-        while n > 0 {
-            if n & 1 == 1 {
-                acc *= base;
-            }
-            base *= base;
-            n >>= 1;
-        }
-        acc
-    } else {
-        x.powf(e)
-    }
+    Power::of(e).of_x(x)
 }
 
 #[cfg(test)]

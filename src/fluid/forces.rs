@@ -180,18 +180,19 @@ impl<T: Real, const D: usize> Particles<T, D> {
             a.resize(n, T::zero());
         }
         let (rho, mass) = (&self.rho, &self.mass);
+        let tait = tait.eval();
         self.press
             .par_iter_mut()
             .zip(self.p_rho2.par_iter_mut())
             .zip(self.sound.par_iter_mut())
             .zip(self.vol.par_iter_mut())
-            .enumerate()
-            .for_each(|(i, (((p, pr2), c), v))| {
-                let r = rho[i];
+            .zip(rho.par_iter().zip(mass.par_iter()))
+            .with_min_len(super::LIGHT_LOOP_MIN)
+            .for_each(|((((p, pr2), c), v), (&r, &m))| {
                 *p = tait.pressure(r);
                 *pr2 = *p / (r * r);
                 *c = tait.sound_speed(r);
-                *v = mass[i] / r;
+                *v = m / r;
             });
     }
 }
@@ -249,12 +250,15 @@ pub trait BodyForce<T: Real, const D: usize>: Send + Sync {
     /// Adds [`accel`](Self::accel) at `pos[i]` to `acc[i]` for every fluid particle, in
     /// parallel (one dynamic call per evaluation).
     fn add_to(&self, pos: &[[T; D]], acc: &mut [[T; D]]) {
-        acc.par_iter_mut().zip(pos.par_iter()).for_each(|(a, x)| {
-            let f = self.accel(x);
-            for k in 0..D {
-                a[k] += f[k];
-            }
-        });
+        acc.par_iter_mut()
+            .zip(pos.par_iter())
+            .with_min_len(super::LIGHT_LOOP_MIN)
+            .for_each(|(a, x)| {
+                let f = self.accel(x);
+                for k in 0..D {
+                    a[k] += f[k];
+                }
+            });
     }
 }
 
@@ -308,17 +312,22 @@ pub fn evaluate<T: Real, const D: usize>(
     out.sph_fallbacks = 0;
     model.scheme.interactions(fp, parts, nl, out)?;
     // Gravity, then the boundary's body force, then the others: each applied once.
-    out.acc.par_iter_mut().for_each(|a| a[1] -= fp.gravity);
+    for a in &mut out.acc {
+        a[1] -= fp.gravity;
+    }
     if let Some(b) = &model.boundary {
         b.add_body_forces(&parts.pos[..n], &mut out.acc);
     }
     for bf in &model.body {
         bf.add_to(&parts.pos[..n], &mut out.acc);
     }
+    // √ of the largest |a|², which is the largest √|a|² (√ is monotonic and correctly
+    // rounded): one square root instead of one per particle.
     out.max_acc = out
         .acc
         .iter()
-        .fold(T::zero(), |m, a| m.max(dot(a, a).sqrt()));
+        .fold(T::zero(), |m, a| m.max(dot(a, a)))
+        .sqrt();
     out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
     if fp.diffusion != DensityDiffusion::None && fp.diffusion_delta > T::zero() {
         add_density_diffusion(fp, parts, nl, &mut out.drho);

@@ -39,3 +39,9 @@ pub use backend::Backend;
 pub use params::{DensityDiffusion, Method, MlsPressure, Params, WallSlip};
 pub use sim::{FluidError, Simulation};
 pub use state::State;
+
+/// The fewest particles per task of the step's light loops (a few ns per particle: the time
+/// integration, the derived quantities, the state's check): below twice that they run on one
+/// thread, since waking a second worker for them costs more than it saves (paper case, 12 800
+/// particles, 2 threads: the predictor took 88 µs in parallel against 66 µs on one thread).
+pub(crate) const LIGHT_LOOP_MIN: usize = 1 << 14;

@@ -15,6 +15,7 @@
 //! evaluation. Particles are re-sorted by cell for memory locality at the first rebuild after
 //! `sort_every` steps.
 
+use super::LIGHT_LOOP_MIN;
 use super::boundary::Ghost;
 use super::forces::{Derivs, ForceError, ForceParams, Model, Particles, evaluate};
 use super::params::{Params, box_size};
@@ -347,14 +348,14 @@ where
             None => pos
                 .par_iter()
                 .zip(self.x_build.par_iter())
-                .with_min_len(2048)
+                .with_min_len(LIGHT_LOOP_MIN)
                 .map(|(a, b)| d2(a, b))
                 .reduce(T::zero, |x, y| x.max(y)),
             Some((vel, tau)) => pos
                 .par_iter()
                 .zip(vel.par_iter())
                 .zip(self.x_build.par_iter())
-                .with_min_len(2048)
+                .with_min_len(LIGHT_LOOP_MIN)
                 .map(|((x, v), b)| d2(&crate::real::arr(|k| x[k] + tau * v[k]), b))
                 .reduce(T::zero, |x, y| x.max(y)),
         };
@@ -400,7 +401,14 @@ where
     }
 
     /// Advances one step; returns Δt.
+    ///
+    /// The step runs on a thread of rayon's pool ([`on_pool`]): its parallel loops then cost
+    /// a fork on the worker's own queue, not a hand-over from the calling thread each.
     pub fn step(&mut self) -> Result<f64, FluidError> {
+        on_pool(|| self.step_on_pool())
+    }
+
+    fn step_on_pool(&mut self) -> Result<f64, FluidError> {
         let (step, time) = (self.step, self.time);
         self.refresh()?;
         let ids = &self.state.id;
@@ -445,13 +453,13 @@ where
             .par_iter_mut()
             .zip(pred.vel.par_iter_mut())
             .zip(pred.rho.par_iter_mut())
-            .enumerate()
-            .with_min_len(2048)
-            .for_each(|(i, ((xp, vp), rp))| {
-                let (x, v, a) = (s.pos[i], s.vel[i], d1.acc[i]);
+            .zip(s.pos.par_iter().zip(&s.vel).zip(&s.rho))
+            .zip(d1.acc.par_iter().zip(&d1.drho))
+            .with_min_len(LIGHT_LOOP_MIN)
+            .for_each(|((((xp, vp), rp), ((x, v), r)), (a, dr))| {
                 *xp = crate::real::arr(|k| x[k] + dt1t * v[k]);
                 *vp = crate::real::arr(|k| v[k] + dt1t * a[k]);
-                *rp = s.rho[i] + dt1t * d1.drho[i];
+                *rp = *r + dt1t * *dr;
             });
         pred.mass.clone_from(&s.mass);
         self.timings.integrate += t1.elapsed().as_secs_f64();
@@ -490,16 +498,17 @@ where
             .par_iter_mut()
             .zip(s.vel.par_iter_mut())
             .zip(s.rho.par_iter_mut())
-            .enumerate()
-            .with_min_len(2048)
-            .for_each(|(i, ((x, v), r))| {
-                let (a1, a2, v0) = (d1.acc[i], d2.acc[i], *v);
+            .zip(d1.acc.par_iter().zip(&d2.acc))
+            .zip(d1.drho.par_iter().zip(&d2.drho))
+            .with_min_len(LIGHT_LOOP_MIN)
+            .for_each(|((((x, v), r), (a1, a2)), (dr1, dr2))| {
+                let v0 = *v;
                 let v1: [T; D] = crate::real::arr(|k| v0[k] + dtt * half * (a1[k] + a2[k]));
                 for k in 0..D {
                     x[k] += dtt * half * (v0[k] + v1[k]);
                 }
                 *v = v1;
-                *r += dtt * half * (d1.drho[i] + d2.drho[i]);
+                *r += dtt * half * (*dr1 + *dr2);
             });
         self.fallbacks += self.d1.fallbacks + self.d2.fallbacks;
         self.sph_fallbacks += self.d1.sph_fallbacks + self.d2.sph_fallbacks;
@@ -534,6 +543,9 @@ where
                 format!("has the largest acceleration and the time step collapsed to {dt:e} s"),
             ));
         }
+        // The first offender (lowest index): the chunks in parallel, each tested whole without
+        // branches (one dynamic call of the boundary per chunk), then the first bad chunk
+        // particle by particle; then what is wrong with it.
         let sound = |k: usize| {
             let (x, v, r) = (&s.pos[k], &s.vel[k], s.rho[k]);
             x.iter().all(|c| c.is_finite())
@@ -542,14 +554,38 @@ where
                 && r > T::zero()
                 && self.model.boundary.as_ref().is_none_or(|b| b.contains(x))
         };
-        // The first offender (lowest index), found in parallel; then what is wrong with it.
-        let Some(k) = (0..s.len())
+        let chunk_sound = |c: usize| {
+            let at = c * CHECK_CHUNK..((c + 1) * CHECK_CHUNK).min(s.len());
+            let finite = s.pos[at.clone()]
+                .iter()
+                .zip(&s.vel[at.clone()])
+                .zip(&s.rho[at.clone()])
+                .fold(true, |ok, ((x, v), &r)| {
+                    let mut good = r.is_finite() & (r > T::zero());
+                    for k in 0..D {
+                        good &= x[k].is_finite() & v[k].is_finite();
+                    }
+                    ok & good
+                });
+            finite
+                && self
+                    .model
+                    .boundary
+                    .as_ref()
+                    .is_none_or(|b| b.first_outside(&s.pos[at]).is_none())
+        };
+        let Some(c) = (0..s.len().div_ceil(CHECK_CHUNK))
             .into_par_iter()
-            .with_min_len(2048)
-            .position_first(|k| !sound(k))
+            .with_min_len(LIGHT_LOOP_MIN / CHECK_CHUNK)
+            .position_first(|c| !chunk_sound(c))
         else {
             return Ok(());
         };
+        let chunk = c * CHECK_CHUNK..((c + 1) * CHECK_CHUNK).min(s.len());
+        let k = chunk
+            .clone()
+            .find(|&k| !sound(k))
+            .expect("the chunk holds an unsound particle");
         let (x, v, r) = (s.pos[k], s.vel[k], s.rho[k]);
         if !x.iter().all(|c| c.is_finite()) {
             return Err(blow(
@@ -580,4 +616,19 @@ where
         }
         Ok(())
     }
+}
+
+/// Particles per chunk of the state's check after each step.
+const CHECK_CHUNK: usize = 2048;
+
+/// Runs `f` on a thread of rayon's global pool and returns its result (directly when called
+/// from one).
+///
+/// A parallel loop started from a thread outside the pool hands its work to the pool and
+/// sleeps until it is done: two thread wake-ups per loop, about 15–20 µs each on a 2-core
+/// machine, against about 2 µs for a loop started from a worker. A step runs some thirty
+/// loops, so the hand-over is paid once per step instead. The work and its results are the
+/// same.
+pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    rayon::scope(|_| f())
 }

@@ -111,7 +111,8 @@ fn sample_of<B: Backend<D>, const D: usize>(b: &B, p: &Params) -> Sample {
             &own
         }
     };
-    measure(s, nl, p).at(b.time(), b.steps(), b.last_dt())
+    // On the pool, as a step: `measure`'s parallel loops then fork from a worker.
+    crate::fluid::sim::on_pool(|| measure(s, nl, p)).at(b.time(), b.steps(), b.last_dt())
 }
 
 /// Runs the dam break of `params` on `backend` (built from the same parameters, at `t = 0`) to
