@@ -28,7 +28,7 @@
 //!   (one loop, here and on the GPU).
 
 use super::boundary::Boundary;
-use super::eos::Tait;
+use super::eos::{Tait, TaitEval};
 use super::params::{DensityDiffusion, MlsPressure, Params};
 use super::schemes::Scheme;
 use crate::Real;
@@ -182,18 +182,70 @@ impl<T: Real, const D: usize> Particles<T, D> {
         let (rho, mass) = (&self.rho, &self.mass);
         let tait = tait.eval();
         self.press
-            .par_iter_mut()
-            .zip(self.p_rho2.par_iter_mut())
-            .zip(self.sound.par_iter_mut())
-            .zip(self.vol.par_iter_mut())
-            .zip(rho.par_iter().zip(mass.par_iter()))
-            .with_min_len(super::LIGHT_LOOP_MIN)
-            .for_each(|((((p, pr2), c), v), (&r, &m))| {
-                *p = tait.pressure(r);
-                *pr2 = *p / (r * r);
-                *c = tait.sound_speed(r);
-                *v = m / r;
+            .par_chunks_mut(DERIVE_CHUNK)
+            .zip(self.p_rho2.par_chunks_mut(DERIVE_CHUNK))
+            .zip(self.sound.par_chunks_mut(DERIVE_CHUNK))
+            .zip(self.vol.par_chunks_mut(DERIVE_CHUNK))
+            .zip(
+                rho.par_chunks(DERIVE_CHUNK)
+                    .zip(mass.par_chunks(DERIVE_CHUNK)),
+            )
+            .with_min_len(super::LIGHT_LOOP_MIN / DERIVE_CHUNK)
+            .for_each(|((((p, pr2), c), v), (r, m))| {
+                // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits).
+                crate::wide::run(DeriveChunk {
+                    tait: &tait,
+                    rho: r,
+                    mass: m,
+                    press: p,
+                    p_rho2: pr2,
+                    sound: c,
+                    vol: v,
+                })
             });
+    }
+}
+
+/// Particles per task of [`Particles::derive`].
+const DERIVE_CHUNK: usize = 1024;
+
+/// A chunk of [`Particles::derive`], as a [`crate::wide::Task`].
+struct DeriveChunk<'a, T> {
+    tait: &'a TaitEval<T>,
+    rho: &'a [T],
+    mass: &'a [T],
+    press: &'a mut [T],
+    p_rho2: &'a mut [T],
+    sound: &'a mut [T],
+    vol: &'a mut [T],
+}
+
+impl<T: Real> crate::wide::Task for DeriveChunk<'_, T> {
+    type Output = ();
+    #[inline(always)]
+    fn call(self) {
+        let DeriveChunk {
+            tait,
+            rho,
+            mass,
+            press,
+            p_rho2,
+            sound,
+            vol,
+        } = self;
+        let tait = *tait;
+        for ((((p, pr2), c), v), (&r, &m)) in press
+            .iter_mut()
+            .zip(p_rho2.iter_mut())
+            .zip(sound.iter_mut())
+            .zip(vol.iter_mut())
+            .zip(rho.iter().zip(mass))
+        {
+            *p = tait.pressure(r);
+            *pr2 = *p / (r * r);
+            *c = tait.sound_speed(r);
+            *v = m / r;
+        }
     }
 }
 

@@ -375,57 +375,94 @@ impl<const D: usize> CellGrid<D> {
         chunks
             .par_iter()
             .map(|cells| {
-                let (r2, soa, order) = (r2, &soa[..], order);
-                let first = self.cell_start[cells.start];
-                let last = self.cell_start[cells.end];
-                let mut counts = Vec::with_capacity(last - first);
-                let mut idx: Vec<u32> = Vec::with_capacity((last - first) * 40);
-                let mut ranges = Vec::new();
-                // The candidates of the current cell, gathered: coordinates axis after axis,
-                // and particle indices; and their squared distances to the current centre.
-                let mut cand: Vec<T> = Vec::new();
-                let mut cand_idx: Vec<u32> = Vec::new();
-                let mut d2: Vec<T> = Vec::new();
-                for c in cells.clone() {
-                    let members = self.cell_start[c]..self.cell_start[c + 1];
-                    if members.is_empty() {
-                        continue;
-                    }
-                    self.neighbor_ranges(c, &reach, &mut ranges);
-                    cand.clear();
-                    cand_idx.clear();
-                    for k in 0..D {
-                        let axis = &soa[k * n..(k + 1) * n];
-                        for r in &ranges {
-                            cand.extend_from_slice(&axis[r.clone()]);
-                        }
-                    }
-                    for r in &ranges {
-                        cand_idx.extend_from_slice(&order[r.clone()]);
-                    }
-                    let m_cand = cand_idx.len();
-                    d2.resize(m_cand, T::zero());
-                    for s in members {
-                        let p: [T; D] = crate::real::arr(|k| soa[k * n + s]);
-                        let start = idx.len();
-                        idx.resize(start + m_cand, 0);
-                        let out = &mut idx[start..];
-                        distances(p, &cand, &mut d2);
-                        let m = compact(&d2, &cand_idx, r2, out);
-                        idx.truncate(start + m);
-                        counts.push(m as u32);
-                    }
-                }
-                (counts, idx)
+                // Compiled for AVX2 where the CPU has it (`crate::wide`: the same result).
+                crate::wide::run(SearchChunk {
+                    grid: self,
+                    cells: cells.clone(),
+                    soa: &soa,
+                    order,
+                    r2,
+                    reach,
+                })
             })
             .collect()
+    }
+}
+
+/// The rows of the particles of a range of cells ([`CellGrid::search_sorted`]), as a
+/// [`crate::wide::Task`]: the row lengths and the concatenated rows.
+struct SearchChunk<'a, T, const D: usize> {
+    grid: &'a CellGrid<D>,
+    cells: Range<usize>,
+    /// The coordinates in cell order, axis after axis.
+    soa: &'a [T],
+    order: &'a [u32],
+    r2: T,
+    reach: [usize; D],
+}
+
+impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
+    type Output = (Vec<u32>, Vec<u32>);
+
+    #[inline(always)]
+    fn call(self) -> (Vec<u32>, Vec<u32>) {
+        let SearchChunk {
+            grid,
+            cells,
+            soa,
+            order,
+            r2,
+            reach,
+        } = self;
+        let n = grid.len();
+        let first = grid.cell_start[cells.start];
+        let last = grid.cell_start[cells.end];
+        let mut counts = Vec::with_capacity(last - first);
+        let mut idx: Vec<u32> = Vec::with_capacity((last - first) * 40);
+        let mut ranges = Vec::new();
+        // The candidates of the current cell, gathered: coordinates axis after axis, and
+        // particle indices; and their squared distances to the current centre.
+        let mut cand: Vec<T> = Vec::new();
+        let mut cand_idx: Vec<u32> = Vec::new();
+        let mut d2: Vec<T> = Vec::new();
+        for c in cells {
+            let members = grid.cell_start[c]..grid.cell_start[c + 1];
+            if members.is_empty() {
+                continue;
+            }
+            grid.neighbor_ranges(c, &reach, &mut ranges);
+            cand.clear();
+            cand_idx.clear();
+            for k in 0..D {
+                let axis = &soa[k * n..(k + 1) * n];
+                for r in &ranges {
+                    cand.extend_from_slice(&axis[r.clone()]);
+                }
+            }
+            for r in &ranges {
+                cand_idx.extend_from_slice(&order[r.clone()]);
+            }
+            let m_cand = cand_idx.len();
+            d2.resize(m_cand, T::zero());
+            for s in members {
+                let p: [T; D] = crate::real::arr(|k| soa[k * n + s]);
+                let start = idx.len();
+                idx.resize(start + m_cand, 0);
+                let out = &mut idx[start..];
+                distances(p, &cand, &mut d2);
+                let m = compact(&d2, &cand_idx, r2, out);
+                idx.truncate(start + m);
+                counts.push(m as u32);
+            }
+        }
+        (counts, idx)
     }
 }
 
 /// The squared distances from `p` to the candidates `cand` (their coordinates axis after axis,
 /// `d2.len()` per axis): the same operations in the same order as [`dist2`] (whose first step
 /// `0 + e0²` is `e0²`), so the same values.
-#[inline(never)]
+#[inline(always)]
 fn distances<T: Real, const D: usize>(p: [T; D], cand: &[T], d2: &mut [T]) {
     let m = d2.len();
     for (k, &pk) in p.iter().enumerate() {
@@ -446,7 +483,7 @@ fn distances<T: Real, const D: usize>(p: [T; D], cand: &[T], d2: &mut [T]) {
 
 /// Writes the indices `idx[t]` of the candidates with `d2[t] < r2` to the front of `out`, in
 /// order, without branches; returns their number.
-#[inline(never)]
+#[inline(always)]
 fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
     let mut m = 0usize;
     for (&d, &j) in d2.iter().zip(idx) {
@@ -501,25 +538,28 @@ fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Neighbo
         rest = tail;
     }
     pieces.into_par_iter().for_each(|(range, piece)| {
+        // Scratch for the larger and the smaller indices of a row.
+        let (mut large, mut small) = (Vec::new(), Vec::new());
         let mut at = 0;
         for (i, row) in range.clone().zip(&by_particle[range]) {
-            // The centre, then the larger indices, then the smaller ones (each in search order).
+            // The centre, then the larger indices, then the smaller ones (each in search order):
+            // one pass without branches (the comparisons are unpredictable), each index written
+            // to both lists and kept by the one whose count it advances.
             let out = &mut piece[at..at + row.len()];
-            let mut k = 0;
-            for pass in 0..3 {
-                for &j in *row {
-                    let keep = match pass {
-                        0 => j as usize == i,
-                        1 => j as usize > i,
-                        _ => (j as usize) < i,
-                    };
-                    if keep {
-                        out[k] = j;
-                        k += 1;
-                    }
-                }
+            large.resize(row.len() + 1, 0);
+            small.resize(row.len() + 1, 0);
+            let (mut nl, mut ns) = (0usize, 0usize);
+            for &j in *row {
+                large[nl] = j;
+                small[ns] = j;
+                nl += (j as usize > i) as usize;
+                ns += ((j as usize) < i) as usize;
             }
-            debug_assert_eq!(k, row.len());
+            // Every row holds its centre once (at distance 0).
+            debug_assert_eq!(nl + ns + 1, row.len());
+            out[0] = i as u32;
+            out[1..1 + nl].copy_from_slice(&large[..nl]);
+            out[1 + nl..].copy_from_slice(&small[..ns]);
             at += row.len();
         }
     });
