@@ -625,10 +625,10 @@ const CHECK_CHUNK: usize = 2048;
 /// from one).
 ///
 /// A parallel loop started from a thread outside the pool hands its work to the pool and
-/// sleeps until it is done: two thread wake-ups per loop, about 15–20 µs each on a 2-core
-/// machine, against about 2 µs for a loop started from a worker. A step runs some thirty
-/// loops, so the hand-over is paid once per step instead. The work and its results are the
-/// same.
+/// sleeps until it is done: two thread wake-ups per loop. A loop over 12 800 `f64` of a few ns
+/// each took 18–20 µs on average from the main thread of a 2-core machine, against 2.2–2.6 µs
+/// from a worker (one thread alone: 2 µs). A step runs a dozen or more parallel loops; run on
+/// the pool, it pays the hand-over once. The work and its results are the same.
 pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     rayon::scope(|_| f())
 }
