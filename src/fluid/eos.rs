@@ -75,7 +75,7 @@ impl<T: Real> TaitEval<T> {
     }
 }
 
-/// An exponent `e` for [`pow`]: whether it is whole (0 to 16), decided once.
+/// An exponent `e` of the equation of state: whether it is whole (0 to 16), decided once.
 #[derive(Clone, Copy, Debug)]
 struct Power<T> {
     e: T,
@@ -89,7 +89,7 @@ impl<T: Real> Power<T> {
             (e >= T::zero() && e <= T::c(16.0) && e == e.floor()).then(|| e.to_u32().unwrap_or(0));
         Power { e, whole }
     }
-    /// `x^e` as [`pow`] computes it.
+    /// `x^e`: by repeated squaring when `e` is whole ([`whole_pow`]), else `powf`.
     #[inline(always)]
     fn of_x(&self, x: T) -> T {
         match self.whole {
