@@ -51,15 +51,6 @@ pub trait Boundary<T: Real, const D: usize>: Send + Sync {
     /// Adds [`body_force`](Self::body_force) at `pos[i]` to `acc[i]` for every fluid particle,
     /// in parallel: one dynamic call per evaluation, the per-particle force inlined.
     fn add_body_forces(&self, pos: &[[T; D]], acc: &mut [[T; D]]) {
-        use rayon::prelude::*;
-        acc.par_iter_mut()
-            .zip(pos.par_iter())
-            .with_min_len(super::LIGHT_LOOP_MIN)
-            .for_each(|(a, x)| {
-                let f = self.body_force(x);
-                for k in 0..D {
-                    a[k] += f[k];
-                }
-            });
+        super::forces::add_field(pos, acc, |x| self.body_force(x));
     }
 }

@@ -302,16 +302,28 @@ pub trait BodyForce<T: Real, const D: usize>: Send + Sync {
     /// Adds [`accel`](Self::accel) at `pos[i]` to `acc[i]` for every fluid particle, in
     /// parallel (one dynamic call per evaluation).
     fn add_to(&self, pos: &[[T; D]], acc: &mut [[T; D]]) {
-        acc.par_iter_mut()
-            .zip(pos.par_iter())
-            .with_min_len(super::LIGHT_LOOP_MIN)
-            .for_each(|(a, x)| {
-                let f = self.accel(x);
-                for k in 0..D {
-                    a[k] += f[k];
-                }
-            });
+        add_field(pos, acc, |x| self.accel(x));
     }
+}
+
+/// Adds `field(pos[i])` to `acc[i]` for every particle: the loop of [`BodyForce::add_to`] and
+/// [`Boundary::add_body_forces`], on one thread below 2 × [`super::LIGHT_LOOP_MIN`]
+/// particles.
+#[inline]
+pub(crate) fn add_field<T: Real, const D: usize>(
+    pos: &[[T; D]],
+    acc: &mut [[T; D]],
+    field: impl Fn(&[T; D]) -> [T; D] + Sync,
+) {
+    acc.par_iter_mut()
+        .zip(pos.par_iter())
+        .with_min_len(super::LIGHT_LOOP_MIN)
+        .for_each(|(a, x)| {
+            let f = field(x);
+            for k in 0..D {
+                a[k] += f[k];
+            }
+        });
 }
 
 /// What an evaluation runs: the scheme, the boundary (ghosts, containment and its body force)
