@@ -2,7 +2,8 @@
 
 use mlsph::Real;
 use mlsph::neighbors::{
-    CellGrid, NeighborError, NeighborList, cell_list, cell_list_unsorted, kd_tree_list,
+    CellGrid, ListBuffers, NeighborError, NeighborList, cell_list, cell_list_unsorted,
+    cell_list_unsorted_into, kd_tree_list,
 };
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -91,6 +92,25 @@ fn check_all<T: Real, const D: usize>(points: &[[T; D]], radius: T) {
         "cell_list_unsorted differs from brute force once sorted (n = {n}, D = {D})"
     );
     assert_eq!(cell_list_unsorted(points, radius).unwrap(), unsorted);
+
+    // Built into a list and buffers that held other builds (a larger radius: longer rows;
+    // half the points: fewer rows), over their memory: the same list each time.
+    let (mut bufs, mut into) = (ListBuffers::default(), NeighborList::default());
+    cell_list_unsorted_into(points, radius * T::c(1.5), &mut bufs, &mut into).unwrap();
+    cell_list_unsorted_into(points, radius, &mut bufs, &mut into).unwrap();
+    assert_eq!(
+        into, unsorted,
+        "cell_list_unsorted_into after a larger radius"
+    );
+    let half = &points[..n / 2];
+    cell_list_unsorted_into(half, radius, &mut bufs, &mut into).unwrap();
+    assert_eq!(
+        into,
+        cell_list_unsorted(half, radius).unwrap(),
+        "cell_list_unsorted_into on half the points"
+    );
+    cell_list_unsorted_into(points, radius, &mut bufs, &mut into).unwrap();
+    assert_eq!(into, unsorted, "cell_list_unsorted_into after fewer points");
 
     let kd = kd_tree_list(points, radius).unwrap();
     assert_eq!(
@@ -442,4 +462,24 @@ fn large_clouds_in_parallel() {
         assert_eq!(cells, kd_tree_list(&pts, 0.03f32).unwrap());
         check_shape(&cells, pts.len());
     });
+}
+
+/// A build into a list that fails (a NaN coordinate) names the particle and leaves the list as
+/// it was.
+#[test]
+fn unsorted_into_keeps_the_list_on_error() {
+    let pts: Vec<[f64; 2]> = (0..50)
+        .map(|k| [k as f64 * 0.1, (k % 7) as f64 * 0.1])
+        .collect();
+    let (mut bufs, mut list) = (ListBuffers::default(), NeighborList::default());
+    cell_list_unsorted_into(&pts, 0.25, &mut bufs, &mut list).unwrap();
+    let before = list.clone();
+    let mut bad = pts.clone();
+    bad[17][1] = f64::NAN;
+    let err = cell_list_unsorted_into(&bad, 0.25, &mut bufs, &mut list).unwrap_err();
+    assert!(
+        matches!(err, NeighborError::NonFiniteCoordinate { index: 17, .. }),
+        "{err:?}"
+    );
+    assert_eq!(list, before);
 }

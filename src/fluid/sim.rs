@@ -24,7 +24,9 @@ use super::state::State;
 use super::walls::{BoxWalls, LennardJones, MirrorBox};
 use crate::Real;
 use crate::mls::{Dim, MlsDim};
-use crate::neighbors::{CellGrid, NeighborError, NeighborList, cell_list_unsorted};
+use crate::neighbors::{
+    CellGrid, ListBuffers, NeighborError, NeighborList, cell_list_unsorted_into,
+};
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -190,6 +192,8 @@ pub struct Simulation<T: Real, const D: usize = 2> {
     pub evaluations: usize,
     ghosts: Vec<Ghost<D>>,
     x_build: Vec<[T; D]>,
+    /// The list builds' buffers, kept with `nl` from one build to the next.
+    list_bufs: ListBuffers,
     stale: bool,
     last_sort: Option<usize>,
     /// Neighbour-list builds so far (at the start of a step).
@@ -241,6 +245,7 @@ where
             evaluations: 0,
             ghosts: vec![],
             x_build: vec![],
+            list_bufs: ListBuffers::default(),
             stale: true,
             last_sort: None,
             builds: 0,
@@ -321,7 +326,9 @@ where
             &self.ghosts,
             &mut self.parts,
         );
-        self.nl = cell_list_unsorted(&self.parts.pos, self.search_radius()).map_err(nerr)?;
+        let r = self.search_radius();
+        cell_list_unsorted_into(&self.parts.pos, r, &mut self.list_bufs, &mut self.nl)
+            .map_err(nerr)?;
         self.x_build.clone_from(&self.state.pos);
         self.stale = false;
         self.builds += 1;
@@ -477,7 +484,9 @@ where
             self.stale = true;
             self.predictor_builds += 1;
             let nerr = |source| FluidError::Neighbors { step, time, source };
-            self.nl = cell_list_unsorted(&self.tmp.pos, self.search_radius()).map_err(nerr)?;
+            let r = self.search_radius();
+            cell_list_unsorted_into(&self.tmp.pos, r, &mut self.list_bufs, &mut self.nl)
+                .map_err(nerr)?;
         }
         self.timings.neighbors += t2.elapsed().as_secs_f64();
 

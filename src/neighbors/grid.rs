@@ -303,7 +303,8 @@ impl<const D: usize> CellGrid<D> {
                 indices: Vec::new(),
             };
         }
-        let rows = self.search_sorted(points, radius);
+        let mut rows = Vec::new();
+        self.search_sorted(points, radius, &mut rows);
         if self.order.iter().enumerate().all(|(k, &i)| k == i as usize) {
             // Particles already in cell order: the rows are in place and sorted.
             concat_chunks(n, rows)
@@ -323,6 +324,24 @@ impl<const D: usize> CellGrid<D> {
     /// # Panics
     /// As [`neighbor_list`](Self::neighbor_list).
     pub fn neighbor_list_unsorted<T: Real>(&self, points: &[[T; D]], radius: T) -> NeighborList {
+        let mut out = NeighborList::default();
+        self.neighbor_list_unsorted_into(points, radius, &mut ListBuffers::default(), &mut out);
+        out
+    }
+
+    /// [`neighbor_list_unsorted`](Self::neighbor_list_unsorted) written into `out`, with the
+    /// search's rows kept in `bufs`: a build into the last build's list and buffers reuses
+    /// their memory (see [`ListBuffers`]). The result is the same.
+    ///
+    /// # Panics
+    /// As [`neighbor_list`](Self::neighbor_list).
+    pub fn neighbor_list_unsorted_into<T: Real>(
+        &self,
+        points: &[[T; D]],
+        radius: T,
+        bufs: &mut ListBuffers,
+        out: &mut NeighborList,
+    ) {
         let n = self.len();
         assert_eq!(
             points.len(),
@@ -333,13 +352,13 @@ impl<const D: usize> CellGrid<D> {
             panic!("{e}");
         }
         if n == 0 {
-            return NeighborList {
-                offsets: vec![0],
-                indices: Vec::new(),
-            };
+            out.offsets.clear();
+            out.offsets.push(0);
+            out.indices.clear();
+            return;
         }
-        let rows = self.search_sorted(points, radius);
-        place_rows(n, &self.order, &rows)
+        self.search_sorted(points, radius, &mut bufs.rows);
+        place_rows(n, &self.order, &bufs.rows, &mut bufs.at, out);
     }
 
     /// The cells to search on each side along each axis for `radius`, with margins for the
@@ -357,9 +376,15 @@ impl<const D: usize> CellGrid<D> {
         })
     }
 
-    /// The neighbour rows of the particles in cell order, chunk by chunk: for each chunk, the
-    /// row lengths and the concatenated rows (particle indices, in increasing cell position).
-    fn search_sorted<T: Real>(&self, points: &[[T; D]], radius: T) -> Vec<(Vec<u32>, Vec<u32>)> {
+    /// The neighbour rows of the particles in cell order, chunk by chunk, into `rows`: for each
+    /// chunk, the row lengths and the concatenated rows (particle indices, in increasing cell
+    /// position). The vectors already in `rows` are cleared and refilled (their memory reused).
+    fn search_sorted<T: Real>(
+        &self,
+        points: &[[T; D]],
+        radius: T,
+        rows: &mut Vec<(Vec<u32>, Vec<u32>)>,
+    ) {
         let n = self.len();
         let r2 = radius * radius;
         let reach = self.reach(radius);
@@ -372,9 +397,11 @@ impl<const D: usize> CellGrid<D> {
         }
         let order = &self.order[..];
         let chunks = self.cell_chunks(chunk_target(n));
+        rows.resize_with(chunks.len(), Default::default);
         chunks
             .par_iter()
-            .map(|cells| {
+            .zip(rows.par_iter_mut())
+            .for_each(|(cells, out)| {
                 // Compiled for AVX2 where the CPU has it (`crate::wide`: the same result).
                 crate::wide::run(SearchChunk {
                     grid: self,
@@ -383,14 +410,14 @@ impl<const D: usize> CellGrid<D> {
                     order,
                     r2,
                     reach,
+                    out,
                 })
-            })
-            .collect()
+            });
     }
 }
 
 /// The rows of the particles of a range of cells ([`CellGrid::search_sorted`]), as a
-/// [`crate::wide::Task`]: the row lengths and the concatenated rows.
+/// [`crate::wide::Task`]: the row lengths and the concatenated rows, written over `out`.
 struct SearchChunk<'a, T, const D: usize> {
     grid: &'a CellGrid<D>,
     cells: Range<usize>,
@@ -399,13 +426,14 @@ struct SearchChunk<'a, T, const D: usize> {
     order: &'a [u32],
     r2: T,
     reach: [usize; D],
+    out: &'a mut (Vec<u32>, Vec<u32>),
 }
 
 impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
-    type Output = (Vec<u32>, Vec<u32>);
+    type Output = ();
 
     #[inline(always)]
-    fn call(self) -> (Vec<u32>, Vec<u32>) {
+    fn call(self) {
         let SearchChunk {
             grid,
             cells,
@@ -413,12 +441,15 @@ impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
             order,
             r2,
             reach,
+            out: (counts, idx),
         } = self;
         let n = grid.len();
         let first = grid.cell_start[cells.start];
         let last = grid.cell_start[cells.end];
-        let mut counts = Vec::with_capacity(last - first);
-        let mut idx: Vec<u32> = Vec::with_capacity((last - first) * 40);
+        counts.clear();
+        idx.clear();
+        counts.reserve(last - first);
+        idx.reserve((last - first) * 40);
         let mut ranges = Vec::new();
         // The candidates of the current cell, gathered: coordinates axis after axis, and
         // particle indices; and their squared distances to the current centre.
@@ -455,7 +486,6 @@ impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
                 counts.push(m as u32);
             }
         }
-        (counts, idx)
     }
 }
 
@@ -493,40 +523,65 @@ fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
     m
 }
 
-/// The row found for each particle (`rows` holds, chunk after chunk, the rows of the particles
-/// `order[0], order[1], …`), and the CSR offsets of those rows in particle order.
-fn rows_by_particle<'a>(
+/// Where the found row of a particle lies: `rows[chunk].1[start..start + len]`, as
+/// `(chunk, start, len)`.
+type RowAt = (u32, u32, u32);
+
+/// The row at `a` of `rows`.
+#[inline(always)]
+fn row_at(rows: &[(Vec<u32>, Vec<u32>)], a: RowAt) -> &[u32] {
+    let (c, s, l) = (a.0 as usize, a.1 as usize, a.2 as usize);
+    &rows[c].1[s..s + l]
+}
+
+/// Where the row found for each particle lies (`rows` holds, chunk after chunk, the rows of
+/// the particles `order[0], order[1], …`), into `at`, and the CSR offsets of those rows in
+/// particle order, into `offsets` (both cleared first).
+fn locate_rows(
     n: usize,
     order: &[u32],
-    rows: &'a [(Vec<u32>, Vec<u32>)],
-) -> (Vec<&'a [u32]>, Vec<usize>) {
-    let mut by_particle: Vec<&[u32]> = vec![&[]; n];
+    rows: &[(Vec<u32>, Vec<u32>)],
+    at: &mut Vec<RowAt>,
+    offsets: &mut Vec<usize>,
+) {
+    at.clear();
+    at.resize(n, (0, 0, 0));
     let mut sorted_pos = order.iter();
-    for (counts, idx) in rows {
-        let mut at = 0;
+    for (chunk, (counts, _)) in rows.iter().enumerate() {
+        let mut start = 0u32;
         for (&c, &i) in counts.iter().zip(sorted_pos.by_ref()) {
-            let c = c as usize;
-            by_particle[i as usize] = &idx[at..at + c];
-            at += c;
+            at[i as usize] = (chunk as u32, start, c);
+            start += c;
         }
     }
-    let mut offsets = Vec::with_capacity(n + 1);
+    offsets.clear();
+    offsets.reserve(n + 1);
     let mut total = 0;
     offsets.push(0);
-    for row in &by_particle {
-        total += row.len();
+    for a in at.iter() {
+        total += a.2 as usize;
         offsets.push(total);
     }
-    (by_particle, offsets)
 }
 
 /// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`]) moved to
-/// particle order, each row split into centre, larger and smaller indices: a prefix sum of the
-/// row lengths in particle order, then one pass per row, in parallel over ranges of particles.
-fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
-    let (by_particle, offsets) = rows_by_particle(n, order, rows);
+/// particle order, each row split into centre, larger and smaller indices, written over `out`:
+/// a prefix sum of the row lengths in particle order, then one pass per row, in parallel over
+/// ranges of particles. `at` is scratch.
+fn place_rows(
+    n: usize,
+    order: &[u32],
+    rows: &[(Vec<u32>, Vec<u32>)],
+    at: &mut Vec<RowAt>,
+    out: &mut NeighborList,
+) {
+    let NeighborList { offsets, indices } = out;
+    locate_rows(n, order, rows, at, offsets);
     let total = offsets[n];
-    let mut indices = vec![0u32; total];
+    // Every entry is written below, so the last build's values may stay in place: resizing
+    // (not clearing) writes zeros only where the list grew.
+    indices.resize(total, 0);
+    let found = &at[..];
     // Ranges of particles, and the matching pieces of `indices`.
     let part = chunk_target(n);
     let mut pieces = Vec::with_capacity(n.div_ceil(part));
@@ -541,7 +596,8 @@ fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Neighbo
         // Scratch for the larger and the smaller indices of a row.
         let (mut large, mut small) = (Vec::new(), Vec::new());
         let mut at = 0;
-        for (i, row) in range.clone().zip(&by_particle[range]) {
+        for (i, &a) in range.clone().zip(&found[range]) {
+            let row = row_at(rows, a);
             // The centre, then the larger indices, then the smaller ones (each in search order):
             // one pass without branches (the comparisons are unpredictable), each index written
             // to both lists and kept by the one whose count it advances.
@@ -549,7 +605,7 @@ fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Neighbo
             large.resize(row.len() + 1, 0);
             small.resize(row.len() + 1, 0);
             let (mut nl, mut ns) = (0usize, 0usize);
-            for &j in *row {
+            for &j in row {
                 large[nl] = j;
                 small[ns] = j;
                 nl += (j as usize > i) as usize;
@@ -563,7 +619,6 @@ fn place_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Neighbo
             at += row.len();
         }
     });
-    NeighborList { offsets, indices }
 }
 
 /// Particle counts from which the transposition in [`transpose_rows`] runs in parallel.
@@ -577,7 +632,9 @@ const PARALLEL_TRANSPOSE_MIN: usize = 1 << 16;
 /// the rows of its neighbours fills every row in increasing order, without sorting.
 fn transpose_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
     // The found row of each particle.
-    let (by_particle, offsets) = rows_by_particle(n, order, rows);
+    let (mut at, mut offsets) = (Vec::new(), Vec::new());
+    locate_rows(n, order, rows, &mut at, &mut offsets);
+    let by_particle: Vec<&[u32]> = at.iter().map(|&a| row_at(rows, a)).collect();
     let total = offsets[n];
     let mut indices = vec![0u32; total];
 
@@ -706,6 +763,36 @@ pub fn cell_list_unsorted<T: Real, const D: usize>(
     points: &[[T; D]],
     radius: T,
 ) -> Result<NeighborList, NeighborError> {
+    let mut out = NeighborList::default();
+    cell_list_unsorted_into(points, radius, &mut ListBuffers::default(), &mut out)?;
+    Ok(out)
+}
+
+/// The buffers of the fluid's list builds ([`cell_list_unsorted_into`]), kept from one build
+/// to the next: the search's rows, chunk by chunk, and where each particle's row lies in them.
+///
+/// A build into the last build's buffers and list ([`NeighborList`]'s `offsets` and `indices`)
+/// writes over memory already in use instead of allocating ≈ 5 MB afresh for the paper's dam
+/// break (13 838 particles with ghosts, ≈ 48 entries per row): the first touch of fresh pages
+/// cost more than the search itself there (in a run, 0.53 ms of a 3.1 ms build went to
+/// zeroing the new `indices` alone).
+#[derive(Debug, Default, Clone)]
+pub struct ListBuffers {
+    rows: Vec<(Vec<u32>, Vec<u32>)>,
+    at: Vec<RowAt>,
+}
+
+/// [`cell_list_unsorted`] written into `out`, reusing its memory and that of `bufs` (see
+/// [`ListBuffers`]): the same list. On an error `out` is left as it was.
+///
+/// # Errors
+/// As [`cell_list`].
+pub fn cell_list_unsorted_into<T: Real, const D: usize>(
+    points: &[[T; D]],
+    radius: T,
+    bufs: &mut ListBuffers,
+    out: &mut NeighborList,
+) -> Result<(), NeighborError> {
     check_count(points.len())?;
     check_radius(radius)?;
     let (lo, hi) = bounding_box(points)?;
@@ -715,7 +802,8 @@ pub fn cell_list_unsorted<T: Real, const D: usize>(
         hi,
         fluid_cell_size(points.len(), lo, hi, radius),
     )?;
-    Ok(grid.neighbor_list_unsorted(points, radius))
+    grid.neighbor_list_unsorted_into(points, radius, bufs, out);
+    Ok(())
 }
 
 // ---------------------------------------------------------------------------------------------

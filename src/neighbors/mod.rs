@@ -16,6 +16,8 @@
 //! not sort the rows: each holds the centre, then the larger indices, then the smaller ones,
 //! in search order (fixed, whatever the thread count), which saves the transposition that
 //! sorts them and lets a pair-once loop read its pairs `j > i` as one run.
+//! [`cell_list_unsorted_into`] builds the same list over the memory of the last build
+//! ([`ListBuffers`]), as a time loop rebuilding it every few steps should.
 //!
 //! The cell grid and the kd-tree run in parallel with rayon.
 
@@ -265,5 +267,5 @@ pub(crate) fn chunk_target(n: usize) -> usize {
 mod grid;
 mod kdtree;
 
-pub use grid::{CellGrid, cell_list, cell_list_unsorted};
+pub use grid::{CellGrid, ListBuffers, cell_list, cell_list_unsorted, cell_list_unsorted_into};
 pub use kdtree::{count_pairs, kd_tree_list, nearest_neighbors};

@@ -154,6 +154,11 @@ impl<T: Real, const D: usize> crate::wide::Task for SphChunk<'_, T, D> {
             }
             let xi = parts.pos[i];
             let mut m = 0;
+            // The largest fluid index of the row (i if none): `b` is grown to reach it before
+            // the sums, so that the loop adding them calls nothing (a call inside it kept `i`'s
+            // sums and `mu_max` in memory, not in registers: every vector register is
+            // caller-saved).
+            let mut jmax = i;
             for &j in upper {
                 let x = diff(&xi, &parts.pos[j as usize]);
                 let r2 = dot(&x, &x);
@@ -165,6 +170,10 @@ impl<T: Real, const D: usize> crate::wide::Task for SphChunk<'_, T, D> {
                 }
                 blk.r2[l] = r2;
                 m += ((j as usize > i) & (r2 < c.r2max)) as usize;
+                jmax = jmax.max(if (j as usize) < n { j as usize } else { i });
+            }
+            if jmax - lo >= b.len() {
+                b.resize(jmax - lo + 1, zero);
             }
             let mut ai = zero;
             for (bk, blk) in cand[..m.div_ceil(LANES)].iter().enumerate() {
@@ -177,9 +186,6 @@ impl<T: Real, const D: usize> crate::wide::Task for SphChunk<'_, T, D> {
                     ai.1 += t.afd[l];
                     let j = blk.j[l] as usize;
                     if j < n {
-                        if j - lo >= b.len() {
-                            b.resize(j - lo + 1, zero);
-                        }
                         let bj = &mut b[j - lo];
                         for k in 0..D {
                             bj.0[k] += t.b[k][l];
