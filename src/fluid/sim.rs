@@ -204,7 +204,8 @@ pub struct Simulation<T: Real, const D: usize = 2> {
     pub predictor_builds: usize,
     d1: Derivs<T, D>,
     d2: Derivs<T, D>,
-    pred: State<T, D>,
+    /// The predictor's particles: the fluid at the half step (written there by the
+    /// predictor), then its ghosts.
     tmp: Particles<T, D>,
 }
 
@@ -252,7 +253,6 @@ where
             predictor_builds: 0,
             d1: Derivs::default(),
             d2: Derivs::default(),
-            pred: State::default(),
             tmp: Particles::default(),
         })
     }
@@ -274,11 +274,23 @@ where
         out.vel.extend_from_slice(&s.vel);
         out.rho.extend_from_slice(&s.rho);
         out.mass.extend_from_slice(&s.mass);
+        Self::add_ghosts(fp, model, ghosts, out);
+    }
+
+    /// Completes `out`, whose fluid particles are in place (`n_fluid` of them, nothing after):
+    /// their derived quantities, then the ghosts of `ghosts` with the states of their sources.
+    fn add_ghosts(
+        fp: &ForceParams<T>,
+        model: &Model<T, D>,
+        ghosts: &[Ghost<D>],
+        out: &mut Particles<T, D>,
+    ) {
         out.derive(&fp.tait);
         if let Some(b) = &model.boundary {
             for g in ghosts {
                 let k = g.source as usize;
-                let (x, v) = b.ghost_state(g, &s.pos[k], &s.vel[k]);
+                let (xk, vk) = (out.pos[k], out.vel[k]);
+                let (x, v) = b.ghost_state(g, &xk, &vk);
                 out.push_image(k, x, v);
             }
         }
@@ -451,10 +463,19 @@ where
         let dt1t = T::c(dt1);
         let s = &self.state;
         let n = s.len();
-        let pred = &mut self.pred;
+        // The predictor writes the fluid's half-step state straight into the predictor's
+        // particles (no copy): their arrays cut to the fluid (last step's ghosts dropped;
+        // `resize` only grows them, and writes only what grew), the masses copied.
+        let pred = &mut self.tmp;
+        pred.n_fluid = n;
+        pred.pos.truncate(n);
         pred.pos.resize(n, [T::zero(); D]);
+        pred.vel.truncate(n);
         pred.vel.resize(n, [T::zero(); D]);
+        pred.rho.truncate(n);
         pred.rho.resize(n, T::zero());
+        pred.mass.clear();
+        pred.mass.extend_from_slice(&s.mass);
         let d1 = &self.d1;
         pred.pos
             .par_iter_mut()
@@ -468,18 +489,11 @@ where
                 *vp = crate::real::arr(|k| v[k] + dt1t * a[k]);
                 *rp = *r + dt1t * *dr;
             });
-        pred.mass.clone_from(&s.mass);
         self.timings.integrate += t1.elapsed().as_secs_f64();
 
         let t2 = Instant::now();
-        Self::assemble(
-            &self.fp,
-            &self.model,
-            &self.pred,
-            &self.ghosts,
-            &mut self.tmp,
-        );
-        if self.moved_beyond_skin(&self.pred.pos) {
+        Self::add_ghosts(&self.fp, &self.model, &self.ghosts, &mut self.tmp);
+        if self.moved_beyond_skin(&self.tmp.pos[..n]) {
             // The predictor moved a particle beyond the skin: the list no longer covers 2h.
             self.stale = true;
             self.predictor_builds += 1;
