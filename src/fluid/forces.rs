@@ -387,12 +387,10 @@ pub fn evaluate<T: Real, const D: usize>(
     }
     // √ of the largest |a|², which is the largest √|a|² (√ is monotonic and correctly
     // rounded): one square root instead of one per particle.
-    out.max_acc = out
-        .acc
-        .iter()
-        .fold(T::zero(), |m, a| m.max(dot(a, a)))
-        .sqrt();
-    out.max_sound = parts.sound[..n].iter().fold(T::zero(), |a, &b| a.max(b));
+    let acc = &out.acc;
+    out.max_acc = super::max_over(n, |k| dot(&acc[k], &acc[k])).sqrt();
+    let sound = &parts.sound[..n];
+    out.max_sound = super::max_over(n, |k| sound[k]);
     if fp.diffusion != DensityDiffusion::None && fp.diffusion_delta > T::zero() {
         add_density_diffusion(fp, parts, nl, &mut out.drho);
     }

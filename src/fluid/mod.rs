@@ -45,3 +45,36 @@ pub use state::State;
 /// thread, since waking a second worker for them costs more than it saves (paper case, 12 800
 /// particles, 2 threads: the predictor took 88 µs in parallel against 66 µs on one thread).
 pub(crate) const LIGHT_LOOP_MIN: usize = 1 << 14;
+
+/// The largest of `f(k)` over `k` in `0..n`, and `T::zero()` (every use takes magnitudes, so
+/// zero is the least possible value); NaN values are ignored, as by `max`.
+///
+/// Four running maxima (element `k` into maximum `k mod 4`), combined at the end: `max` is
+/// exact, associative and commutative, so this is the value of a serial fold from zero, without
+/// its chain of one `max` latency per element (a serial fold over the paper case's 12 800
+/// particles took ≈ 28 µs, and the step had six of them). In parallel chunks of
+/// [`LIGHT_LOOP_MIN`] from twice that many elements.
+pub(crate) fn max_over<T: crate::Real>(n: usize, f: impl Fn(usize) -> T + Sync) -> T {
+    use rayon::prelude::*;
+    let lanes = |lo: usize, hi: usize| {
+        let mut m = [T::zero(); 4];
+        let mut k = lo;
+        while k + 4 <= hi {
+            for (l, ml) in m.iter_mut().enumerate() {
+                *ml = ml.max(f(k + l));
+            }
+            k += 4;
+        }
+        for (l, kk) in (k..hi).enumerate() {
+            m[l] = m[l].max(f(kk));
+        }
+        m[0].max(m[1]).max(m[2].max(m[3]))
+    };
+    if n < 2 * LIGHT_LOOP_MIN {
+        return lanes(0, n);
+    }
+    (0..n.div_ceil(LIGHT_LOOP_MIN))
+        .into_par_iter()
+        .map(|c| lanes(c * LIGHT_LOOP_MIN, ((c + 1) * LIGHT_LOOP_MIN).min(n)))
+        .reduce(T::zero, |a, b| a.max(b))
+}

@@ -363,20 +363,16 @@ where
             let e = super::forces::diff(a, b);
             super::forces::dot(&e, &e)
         };
+        let (n, xb) = (pos.len(), &self.x_build[..pos.len()]);
         let d2max = match ahead {
-            None => pos
-                .par_iter()
-                .zip(self.x_build.par_iter())
-                .with_min_len(LIGHT_LOOP_MIN)
-                .map(|(a, b)| d2(a, b))
-                .reduce(T::zero, |x, y| x.max(y)),
-            Some((vel, tau)) => pos
-                .par_iter()
-                .zip(vel.par_iter())
-                .zip(self.x_build.par_iter())
-                .with_min_len(LIGHT_LOOP_MIN)
-                .map(|((x, v), b)| d2(&crate::real::arr(|k| x[k] + tau * v[k]), b))
-                .reduce(T::zero, |x, y| x.max(y)),
+            None => super::max_over(n, |k| d2(&pos[k], &xb[k])),
+            Some((vel, tau)) => {
+                let vel = &vel[..n];
+                super::max_over(n, |k| {
+                    let (x, v) = (&pos[k], &vel[k]);
+                    d2(&crate::real::arr(|a| x[a] + tau * v[a]), &xb[k])
+                })
+            }
         };
         d2max.f64() > allowed * allowed
     }
