@@ -94,31 +94,16 @@ pub fn png_decodes(path: &Path) -> Result<(), String> {
 
 pub use crate::fluid::error::{IoFailure, IoSource};
 
-/// The commit of the working tree (`git rev-parse --short HEAD`, with `+dirty` when it has
-/// uncommitted changes), or `unknown` (no git, or not a checkout): recorded in every run's
-/// manifest and summary, and in the report. Asked of the checkout the crate was built from
-/// while it exists, else of the current folder.
+/// The commit the binary was built from (`git rev-parse --short HEAD` at build time, with
+/// `+dirty` when the sources — `src`, `Cargo.toml`, `Cargo.lock`, `build.rs` — differed from it;
+/// recorded by the crate's `build.rs`), or `unknown` (built outside a git checkout): recorded in
+/// every run's manifest and summary, and in the report. Taken at build time, not from the
+/// checkout at run time, so that editing the sources while a run goes on does not change what
+/// the run says it is.
 pub fn commit() -> String {
-    // The checkout the crate was built from, when it is still there; else the current folder.
-    let here = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let out = |args: &[&str]| {
-        let mut git = std::process::Command::new("git");
-        if here.join(".git").exists() {
-            git.current_dir(here);
-        }
-        git.args(args)
-            .output()
-            .ok()
-            .filter(|o| o.status.success())
-            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
-    };
-    match out(&["rev-parse", "--short", "HEAD"]) {
-        Some(c) if !c.is_empty() => {
-            let dirty = out(&["status", "--porcelain", "--untracked-files=no"])
-                .is_some_and(|s| !s.is_empty());
-            if dirty { format!("{c}+dirty") } else { c }
-        }
-        _ => "unknown".into(),
+    match env!("MLSPH_BUILD_COMMIT") {
+        "" => "unknown".into(),
+        c => c.into(),
     }
 }
 
@@ -135,6 +120,29 @@ pub fn write_file(path: &Path, bytes: &[u8]) -> Result<(), IoFailure> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The build-time commit is a short hash, `+dirty` at most, or `unknown`; in a checkout
+    /// whose sources are as committed it is the checkout's HEAD (it is recorded at build time,
+    /// so a test binary built from this checkout names its commit).
+    #[test]
+    fn commit_is_the_build_commit() {
+        let c = commit();
+        let hash = c.strip_suffix("+dirty").unwrap_or(&c);
+        assert!(
+            c == "unknown" || (hash.len() >= 7 && hash.chars().all(|ch| ch.is_ascii_hexdigit())),
+            "{c:?}"
+        );
+        let head = std::process::Command::new("git")
+            .args(["rev-parse", "--short", "HEAD"])
+            .current_dir(env!("CARGO_MANIFEST_DIR"))
+            .output()
+            .ok()
+            .filter(|o| o.status.success())
+            .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+        if let Some(head) = head.filter(|_| c != "unknown") {
+            assert_eq!(hash, head, "built from {c}, checkout at {head}");
+        }
+    }
 
     #[test]
     fn atomic_write_replaces() {

@@ -61,7 +61,7 @@ pub struct ManifestFile {
 pub struct Manifest {
     /// The run's id (`<pid>-<unix ns>`), also in the run's `summary.json`.
     pub run_id: String,
-    /// The commit of the working tree the run was started from ([`super::commit`]).
+    /// The commit the running binary was built from ([`super::commit`]).
     pub commit: String,
     /// Every file but the manifest, sorted by path.
     pub files: Vec<ManifestFile>,
@@ -249,8 +249,8 @@ impl RunFolder {
         &self.run_id
     }
 
-    /// The commit of the working tree when the run began ([`super::commit`]), written into
-    /// the manifest.
+    /// The commit the running binary was built from ([`super::commit`]), written into the
+    /// manifest.
     pub fn commit(&self) -> &str {
         &self.commit
     }

@@ -186,7 +186,8 @@ pub struct Summary {
     /// The run's id (`<pid>-<unix ns>`), the same as in the folder's `manifest.json`.
     #[serde(default)]
     pub run_id: String,
-    /// The commit of the working tree the run was started from (`unknown` outside a checkout).
+    /// The commit the running binary was built from (`crate::io::commit`; `unknown` when built
+    /// outside a checkout).
     #[serde(default)]
     pub commit: String,
     /// The parameters of the run.
