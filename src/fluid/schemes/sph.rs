@@ -19,6 +19,9 @@ const SPH_CHUNKS: usize = 8;
 /// `f64`).
 const LANES: usize = 4;
 
+/// Particles per task of the sum of the chunks' buffers.
+const SUM_BLOCK: usize = 1024;
+
 /// Standard SPH.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Sph;
@@ -72,24 +75,31 @@ impl<T: Real, const D: usize> Scheme<T, D> for Sph {
                 })
             })
             .collect();
+        // Per particle, from zero, the buffers that reach it in chunk order (only chunks
+        // starting at or before i reach it: their pairs have j > i ≥ lo); in blocks of
+        // `SUM_BLOCK` particles, each buffer's overlap with the block added as one slice.
         out.acc
-            .par_iter_mut()
-            .zip(out.drho.par_iter_mut())
+            .par_chunks_mut(SUM_BLOCK)
+            .zip(out.drho.par_chunks_mut(SUM_BLOCK))
             .enumerate()
-            .with_min_len(1024)
-            .for_each(|(i, (a, d))| {
-                let mut s = zero;
-                // Only chunks starting at or before i reach it (their pairs have j > i ≥ lo).
-                for (lo, b, _) in bufs.iter().take(i / chunk + 1) {
-                    if let Some(e) = b.get(i - lo) {
+            .for_each(|(blk, (a, d))| {
+                let start = blk * SUM_BLOCK;
+                let end = start + a.len();
+                a.fill(zero.0);
+                d.fill(zero.1);
+                for (lo, b, _) in &bufs {
+                    let (from, to) = (start.max(*lo), end.min(lo + b.len()));
+                    if from >= to {
+                        continue;
+                    }
+                    let (a, d) = (&mut a[from - start..to - start], &mut d[from - start..]);
+                    for ((ai, di), e) in a.iter_mut().zip(d).zip(&b[from - lo..to - lo]) {
                         for k in 0..D {
-                            s.0[k] += e.0[k];
+                            ai[k] += e.0[k];
                         }
-                        s.1 += e.1;
+                        *di += e.1;
                     }
                 }
-                *a = s.0;
-                *d = s.1;
             });
         out.max_mu = bufs.iter().fold(out.max_mu, |m, b| m.max(b.2));
         Ok(())
