@@ -773,9 +773,9 @@ pub fn cell_list_unsorted<T: Real, const D: usize>(
 ///
 /// A build into the last build's buffers and list ([`NeighborList`]'s `offsets` and `indices`)
 /// writes over memory already in use instead of allocating ≈ 5 MB afresh for the paper's dam
-/// break (13 838 particles with ghosts, ≈ 48 entries per row): the first touch of fresh pages
-/// cost more than the search itself there (in a run, 0.53 ms of a 3.1 ms build went to
-/// zeroing the new `indices` alone).
+/// break (13 838 particles with ghosts, ≈ 48 entries per row): there, zeroing the fresh
+/// `indices` alone took 0.53 ms of a 3.0–3.5 ms build in a run (the search 1.4 ms); over the
+/// reused memory, 15 µs.
 #[derive(Debug, Default, Clone)]
 pub struct ListBuffers {
     rows: Vec<(Vec<u32>, Vec<u32>)>,
