@@ -597,7 +597,7 @@ pub fn artificial<T: Real, const D: usize>(
 
 /// [`artificial`] from the pair's sum of sound speeds `c_i + c_j`.
 #[inline(always)]
-fn artificial_of<T: Real>(
+pub(crate) fn artificial_of<T: Real>(
     fp: &ForceParams<T>,
     sound_sum: T,
     vdx: T,
@@ -756,7 +756,10 @@ pub fn sph_particle<T: Real, const D: usize>(
 
 /// Runs `f` for every fluid particle in parallel (with per-thread scratch from `init`) and
 /// writes the results into `out` (`acc`, `drho`, the maxima of `μ` and `ν`, the fallback
-/// counts), in particle order: the building block of per-particle schemes.
+/// counts), in particle order: the building block of per-particle schemes. The particles run
+/// in chunks, each writing its own part of `out` directly; the maxima and counts are combined
+/// chunk by chunk (the same values for any thread count). The first failure in particle order
+/// is returned.
 pub fn per_particle<T, const D: usize, S, I, F>(
     n: usize,
     out: &mut Derivs<T, D>,
@@ -768,16 +771,44 @@ where
     I: Fn() -> S + Sync + Send,
     F: Fn(&mut S, usize) -> Result<One<T, D>, ForceError> + Sync + Send,
 {
-    let results: Vec<Result<One<T, D>, ForceError>> =
-        (0..n).into_par_iter().map_init(init, f).collect();
-    for (i, r) in results.into_iter().enumerate() {
-        let one = r?;
-        out.acc[i] = one.acc;
-        out.drho[i] = one.drho;
-        out.max_mu = out.max_mu.max(one.mu);
-        out.max_nu = out.max_nu.max(one.nu);
-        out.fallbacks += one.fallback as usize;
-        out.sph_fallbacks += one.sph_fallback as usize;
+    /// Particles per chunk: enough to amortise the task, small enough to balance two to a
+    /// few dozen threads.
+    const CHUNK: usize = 256;
+    struct Tally<T> {
+        mu: T,
+        nu: T,
+        fallbacks: usize,
+        sph_fallbacks: usize,
+    }
+    let tallies: Vec<Result<Tally<T>, ForceError>> = out.acc[..n]
+        .par_chunks_mut(CHUNK)
+        .zip(out.drho[..n].par_chunks_mut(CHUNK))
+        .enumerate()
+        .map_init(init, |sc, (c, (acc, drho))| {
+            let mut t = Tally {
+                mu: T::zero(),
+                nu: T::zero(),
+                fallbacks: 0,
+                sph_fallbacks: 0,
+            };
+            for (o, (a, d)) in acc.iter_mut().zip(drho.iter_mut()).enumerate() {
+                let one = f(sc, c * CHUNK + o)?;
+                *a = one.acc;
+                *d = one.drho;
+                t.mu = t.mu.max(one.mu);
+                t.nu = t.nu.max(one.nu);
+                t.fallbacks += one.fallback as usize;
+                t.sph_fallbacks += one.sph_fallback as usize;
+            }
+            Ok(t)
+        })
+        .collect();
+    for t in tallies {
+        let t = t?;
+        out.max_mu = out.max_mu.max(t.mu);
+        out.max_nu = out.max_nu.max(t.nu);
+        out.fallbacks += t.fallbacks;
+        out.sph_fallbacks += t.sph_fallbacks;
     }
     Ok(())
 }
