@@ -13,6 +13,10 @@
 //! timing on a 2-core Xeon; most of the loop's time is its first pass over the neighbour list).
 //! The density-noise diagnostic computes its kernel weights in it (with the in-support kernel
 //! [`crate::kernel::Kernel::w_inside`], no branch: 2.5 → 1.1 ms per sample of the paper case).
+//! A third copy with AVX-512F and AVX-512VL (32 vector registers instead of 16, the same
+//! bits) was tried on the fluid's order-2 rows and gained nothing measurable (one thread, paper
+//! case, 4.3–4.8 ms per evaluation either way), so the spilled partial sums of the assembly are
+//! not what bounds it; it is not kept.
 //!
 //! **The results do not depend on the copy taken**: both execute the same IEEE operations in
 //! the same order (Rust never fuses `a * b + c` into an FMA on its own, and AVX2 adds no other
