@@ -597,7 +597,7 @@ pub fn artificial<T: Real, const D: usize>(
 
 /// [`artificial`] from the pair's sum of sound speeds `c_i + c_j`.
 #[inline(always)]
-pub(crate) fn artificial_of<T: Real>(
+fn artificial_of<T: Real>(
     fp: &ForceParams<T>,
     sound_sum: T,
     vdx: T,
