@@ -3,9 +3,9 @@
 
 use mlsph::cases::dam_break::water_column;
 use mlsph::cases::dam_break::{GAUGE_X_OVER_A, measure};
-use mlsph::fluid::diagnostics::{density_noise, main_body, surface_gauge};
+use mlsph::fluid::diagnostics::{density_noise, main_body, main_body_and_noise, surface_gauge};
 use mlsph::fluid::{Params, State};
-use mlsph::neighbors::cell_list;
+use mlsph::neighbors::{cell_list, cell_list_unsorted};
 
 /// The paper's column at rest (Δp = 0.0125 m, h = 1.6 Δp), on its lattice.
 fn column() -> (Params, State<f64>) {
@@ -180,4 +180,37 @@ fn density_noise_measures_particle_noise() {
     let m = measure(&noisy, &nl, &p);
     assert_eq!(m.density_noise, loud);
     assert!((m.column - 1.0).abs() <= 0.25 * p.numerics.dp / p.case.column_height);
+}
+
+/// `main_body_and_noise` (one pass over the list, as `measure` uses it) gives exactly the mask
+/// of `main_body` and the number of `density_noise` over it: on a noisy column with a detached
+/// film (so that the body is not everything), with the sorted list of radius `2h` and with the
+/// fluid's kind of list (centre first, then larger and smaller indices) reaching beyond `2h`.
+/// Exact equality: the same distances, links and sums in the same order.
+#[test]
+fn main_body_and_noise_in_one_pass_equals_the_two_measures() {
+    let (p, mut s) = column();
+    add_film(&mut s, &p, 3.0, 2, 0.2, 0.6);
+    let mut x = 777u64;
+    for (r, xp) in s.rho.iter_mut().zip(s.pos.iter_mut()) {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+        *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0);
+        xp[0] += 0.1 * p.numerics.dp * (u - 0.5);
+    }
+    let (h, dp, rho0) = (p.numerics.h, p.numerics.dp, p.physics.rho0);
+    for nl in [
+        cell_list(&s.pos, 2.0 * h).unwrap(),
+        cell_list_unsorted(&s.pos, 2.6 * h).unwrap(),
+    ] {
+        let body = main_body(&s, &nl, 1.5 * dp);
+        let film = body.iter().filter(|&&b| !b).count();
+        assert!(film > 0 && film < s.len() / 2, "{film} outside the body");
+        let noise = density_noise(&s, &nl, &body, h, rho0);
+        let (body1, noise1) = main_body_and_noise(&s, &nl, 1.5 * dp, h, rho0);
+        assert_eq!(body1, body);
+        assert_eq!(noise1.to_bits(), noise.to_bits());
+    }
 }

@@ -119,45 +119,38 @@ pub fn density_noise<T: Real, const D: usize>(
     h: f64,
     rho0: f64,
 ) -> f64 {
-    use rayon::prelude::*;
-    let n = state.len();
-    let r2 = FluidKernel::radius(h).powi(2);
-    // ρ̄_i = Σ_j m_j W_ij / Σ_j V_j W_ij: the kernel's normaliser σ_D / h^D cancels, so the
-    // sums take w(r/h) alone.
-    let inv_h = 1.0 / h;
-    let w0 = FluidKernel::w(0.0f64);
-    let vol: Vec<f64> = (0..n)
-        .into_par_iter()
-        .with_min_len(4096)
-        .map(|k| (state.mass[k] / state.rho[k]).f64())
-        .collect();
-    // Per particle in parallel, summed serially in index order: the same bits for any thread
-    // count. The weights of a row are computed first, as vector code (the AVX2 copy of
-    // `crate::wide` where the CPU has it), then summed in row order.
-    let devs: Vec<Option<f64>> = (0..n.min(nl.len()))
-        .into_par_iter()
-        .with_min_len(256)
-        .map_init(Vec::new, |w, i| {
-            if !mask[i] {
-                return None;
-            }
-            crate::wide::run(NoiseRow {
-                state,
-                nl,
-                vol: &vol,
-                w,
-                i,
-                r2,
-                inv_h,
-                w0,
-            })
-            .map(|rho_bar| (state.rho[i].f64() - rho_bar) / rho0)
-        })
-        .collect();
+    let noise = Noise::new(state, h, rho0);
+    let chunks = row_pass(state, nl, None, Some((&noise, Some(mask))));
+    noise_rms(mask, &chunks)
+}
+
+/// [`main_body`] and [`density_noise`] over it, from one pass over the rows of `nl` (the
+/// distances computed once, the list read once): the same mask and the same number as the two
+/// calls. The dam break's diagnostics use it.
+pub fn main_body_and_noise<T: Real, const D: usize>(
+    state: &State<T, D>,
+    nl: &NeighborList,
+    link: f64,
+    h: f64,
+    rho0: f64,
+) -> (Vec<bool>, f64) {
+    let noise = Noise::new(state, h, rho0);
+    let chunks = row_pass(state, nl, Some(link), Some((&noise, None)));
+    let body = body_of_links(state.len(), &chunks);
+    let rms = noise_rms(&body, &chunks);
+    (body, rms)
+}
+
+/// The RMS of the deviations of the particles of `mask` (summed serially in index order: the
+/// same bits for any thread count); 0 when there are none.
+fn noise_rms(mask: &[bool], chunks: &[RowsOut]) -> f64 {
     let (mut sum, mut count) = (0.0f64, 0usize);
-    for d in devs.into_iter().flatten() {
-        sum += d * d;
-        count += 1;
+    let devs = chunks.iter().flat_map(|c| c.devs.iter());
+    for (&keep, d) in mask.iter().zip(devs) {
+        if let (true, Some(d)) = (keep, d) {
+            sum += d * d;
+            count += 1;
+        }
     }
     if count == 0 {
         0.0
@@ -166,71 +159,202 @@ pub fn density_noise<T: Real, const D: usize>(
     }
 }
 
-/// The Shepard density `Σ_j m_j w_ij / Σ_j V_j w_ij` of particle `i` over its fluid neighbours
-/// within `2h` ([`density_noise`]), as a [`crate::wide::Task`]; `None` when the sum of the
-/// volumes is not positive.
-struct NoiseRow<'a, T, const D: usize> {
-    state: &'a State<T, D>,
-    nl: &'a NeighborList,
-    vol: &'a [f64],
-    /// Scratch: the weights of the row.
-    w: &'a mut Vec<f64>,
-    i: usize,
+/// The constants of the density deviations `(ρ_i − ρ̄_i)/ρ_0` ([`density_noise`]).
+struct Noise {
+    /// The volumes `m_j/ρ_j`.
+    vol: Vec<f64>,
+    /// `(2h)²`.
     r2: f64,
     inv_h: f64,
+    /// `w(0)`.
     w0: f64,
+    rho0: f64,
 }
 
-impl<T: Real, const D: usize> crate::wide::Task for NoiseRow<'_, T, D> {
-    type Output = Option<f64>;
+impl Noise {
+    fn new<T: Real, const D: usize>(state: &State<T, D>, h: f64, rho0: f64) -> Self {
+        use rayon::prelude::*;
+        // ρ̄_i = Σ_j m_j W_ij / Σ_j V_j W_ij: the kernel's normaliser σ_D / h^D cancels, so the
+        // sums take w(r/h) alone.
+        let vol = (0..state.len())
+            .into_par_iter()
+            .with_min_len(4096)
+            .map(|k| (state.mass[k] / state.rho[k]).f64())
+            .collect();
+        Noise {
+            vol,
+            r2: FluidKernel::radius(h).powi(2),
+            inv_h: 1.0 / h,
+            w0: FluidKernel::w(0.0f64),
+            rho0,
+        }
+    }
+}
+
+/// What [`row_pass`] finds for a chunk of particles: the links `(i, j)`, `i < j`, in row order,
+/// and the density deviation of each particle (`None` where it was not asked for, or the
+/// Shepard sum of the volumes is not positive).
+#[derive(Default)]
+struct RowsOut {
+    links: Vec<(u32, u32)>,
+    devs: Vec<Option<f64>>,
+}
+
+/// Particles per chunk of [`row_pass`].
+const ROW_CHUNK: usize = 256;
+
+/// One pass over the rows of the fluid particles of `nl`, in parallel over chunks of
+/// [`ROW_CHUNK`] particles, the chunks' results in particle order: the links shorter than
+/// `link` (when given), and the density deviations (when `noise` is given; only for the
+/// particles of its mask, when it has one).
+fn row_pass<T: Real, const D: usize>(
+    state: &State<T, D>,
+    nl: &NeighborList,
+    link: Option<f64>,
+    noise: Option<(&Noise, Option<&[bool]>)>,
+) -> Vec<RowsOut> {
+    use rayon::prelude::*;
+    let m = state.len().min(nl.len());
+    (0..m.div_ceil(ROW_CHUNK))
+        .into_par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new()),
+            |(d2, w), c| {
+                // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits).
+                crate::wide::run(RowChunk {
+                    state,
+                    nl,
+                    rows: c * ROW_CHUNK..((c + 1) * ROW_CHUNK).min(m),
+                    l2: link.map(|l| l * l),
+                    noise,
+                    d2,
+                    w,
+                })
+            },
+        )
+        .collect()
+}
+
+/// A chunk of [`row_pass`], as a [`crate::wide::Task`].
+struct RowChunk<'a, T, const D: usize> {
+    state: &'a State<T, D>,
+    nl: &'a NeighborList,
+    rows: std::ops::Range<usize>,
+    /// The squared link length, when links are asked for.
+    l2: Option<f64>,
+    noise: Option<(&'a Noise, Option<&'a [bool]>)>,
+    /// Scratch: the squared distances of a row, then its weights.
+    d2: &'a mut Vec<f64>,
+    w: &'a mut Vec<f64>,
+}
+
+impl<T: Real, const D: usize> crate::wide::Task for RowChunk<'_, T, D> {
+    type Output = RowsOut;
 
     #[inline(always)]
-    fn call(self) -> Option<f64> {
-        let NoiseRow {
+    fn call(self) -> RowsOut {
+        let RowChunk {
             state,
             nl,
-            vol,
+            rows,
+            l2,
+            noise,
+            d2,
             w,
-            i,
-            r2,
-            inv_h,
-            w0,
         } = self;
         let n = state.len();
-        let row = nl.neighbors(i);
-        let xi = state.pos[i];
-        // The weights, without branches: 0 for a ghost (j ≥ n) and beyond 2h (the list reaches
-        // beyond 2h, so the test is unpredictable).
-        w.resize(row.len(), 0.0);
-        for (wj, &j) in w.iter_mut().zip(row) {
-            let j = j as usize;
-            let d2 = dist2_f64(&xi, &state.pos[j.min(n - 1)]);
-            let q = d2.sqrt() * inv_h;
-            let v = FluidKernel::w_inside(q);
-            // `q < SUPPORT` too: the kernel's own test, under which `w_inside = w` (d2 < r2 alone
-            // lets q round up to just past the support).
-            *wj = if (d2 < r2) & (j < n) & (q < FluidKernel::SUPPORT) {
-                v
+        let mut out = RowsOut::default();
+        if noise.is_some() {
+            out.devs.reserve(rows.len());
+        }
+        for i in rows {
+            let xi = state.pos[i];
+            let want_dev = noise.map(|(_, mask)| mask.is_none_or(|m| m[i]));
+            // The whole row for the noise; for links alone its upper part (`j > i` after the
+            // centre; the same links in the same order as the whole row tested for `j > i`).
+            let row = if want_dev == Some(true) {
+                nl.neighbors(i)
+            } else if l2.is_some() {
+                nl.upper(i)
             } else {
-                0.0
+                out.devs.push(None);
+                continue;
             };
+            // The distances, without branches (a ghost, j ≥ n, reads the last fluid particle
+            // and is dropped by the tests below).
+            d2.resize(row.len(), 0.0);
+            for (d, &j) in d2.iter_mut().zip(row) {
+                *d = dist2_f64(&xi, &state.pos[(j as usize).min(n - 1)]);
+            }
+            if let Some(l2) = l2 {
+                // Kept without branches (the test is unpredictable once the fluid moves).
+                let links = &mut out.links;
+                let start = links.len();
+                links.resize(start + row.len(), (0, 0));
+                let mut k = start;
+                for (&j, &d) in row.iter().zip(d2.iter()) {
+                    let jj = j as usize;
+                    links[k] = (i as u32, j);
+                    k += ((jj > i) & (jj < n) & (d < l2)) as usize;
+                }
+                links.truncate(k);
+            }
+            if let Some((noise, _)) = noise {
+                let dev = if want_dev == Some(true) {
+                    shepard(state, noise, i, row, d2, w)
+                        .map(|rho_bar| (state.rho[i].f64() - rho_bar) / noise.rho0)
+                } else {
+                    None
+                };
+                out.devs.push(dev);
+            }
         }
-        // The sums in row order (a zero weight adds +0 to a sum ≥ 0: the same as skipping it).
-        let (mut num, mut den) = (0.0f64, 0.0f64);
-        let mut self_seen = false;
-        for (&j, &wj) in row.iter().zip(w.iter()) {
-            let j = j as usize;
-            self_seen |= j == i;
-            let j = j.min(n - 1);
-            num += state.mass[j].f64() * wj;
-            den += vol[j] * wj;
-        }
-        if !self_seen {
-            num += state.mass[i].f64() * w0;
-            den += vol[i] * w0;
-        }
-        (den > 0.0).then(|| num / den)
+        out
     }
+}
+
+/// The Shepard density `Σ_j m_j w_ij / Σ_j V_j w_ij` of particle `i` over its fluid neighbours
+/// within `2h` ([`density_noise`]), from the squared distances `d2` of its row; `w` is
+/// scratch. `None` when the sum of the volumes is not positive.
+#[inline(always)]
+fn shepard<T: Real, const D: usize>(
+    state: &State<T, D>,
+    noise: &Noise,
+    i: usize,
+    row: &[u32],
+    d2: &[f64],
+    w: &mut Vec<f64>,
+) -> Option<f64> {
+    let n = state.len();
+    // The weights, without branches: 0 for a ghost (j ≥ n) and beyond 2h (the list reaches
+    // beyond 2h, so the test is unpredictable).
+    w.resize(row.len(), 0.0);
+    for ((wj, &j), &d) in w.iter_mut().zip(row).zip(d2) {
+        let q = d.sqrt() * noise.inv_h;
+        let v = FluidKernel::w_inside(q);
+        // `q < SUPPORT` too: the kernel's own test, under which `w_inside = w` (d2 < r2 alone
+        // lets q round up to just past the support).
+        *wj = if (d < noise.r2) & ((j as usize) < n) & (q < FluidKernel::SUPPORT) {
+            v
+        } else {
+            0.0
+        };
+    }
+    // The sums in row order (a zero weight adds +0 to a sum ≥ 0: the same as skipping it).
+    let (mut num, mut den) = (0.0f64, 0.0f64);
+    let mut self_seen = false;
+    for (&j, &wj) in row.iter().zip(w.iter()) {
+        let j = j as usize;
+        self_seen |= j == i;
+        let j = j.min(n - 1);
+        num += state.mass[j].f64() * wj;
+        den += noise.vol[j] * wj;
+    }
+    if !self_seen {
+        num += state.mass[i].f64() * noise.w0;
+        den += noise.vol[i] * noise.w0;
+    }
+    (den > 0.0).then(|| num / den)
 }
 
 /// `|a − b|²` in f64, summed from the first component (`D = 2`: `dx² + dy²`).
@@ -260,34 +384,18 @@ pub fn main_body<T: Real, const D: usize>(
     nl: &NeighborList,
     link: f64,
 ) -> Vec<bool> {
-    use rayon::prelude::*;
-    let n = state.len();
-    let l2 = link * link;
-    // The links, found in parallel and kept in row order (rayon's `fold` then `collect` keep
-    // it), then joined serially in that order: the same forest for any thread count. Each pair
-    // once, from its smaller index (the row's `upper` part), kept without branches (the test
-    // is unpredictable once the fluid moves).
-    let links: Vec<Vec<(u32, u32)>> = (0..n.min(nl.len()))
-        .into_par_iter()
-        .with_min_len(256)
-        .fold(Vec::new, |mut v: Vec<(u32, u32)>, i| {
-            let xi = &state.pos[i];
-            let up = nl.upper(i);
-            let start = v.len();
-            v.resize(start + up.len(), (0, 0));
-            let mut m = start;
-            for &j in up {
-                let jj = j as usize;
-                v[m] = (i as u32, j);
-                let d2 = dist2_f64(xi, &state.pos[jj.min(n - 1)]);
-                m += ((jj > i) & (jj < n) & (d2 < l2)) as usize;
-            }
-            v.truncate(m);
-            v
-        })
-        .collect();
+    // The links, found in parallel and kept in row order, then joined serially in that order:
+    // the same forest for any thread count. Each pair once, from its smaller index.
+    let chunks = row_pass(state, nl, Some(link), None);
+    body_of_links(state.len(), &chunks)
+}
+
+/// The mask of the largest cluster of `n` particles joined by the links of `chunks`, taken in
+/// order (union by the smaller root; ties between clusters of equal size go to the one with the
+/// smallest root).
+fn body_of_links(n: usize, chunks: &[RowsOut]) -> Vec<bool> {
     let mut parent: Vec<u32> = (0..n as u32).collect();
-    for (i, j) in links.into_iter().flatten() {
+    for &(i, j) in chunks.iter().flat_map(|c| c.links.iter()) {
         let (ri, rj) = (find(&mut parent, i), find(&mut parent, j));
         if ri != rj {
             // Union by smaller root index: deterministic.

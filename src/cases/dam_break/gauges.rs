@@ -12,7 +12,8 @@
 //!   - `column_wall`: the raw measure of earlier versions, the largest `y` of the main body
 //!     among the particles within `Δp` of the left wall, plus `Δp/2`. It reads the film that
 //!     clings to the wall (the paper's "small peak adherent to the left boundary").
-//! - **Density noise** ([`density_noise`]) over the main body.
+//! - **Density noise** ([`density_noise`](crate::fluid::diagnostics::density_noise)) over the
+//!   main body, computed with it in one pass over the list ([`main_body_and_noise`]).
 //! - **Wall layer**: the profile `v_y(x)` next to the left wall, the mean vertical velocity of
 //!   the main body's particles in strips of width `Δp` from the wall out to `0.3 a`, over the
 //!   middle of the column (`0.3 H < y < 0.7 H`, across the whole channel in 3D, `H` the gauge's height). The wall holds the fluid
@@ -21,7 +22,7 @@
 //! - Non-dimensional times: `T = t √(2g/a)` for the front, `T = t √(g/a)` for the column.
 
 use crate::Real;
-use crate::fluid::diagnostics::{density_noise, front_and_wall, main_body, surface_gauge_at};
+use crate::fluid::diagnostics::{front_and_wall, main_body, main_body_and_noise, surface_gauge_at};
 use crate::fluid::params::Params;
 use crate::fluid::state::State;
 use crate::neighbors::NeighborList;
@@ -78,9 +79,15 @@ pub fn measure<T: Real, const D: usize>(
     p: &Params,
 ) -> Sample {
     let dp = p.numerics.dp;
-    let body = main_body(state, nl, 1.5 * dp);
-    let (front, wall) = front_and_wall(state, &body, dp);
     let (a, h0) = (p.case.column_width, p.case.column_height);
+    // The two serial gauges beside the main body and its density noise (one parallel pass
+    // over the list).
+    let gauge = |x: f64| surface_gauge_at(state, &gauge_line(x, a), p.numerics.h, dp) / h0;
+    let ((column, column_near), (body, noise)) = rayon::join(
+        || rayon::join(|| gauge(GAUGE_X_OVER_A * a), || gauge(2.0 * p.numerics.h)),
+        || main_body_and_noise(state, nl, 1.5 * dp, p.numerics.h, p.physics.rho0),
+    );
+    let (front, wall) = front_and_wall(state, &body, dp);
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
     let rho0 = p.physics.rho0;
     let mean_dev = state
@@ -89,12 +96,6 @@ pub fn measure<T: Real, const D: usize>(
         .map(|r| (r.f64() / rho0 - 1.0).abs())
         .sum::<f64>()
         / state.len().max(1) as f64;
-    // The two serial gauges beside the parallel density noise.
-    let gauge = |x: f64| surface_gauge_at(state, &gauge_line(x, a), p.numerics.h, dp) / h0;
-    let ((column, column_near), noise) = rayon::join(
-        || rayon::join(|| gauge(GAUGE_X_OVER_A * a), || gauge(2.0 * p.numerics.h)),
-        || density_noise(state, nl, &body, p.numerics.h, p.physics.rho0),
-    );
     Sample {
         front: front / a,
         column,
