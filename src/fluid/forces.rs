@@ -167,6 +167,83 @@ impl<T: Real, const D: usize> Particles<T, D> {
         self.sound.push(self.sound[k]);
         self.vol.push(self.vol[k]);
     }
+    /// Makes these the `n` fluid particles `fill` writes, with their derived quantities, and
+    /// nothing after (the last ghosts dropped): one pass over chunks of particles, each written
+    /// by `fill` (its first index and its positions, velocities, densities and masses, to be
+    /// overwritten whole), then derived as by [`derive`](Self::derive), while in cache.
+    /// Returns the largest of the values `fill` returns (zero when `n = 0`; NaN ignored, as by
+    /// `max`): a check over the same particles, done in the same pass.
+    ///
+    /// In parallel, from twice [`LIGHT_LOOP_MIN`](super::LIGHT_LOOP_MIN) particles.
+    pub(crate) fn fill_fluid<F>(&mut self, n: usize, tait: &Tait<T>, fill: F) -> T
+    where
+        F: Fn(usize, FluidChunk<'_, T, D>) -> T + Sync,
+    {
+        self.n_fluid = n;
+        for a in [&mut self.pos, &mut self.vel] {
+            a.truncate(n);
+            a.resize(n, [T::zero(); D]);
+        }
+        for a in [
+            &mut self.rho,
+            &mut self.mass,
+            &mut self.press,
+            &mut self.p_rho2,
+            &mut self.sound,
+            &mut self.vol,
+        ] {
+            a.truncate(n);
+            a.resize(n, T::zero());
+        }
+        let tait = tait.eval();
+        let chunk = |(c, ((((pos, vel), rho), mass), (((press, p_rho2), sound), vol))): (
+            usize,
+            (
+                (((&mut [[T; D]], &mut [[T; D]]), &mut [T]), &mut [T]),
+                (((&mut [T], &mut [T]), &mut [T]), &mut [T]),
+            ),
+        )| {
+            let m = fill(
+                c * DERIVE_CHUNK,
+                FluidChunk {
+                    pos,
+                    vel,
+                    rho: &mut *rho,
+                    mass: &mut *mass,
+                },
+            );
+            // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits).
+            crate::wide::run(DeriveChunk {
+                tait: &tait,
+                rho,
+                mass,
+                press,
+                p_rho2,
+                sound,
+                vol,
+            });
+            m
+        };
+        let fluid = self
+            .pos
+            .par_chunks_mut(DERIVE_CHUNK)
+            .zip(self.vel.par_chunks_mut(DERIVE_CHUNK))
+            .zip(self.rho.par_chunks_mut(DERIVE_CHUNK))
+            .zip(self.mass.par_chunks_mut(DERIVE_CHUNK));
+        let derived = self
+            .press
+            .par_chunks_mut(DERIVE_CHUNK)
+            .zip(self.p_rho2.par_chunks_mut(DERIVE_CHUNK))
+            .zip(self.sound.par_chunks_mut(DERIVE_CHUNK))
+            .zip(self.vol.par_chunks_mut(DERIVE_CHUNK));
+        fluid
+            .zip(derived)
+            .enumerate()
+            .with_min_len(super::LIGHT_LOOP_MIN / DERIVE_CHUNK)
+            .map(chunk)
+            .reduce(T::zero, |a, b| a.max(b))
+    }
+
     /// Fills the derived arrays (pressure, `P/ρ²`, sound speed, volume) from `rho` and `mass`.
     pub fn derive(&mut self, tait: &Tait<T>) {
         let n = self.pos.len();
@@ -204,6 +281,18 @@ impl<T: Real, const D: usize> Particles<T, D> {
                 })
             });
     }
+}
+
+/// A chunk of the fluid particles for [`Particles::fill_fluid`] to write.
+pub(crate) struct FluidChunk<'a, T, const D: usize> {
+    /// Positions.
+    pub pos: &'a mut [[T; D]],
+    /// Velocities.
+    pub vel: &'a mut [[T; D]],
+    /// Densities.
+    pub rho: &'a mut [T],
+    /// Masses.
+    pub mass: &'a mut [T],
 }
 
 /// Particles per task of [`Particles::derive`].

@@ -56,25 +56,30 @@ pub(crate) const LIGHT_LOOP_MIN: usize = 1 << 14;
 /// [`LIGHT_LOOP_MIN`] from twice that many elements.
 pub(crate) fn max_over<T: crate::Real>(n: usize, f: impl Fn(usize) -> T + Sync) -> T {
     use rayon::prelude::*;
-    let lanes = |lo: usize, hi: usize| {
-        let mut m = [T::zero(); 4];
-        let mut k = lo;
-        while k + 4 <= hi {
-            for (l, ml) in m.iter_mut().enumerate() {
-                *ml = ml.max(f(k + l));
-            }
-            k += 4;
-        }
-        for (l, kk) in (k..hi).enumerate() {
-            m[l] = m[l].max(f(kk));
-        }
-        m[0].max(m[1]).max(m[2].max(m[3]))
-    };
     if n < 2 * LIGHT_LOOP_MIN {
-        return lanes(0, n);
+        return max_in(0..n, &f);
     }
     (0..n.div_ceil(LIGHT_LOOP_MIN))
         .into_par_iter()
-        .map(|c| lanes(c * LIGHT_LOOP_MIN, ((c + 1) * LIGHT_LOOP_MIN).min(n)))
+        .map(|c| max_in(c * LIGHT_LOOP_MIN..((c + 1) * LIGHT_LOOP_MIN).min(n), &f))
         .reduce(T::zero, |a, b| a.max(b))
+}
+
+/// The largest of `f(k)` over `k` in `range`, and `T::zero()`, on this thread: four running
+/// maxima, as in [`max_over`].
+#[inline(always)]
+pub(crate) fn max_in<T: crate::Real>(range: std::ops::Range<usize>, f: impl Fn(usize) -> T) -> T {
+    let (lo, hi) = (range.start, range.end);
+    let mut m = [T::zero(); 4];
+    let mut k = lo;
+    while k + 4 <= hi {
+        for (l, ml) in m.iter_mut().enumerate() {
+            *ml = ml.max(f(k + l));
+        }
+        k += 4;
+    }
+    for (l, kk) in (k..hi).enumerate() {
+        m[l] = m[l].max(f(kk));
+    }
+    m[0].max(m[1]).max(m[2].max(m[3]))
 }

@@ -123,11 +123,15 @@ pub const MAX_STEPS: f64 = 1e8;
 /// Wall-clock time spent per phase (s), the paper's Figure 4 split.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Timings {
-    /// Ghosts, sorting and the neighbour list.
+    /// Ghosts, sorting and the neighbour list: the builds, and at each step the start-of-step
+    /// particles (the state copied in with its pressures, sound speeds and volumes, in one
+    /// pass with the skin test that decides on a build) and both sets of ghost images.
     pub neighbors: f64,
     /// Force evaluations (two per step).
     pub forces: f64,
-    /// Predictor, corrector and checks.
+    /// Predictor, corrector and checks. The predictor's pass also derives the half-step
+    /// particles' pressures, sound speeds and volumes and measures their displacement for the
+    /// skin test (until December 2026 both were counted in `neighbors`).
     pub integrate: f64,
 }
 
@@ -269,23 +273,39 @@ where
         ghosts: &[Ghost<D>],
         out: &mut Particles<T, D>,
     ) {
-        out.clear(s.len());
-        out.pos.extend_from_slice(&s.pos);
-        out.vel.extend_from_slice(&s.vel);
-        out.rho.extend_from_slice(&s.rho);
-        out.mass.extend_from_slice(&s.mass);
-        Self::add_ghosts(fp, model, ghosts, out);
+        Self::load_fluid(fp, s, None, out);
+        Self::add_images(model, ghosts, out);
     }
 
-    /// Completes `out`, whose fluid particles are in place (`n_fluid` of them, nothing after):
-    /// their derived quantities, then the ghosts of `ghosts` with the states of their sources.
-    fn add_ghosts(
+    /// Makes the fluid particles of `s`, with their derived quantities, the particles of
+    /// `out` (nothing after: ghosts to follow), in one pass; with `ahead = Some((x_build, τ))`
+    /// it returns, from the same pass, the largest squared distance of `x + τ v` from
+    /// `x_build` (see [`refresh`](Self::refresh)), else zero.
+    fn load_fluid(
         fp: &ForceParams<T>,
-        model: &Model<T, D>,
-        ghosts: &[Ghost<D>],
+        s: &State<T, D>,
+        ahead: Option<(&[[T; D]], T)>,
         out: &mut Particles<T, D>,
-    ) {
-        out.derive(&fp.tait);
+    ) -> T {
+        out.fill_fluid(s.len(), &fp.tait, |k0, c| {
+            let at = k0..k0 + c.pos.len();
+            c.pos.copy_from_slice(&s.pos[at.clone()]);
+            c.vel.copy_from_slice(&s.vel[at.clone()]);
+            c.rho.copy_from_slice(&s.rho[at.clone()]);
+            c.mass.copy_from_slice(&s.mass[at.clone()]);
+            match ahead {
+                None => T::zero(),
+                Some((xb, tau)) => super::max_in(at, |k| {
+                    let (x, v) = (&s.pos[k], &s.vel[k]);
+                    dist2(&crate::real::arr(|a| x[a] + tau * v[a]), &xb[k])
+                }),
+            }
+        })
+    }
+
+    /// Appends the ghosts of `ghosts` to `out`, whose fluid particles, derived quantities
+    /// included, are in place (and nothing after them): each with the state of its source.
+    fn add_images(model: &Model<T, D>, ghosts: &[Ghost<D>], out: &mut Particles<T, D>) {
         if let Some(b) = &model.boundary {
             for g in ghosts {
                 let k = g.source as usize;
@@ -294,6 +314,12 @@ where
                 out.push_image(k, x, v);
             }
         }
+    }
+
+    /// True when a squared displacement `d2` is beyond the skin, `skin · h` (compared in f64).
+    fn beyond(&self, d2: T) -> bool {
+        let allowed = self.params.numerics.skin * self.params.numerics.h;
+        d2.f64() > allowed * allowed
     }
 
     fn dt_of(&self, d: &Derivs<T, D>) -> f64 {
@@ -348,35 +374,6 @@ where
         Ok(())
     }
 
-    /// True when some particle of `pos` has moved more than `skin · h` from its position at the
-    /// last list build (squared distances in `T`, compared with `(skin · h)²`; in parallel, and
-    /// the largest of them does not depend on the order).
-    fn moved_beyond_skin(&self, pos: &[[T; D]]) -> bool {
-        self.beyond_skin(pos, None)
-    }
-
-    /// [`moved_beyond_skin`](Self::moved_beyond_skin) for the positions `x + τ v` a time `τ`
-    /// ahead (with `ahead = Some((vel, τ))`).
-    fn beyond_skin(&self, pos: &[[T; D]], ahead: Option<(&[[T; D]], T)>) -> bool {
-        let allowed = self.params.numerics.skin * self.params.numerics.h;
-        let d2 = |a: &[T; D], b: &[T; D]| {
-            let e = super::forces::diff(a, b);
-            super::forces::dot(&e, &e)
-        };
-        let (n, xb) = (pos.len(), &self.x_build[..pos.len()]);
-        let d2max = match ahead {
-            None => super::max_over(n, |k| d2(&pos[k], &xb[k])),
-            Some((vel, tau)) => {
-                let vel = &vel[..n];
-                super::max_over(n, |k| {
-                    let (x, v) = (&pos[k], &vel[k]);
-                    d2(&crate::real::arr(|a| x[a] + tau * v[a]), &xb[k])
-                })
-            }
-        };
-        d2max.f64() > allowed * allowed
-    }
-
     /// Keeps the neighbour list while no particle has moved more than `skin · h` since it was
     /// built (then every pair closer than `2h` is still in the list of radius `2h(1 + skin)`);
     /// otherwise rebuilds it. The ghosts are re-placed from the current state either way.
@@ -388,21 +385,20 @@ where
     /// resolution to t = 0.3 s). The predictor's own check stays, for a step that grew more.
     fn refresh(&mut self) -> Result<(), FluidError> {
         let t0 = Instant::now();
-        let tau = T::c(1.25 * self.last_dt);
-        if self.stale
-            || self.x_build.len() != self.state.len()
-            || self.beyond_skin(&self.state.pos, Some((&self.state.vel, tau)))
-        {
+        if self.stale || self.x_build.len() != self.state.len() {
             self.timings.neighbors += t0.elapsed().as_secs_f64();
             return self.prepare();
         }
-        Self::assemble(
-            &self.fp,
-            &self.model,
-            &self.state,
-            &self.ghosts,
-            &mut self.parts,
-        );
+        // The particles from the state, and the test, in one pass (a rebuild redoes the
+        // particles, after a sort, for one step in ten or so).
+        let tau = T::c(1.25 * self.last_dt);
+        let ahead = Some((&self.x_build[..], tau));
+        let d2 = Self::load_fluid(&self.fp, &self.state, ahead, &mut self.parts);
+        if self.beyond(d2) {
+            self.timings.neighbors += t0.elapsed().as_secs_f64();
+            return self.prepare();
+        }
+        Self::add_images(&self.model, &self.ghosts, &mut self.parts);
         self.timings.neighbors += t0.elapsed().as_secs_f64();
         Ok(())
     }
@@ -460,36 +456,29 @@ where
         let s = &self.state;
         let n = s.len();
         // The predictor writes the fluid's half-step state straight into the predictor's
-        // particles (no copy): their arrays cut to the fluid (last step's ghosts dropped;
-        // `resize` only grows them, and writes only what grew), the masses copied.
-        let pred = &mut self.tmp;
-        pred.n_fluid = n;
-        pred.pos.truncate(n);
-        pred.pos.resize(n, [T::zero(); D]);
-        pred.vel.truncate(n);
-        pred.vel.resize(n, [T::zero(); D]);
-        pred.rho.truncate(n);
-        pred.rho.resize(n, T::zero());
-        pred.mass.clear();
-        pred.mass.extend_from_slice(&s.mass);
-        let d1 = &self.d1;
-        pred.pos
-            .par_iter_mut()
-            .zip(pred.vel.par_iter_mut())
-            .zip(pred.rho.par_iter_mut())
-            .zip(s.pos.par_iter().zip(&s.vel).zip(&s.rho))
-            .zip(d1.acc.par_iter().zip(&d1.drho))
-            .with_min_len(LIGHT_LOOP_MIN)
-            .for_each(|((((xp, vp), rp), ((x, v), r)), (a, dr))| {
+        // particles (no copy), derives their pressures etc. and measures their displacement
+        // since the list build, chunk by chunk in one pass.
+        let (d1, xb) = (&self.d1, &self.x_build[..]);
+        let moved = self.tmp.fill_fluid(n, &self.fp.tait, |k0, c| {
+            let at = k0..k0 + c.pos.len();
+            let src = s.pos[at.clone()].iter().zip(&s.vel[at.clone()]);
+            let src = src.zip(&s.rho[at.clone()]);
+            let der = d1.acc[at.clone()].iter().zip(&d1.drho[at.clone()]);
+            let dst = c.pos.iter_mut().zip(c.vel.iter_mut()).zip(c.rho.iter_mut());
+            for ((((xp, vp), rp), ((x, v), r)), (a, dr)) in dst.zip(src).zip(der) {
                 *xp = crate::real::arr(|k| x[k] + dt1t * v[k]);
                 *vp = crate::real::arr(|k| v[k] + dt1t * a[k]);
                 *rp = *r + dt1t * *dr;
-            });
+            }
+            c.mass.copy_from_slice(&s.mass[at.clone()]);
+            let xp = &*c.pos;
+            super::max_in(0..xp.len(), |k| dist2(&xp[k], &xb[k0 + k]))
+        });
         self.timings.integrate += t1.elapsed().as_secs_f64();
 
         let t2 = Instant::now();
-        Self::add_ghosts(&self.fp, &self.model, &self.ghosts, &mut self.tmp);
-        if self.moved_beyond_skin(&self.tmp.pos[..n]) {
+        Self::add_images(&self.model, &self.ghosts, &mut self.tmp);
+        if self.beyond(moved) {
             // The predictor moved a particle beyond the skin: the list no longer covers 2h.
             self.stale = true;
             self.predictor_builds += 1;
@@ -650,4 +639,11 @@ const CHECK_CHUNK: usize = 2048;
 /// the pool, it pays the hand-over once. The work and its results are the same.
 pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     rayon::scope(|_| f())
+}
+
+/// `|a − b|²` (the skin test's measure).
+#[inline(always)]
+fn dist2<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> T {
+    let e = super::forces::diff(a, b);
+    super::forces::dot(&e, &e)
 }
