@@ -304,7 +304,7 @@ impl<const D: usize> CellGrid<D> {
             };
         }
         let mut rows = Vec::new();
-        self.search_sorted(points, radius, &mut rows);
+        self.search_sorted(points, radius, false, &mut rows);
         if self.order.iter().enumerate().all(|(k, &i)| k == i as usize) {
             // Particles already in cell order: the rows are in place and sorted.
             concat_chunks(n, rows)
@@ -357,7 +357,7 @@ impl<const D: usize> CellGrid<D> {
             out.indices.clear();
             return;
         }
-        self.search_sorted(points, radius, &mut bufs.rows);
+        self.search_sorted(points, radius, true, &mut bufs.rows);
         place_rows(n, &self.order, &bufs.rows, &mut bufs.at, out);
     }
 
@@ -379,10 +379,15 @@ impl<const D: usize> CellGrid<D> {
     /// The neighbour rows of the particles in cell order, chunk by chunk, into `rows`: for each
     /// chunk, the row lengths and the concatenated rows (particle indices, in increasing cell
     /// position). The vectors already in `rows` are cleared and refilled (their memory reused).
+    ///
+    /// With `split`, each row comes out as the fluid's list holds it (see
+    /// [`neighbor_list_unsorted`](Self::neighbor_list_unsorted)): the centre, then the larger
+    /// indices, then the smaller ones, each group in search order.
     fn search_sorted<T: Real>(
         &self,
         points: &[[T; D]],
         radius: T,
+        split: bool,
         rows: &mut Vec<(Vec<u32>, Vec<u32>)>,
     ) {
         let n = self.len();
@@ -410,6 +415,7 @@ impl<const D: usize> CellGrid<D> {
                     order,
                     r2,
                     reach,
+                    split,
                     out,
                 })
             });
@@ -426,6 +432,8 @@ struct SearchChunk<'a, T, const D: usize> {
     order: &'a [u32],
     r2: T,
     reach: [usize; D],
+    /// Rows split into centre, larger and smaller indices.
+    split: bool,
     out: &'a mut (Vec<u32>, Vec<u32>),
 }
 
@@ -441,6 +449,7 @@ impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
             order,
             r2,
             reach,
+            split,
             out: (counts, idx),
         } = self;
         let n = grid.len();
@@ -456,6 +465,8 @@ impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
         let mut cand: Vec<T> = Vec::new();
         let mut cand_idx: Vec<u32> = Vec::new();
         let mut d2: Vec<T> = Vec::new();
+        // Scratch for the larger and the smaller indices of a split row.
+        let (mut large, mut small): (Vec<u32>, Vec<u32>) = (Vec::new(), Vec::new());
         for c in cells {
             let members = grid.cell_start[c]..grid.cell_start[c + 1];
             if members.is_empty() {
@@ -478,10 +489,15 @@ impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
             for s in members {
                 let p: [T; D] = crate::real::arr(|k| soa[k * n + s]);
                 let start = idx.len();
+                distances(p, &cand, &mut d2);
                 idx.resize(start + m_cand, 0);
                 let out = &mut idx[start..];
-                distances(p, &cand, &mut d2);
                 let m = compact(&d2, &cand_idx, r2, out);
+                if split {
+                    // While the row is in cache: the centre, then the larger indices, then the
+                    // smaller ones (each in search order).
+                    split_row(order[s], &mut out[..m], &mut large, &mut small);
+                }
                 idx.truncate(start + m);
                 counts.push(m as u32);
             }
@@ -521,6 +537,27 @@ fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
         m += (d < r2) as usize;
     }
     m
+}
+
+/// Reorders the row of particle `i` (which holds `i` once) into the centre, then the indices
+/// larger than `i`, then the smaller ones, each group in its order in the row: one pass without
+/// branches (the comparisons are unpredictable), each index written to both scratch lists and
+/// kept by the one whose count it advances, then the two copied back.
+#[inline(always)]
+fn split_row(i: u32, row: &mut [u32], large: &mut Vec<u32>, small: &mut Vec<u32>) {
+    large.resize(row.len() + 1, 0);
+    small.resize(row.len() + 1, 0);
+    let (mut nl, mut ns) = (0usize, 0usize);
+    for &j in row.iter() {
+        large[nl] = j;
+        small[ns] = j;
+        nl += (j > i) as usize;
+        ns += (j < i) as usize;
+    }
+    debug_assert_eq!(nl + ns + 1, row.len());
+    row[0] = i;
+    row[1..1 + nl].copy_from_slice(&large[..nl]);
+    row[1 + nl..].copy_from_slice(&small[..ns]);
 }
 
 /// Where the found row of a particle lies: `rows[chunk].1[start..start + len]`, as
@@ -564,10 +601,10 @@ fn locate_rows(
     }
 }
 
-/// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`]) moved to
-/// particle order, each row split into centre, larger and smaller indices, written over `out`:
-/// a prefix sum of the row lengths in particle order, then one pass per row, in parallel over
-/// ranges of particles. `at` is scratch.
+/// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`], each
+/// already split into centre, larger and smaller indices by the search) moved to particle
+/// order, written over `out`: a prefix sum of the row lengths in particle order, then one copy
+/// per row, in parallel over ranges of particles. `at` is scratch.
 fn place_rows(
     n: usize,
     order: &[u32],
@@ -593,29 +630,10 @@ fn place_rows(
         rest = tail;
     }
     pieces.into_par_iter().for_each(|(range, piece)| {
-        // Scratch for the larger and the smaller indices of a row.
-        let (mut large, mut small) = (Vec::new(), Vec::new());
         let mut at = 0;
-        for (i, &a) in range.clone().zip(&found[range]) {
+        for &a in &found[range] {
             let row = row_at(rows, a);
-            // The centre, then the larger indices, then the smaller ones (each in search order):
-            // one pass without branches (the comparisons are unpredictable), each index written
-            // to both lists and kept by the one whose count it advances.
-            let out = &mut piece[at..at + row.len()];
-            large.resize(row.len() + 1, 0);
-            small.resize(row.len() + 1, 0);
-            let (mut nl, mut ns) = (0usize, 0usize);
-            for &j in row {
-                large[nl] = j;
-                small[ns] = j;
-                nl += (j as usize > i) as usize;
-                ns += ((j as usize) < i) as usize;
-            }
-            // Every row holds its centre once (at distance 0).
-            debug_assert_eq!(nl + ns + 1, row.len());
-            out[0] = i as u32;
-            out[1..1 + nl].copy_from_slice(&large[..nl]);
-            out[1 + nl..].copy_from_slice(&small[..ns]);
+            piece[at..at + row.len()].copy_from_slice(row);
             at += row.len();
         }
     });
