@@ -62,3 +62,166 @@ pub fn avx2() -> bool {
         false
     }
 }
+
+/// Writes the indices `idx[t]` of the entries with `d2[t] < r2` to the front of `out`, in
+/// order; returns their number (`out.len() ≥ d2.len() = idx.len()`; what lies beyond the kept
+/// ones is unspecified).
+///
+/// The neighbour search's compaction: with AVX2 (and `T` being `f64` or `f32`) 4 entries at a
+/// time, the kept ones packed by a byte shuffle chosen by the mask of the comparison (one
+/// 16-byte store and a population count per 4 entries, against a store and an add per entry
+/// in the branch-free scalar loop, which took about a quarter of a list build of the paper's
+/// case in a profile); else that scalar loop. Both keep the same entries in the same order (the
+/// comparison is the same, false for NaN).
+#[inline(always)]
+pub fn compact_below<T: crate::Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
+    assert!(d2.len() == idx.len() && out.len() >= idx.len());
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::any::TypeId;
+        if std::arch::is_x86_feature_detected!("avx2") {
+            let (len, r) = (d2.len(), r2.f64());
+            if TypeId::of::<T>() == TypeId::of::<f64>() {
+                // SAFETY: AVX2 is reported; `T` is `f64`, so the slice is one of `f64`.
+                return unsafe {
+                    let d = std::slice::from_raw_parts(d2.as_ptr() as *const f64, len);
+                    compact_f64_avx2(d, idx, r, out)
+                };
+            }
+            if TypeId::of::<T>() == TypeId::of::<f32>() {
+                // SAFETY: as above, for `f32` (`r2` converts back exactly).
+                return unsafe {
+                    let d = std::slice::from_raw_parts(d2.as_ptr() as *const f32, len);
+                    compact_f32_avx2(d, idx, r as f32, out)
+                };
+            }
+        }
+    }
+    compact_scalar(d2, idx, r2, out)
+}
+
+/// [`compact_below`] without branches, one entry at a time.
+#[inline(always)]
+fn compact_scalar<T: crate::Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
+    let mut m = 0usize;
+    for (&d, &j) in d2.iter().zip(idx) {
+        out[m] = j;
+        m += (d < r2) as usize;
+    }
+    m
+}
+
+/// The byte shuffles of [`compact_below`]: for each 4-bit mask, the bytes of the kept 32-bit
+/// lanes in order, then zeros (`0x80`).
+#[cfg(target_arch = "x86_64")]
+const PACK: [[u8; 16]; 16] = {
+    let mut t = [[0x80u8; 16]; 16];
+    let mut mask = 0;
+    while mask < 16 {
+        let (mut k, mut lane) = (0, 0);
+        while lane < 4 {
+            if mask & (1 << lane) != 0 {
+                let mut b = 0;
+                while b < 4 {
+                    t[mask][4 * k + b] = (4 * lane + b) as u8;
+                    b += 1;
+                }
+                k += 1;
+            }
+            lane += 1;
+        }
+        mask += 1;
+    }
+    t
+};
+
+/// [`compact_below`] for `f64` with AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn compact_f64_avx2(d2: &[f64], idx: &[u32], r2: f64, out: &mut [u32]) -> usize {
+    use std::arch::x86_64::*;
+    let n = d2.len();
+    let (mut m, mut t) = (0usize, 0usize);
+    let r = _mm256_set1_pd(r2);
+    while t + 4 <= n {
+        // SAFETY: `t + 4 ≤ n` for the loads; the store writes `out[m..m + 4]` with `m ≤ t`, so
+        // within `out` (`out.len() ≥ n`).
+        unsafe {
+            let d = _mm256_loadu_pd(d2.as_ptr().add(t));
+            let mask = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d, r)) as usize;
+            let j = _mm_loadu_si128(idx.as_ptr().add(t) as *const __m128i);
+            let s = _mm_loadu_si128(PACK[mask].as_ptr() as *const __m128i);
+            _mm_storeu_si128(
+                out.as_mut_ptr().add(m) as *mut __m128i,
+                _mm_shuffle_epi8(j, s),
+            );
+            m += mask.count_ones() as usize;
+        }
+        t += 4;
+    }
+    m + compact_scalar(&d2[t..], &idx[t..], r2, &mut out[m..])
+}
+
+/// [`compact_below`] for `f32` with AVX2 (4 entries at a time, as for `f64`).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn compact_f32_avx2(d2: &[f32], idx: &[u32], r2: f32, out: &mut [u32]) -> usize {
+    use std::arch::x86_64::*;
+    let n = d2.len();
+    let (mut m, mut t) = (0usize, 0usize);
+    let r = _mm_set1_ps(r2);
+    while t + 4 <= n {
+        // SAFETY: as in `compact_f64_avx2`.
+        unsafe {
+            let d = _mm_loadu_ps(d2.as_ptr().add(t));
+            let mask = _mm_movemask_ps(_mm_cmplt_ps(d, r)) as usize;
+            let j = _mm_loadu_si128(idx.as_ptr().add(t) as *const __m128i);
+            let s = _mm_loadu_si128(PACK[mask].as_ptr() as *const __m128i);
+            _mm_storeu_si128(
+                out.as_mut_ptr().add(m) as *mut __m128i,
+                _mm_shuffle_epi8(j, s),
+            );
+            m += mask.count_ones() as usize;
+        }
+        t += 4;
+    }
+    m + compact_scalar(&d2[t..], &idx[t..], r2, &mut out[m..])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The AVX2 compaction keeps exactly the entries of the scalar loop, in the same order, for
+    /// every length from 0 to 40 (every tail), with NaN and values equal to the bound.
+    #[test]
+    fn compaction_equals_the_scalar_loop() {
+        fn check<T: crate::Real>() {
+            let mut x = 99u64;
+            for len in 0..=40usize {
+                for _ in 0..20 {
+                    let d2: Vec<T> = (0..len)
+                        .map(|_| {
+                            x = x
+                                .wrapping_mul(6364136223846793005)
+                                .wrapping_add(1442695040888963407);
+                            match x >> 60 {
+                                0 => T::nan(),
+                                1 => T::one(),
+                                _ => T::c((x >> 11) as f64 / (1u64 << 53) as f64 * 2.0),
+                            }
+                        })
+                        .collect();
+                    let idx: Vec<u32> = (0..len as u32).map(|k| 3 * k + 1).collect();
+                    let (mut a, mut b) = (vec![0u32; len], vec![0u32; len]);
+                    let ma = compact_below(&d2, &idx, T::one(), &mut a);
+                    let mb = compact_scalar(&d2, &idx, T::one(), &mut b);
+                    assert_eq!(ma, mb, "{} len {len}", T::NAME);
+                    assert_eq!(a[..ma], b[..mb], "{} len {len}", T::NAME);
+                }
+            }
+        }
+        check::<f64>();
+        check::<f32>();
+    }
+}

@@ -196,34 +196,6 @@ impl<T: Real, const D: usize> Particles<T, D> {
             a.resize(n, T::zero());
         }
         let tait = tait.eval();
-        let chunk = |(c, ((((pos, vel), rho), mass), (((press, p_rho2), sound), vol))): (
-            usize,
-            (
-                (((&mut [[T; D]], &mut [[T; D]]), &mut [T]), &mut [T]),
-                (((&mut [T], &mut [T]), &mut [T]), &mut [T]),
-            ),
-        )| {
-            let m = fill(
-                c * DERIVE_CHUNK,
-                FluidChunk {
-                    pos,
-                    vel,
-                    rho: &mut *rho,
-                    mass: &mut *mass,
-                },
-            );
-            // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits).
-            crate::wide::run(DeriveChunk {
-                tait: &tait,
-                rho,
-                mass,
-                press,
-                p_rho2,
-                sound,
-                vol,
-            });
-            m
-        };
         let fluid = self
             .pos
             .par_chunks_mut(DERIVE_CHUNK)
@@ -240,7 +212,30 @@ impl<T: Real, const D: usize> Particles<T, D> {
             .zip(derived)
             .enumerate()
             .with_min_len(super::LIGHT_LOOP_MIN / DERIVE_CHUNK)
-            .map(chunk)
+            .map(
+                |(c, ((((pos, vel), rho), mass), (((press, p_rho2), sound), vol)))| {
+                    let m = fill(
+                        c * DERIVE_CHUNK,
+                        FluidChunk {
+                            pos,
+                            vel,
+                            rho: &mut *rho,
+                            mass: &mut *mass,
+                        },
+                    );
+                    // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits).
+                    crate::wide::run(DeriveChunk {
+                        tait: &tait,
+                        rho,
+                        mass,
+                        press,
+                        p_rho2,
+                        sound,
+                        vol,
+                    });
+                    m
+                },
+            )
             .reduce(T::zero, |a, b| a.max(b))
     }
 

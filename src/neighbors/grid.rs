@@ -492,7 +492,7 @@ impl<T: Real, const D: usize> crate::wide::Task for SearchChunk<'_, T, D> {
                 distances(p, &cand, &mut d2);
                 idx.resize(start + m_cand, 0);
                 let out = &mut idx[start..];
-                let m = compact(&d2, &cand_idx, r2, out);
+                let m = crate::wide::compact_below(&d2, &cand_idx, r2, out);
                 if split {
                     // While the row is in cache: the centre, then the larger indices, then the
                     // smaller ones (each in search order).
@@ -525,18 +525,6 @@ fn distances<T: Real, const D: usize>(p: [T; D], cand: &[T], d2: &mut [T]) {
             }
         }
     }
-}
-
-/// Writes the indices `idx[t]` of the candidates with `d2[t] < r2` to the front of `out`, in
-/// order, without branches; returns their number.
-#[inline(always)]
-fn compact<T: Real>(d2: &[T], idx: &[u32], r2: T, out: &mut [u32]) -> usize {
-    let mut m = 0usize;
-    for (&d, &j) in d2.iter().zip(idx) {
-        out[m] = j;
-        m += (d < r2) as usize;
-    }
-    m
 }
 
 /// Reorders the row of particle `i` (which holds `i` once) into the centre, then the indices
