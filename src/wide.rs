@@ -140,25 +140,12 @@ const PACK: [[u8; 16]; 16] = {
 #[target_feature(enable = "avx2")]
 unsafe fn compact_f64_avx2(d2: &[f64], idx: &[u32], r2: f64, out: &mut [u32]) -> usize {
     use std::arch::x86_64::*;
-    let n = d2.len();
-    let (mut m, mut t) = (0usize, 0usize);
     let r = _mm256_set1_pd(r2);
-    while t + 4 <= n {
-        // SAFETY: `t + 4 ≤ n` for the loads; the store writes `out[m..m + 4]` with `m ≤ t`, so
-        // within `out` (`out.len() ≥ n`).
-        unsafe {
-            let d = _mm256_loadu_pd(d2.as_ptr().add(t));
-            let mask = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d, r)) as usize;
-            let j = _mm_loadu_si128(idx.as_ptr().add(t) as *const __m128i);
-            let s = _mm_loadu_si128(PACK[mask].as_ptr() as *const __m128i);
-            _mm_storeu_si128(
-                out.as_mut_ptr().add(m) as *mut __m128i,
-                _mm_shuffle_epi8(j, s),
-            );
-            m += mask.count_ones() as usize;
-        }
-        t += 4;
-    }
+    // SAFETY (of the load): `pack_kept` asks for the mask of entries `t..t + 4 ≤ d2.len()`.
+    let (m, t) = pack_kept(idx, out, |t| unsafe {
+        let d = _mm256_loadu_pd(d2.as_ptr().add(t));
+        _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(d, r)) as usize
+    });
     m + compact_scalar(&d2[t..], &idx[t..], r2, &mut out[m..])
 }
 
@@ -167,25 +154,42 @@ unsafe fn compact_f64_avx2(d2: &[f64], idx: &[u32], r2: f64, out: &mut [u32]) ->
 #[target_feature(enable = "avx2")]
 unsafe fn compact_f32_avx2(d2: &[f32], idx: &[u32], r2: f32, out: &mut [u32]) -> usize {
     use std::arch::x86_64::*;
-    let n = d2.len();
-    let (mut m, mut t) = (0usize, 0usize);
     let r = _mm_set1_ps(r2);
+    // SAFETY (of the load): as for `f64`.
+    let (m, t) = pack_kept(idx, out, |t| unsafe {
+        let d = _mm_loadu_ps(d2.as_ptr().add(t));
+        _mm_movemask_ps(_mm_cmplt_ps(d, r)) as usize
+    });
+    m + compact_scalar(&d2[t..], &idx[t..], r2, &mut out[m..])
+}
+
+/// The loop of [`compact_below`] with AVX2 over the whole blocks of 4 entries of `idx`:
+/// `mask(t)` gives the kept ones of entries `t..t + 4` (bit `k` for entry `t + k`), which are
+/// packed to `out[m..]` by a byte shuffle. Returns `m` and the first entry not done.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+#[inline]
+fn pack_kept(idx: &[u32], out: &mut [u32], mask: impl Fn(usize) -> usize) -> (usize, usize) {
+    use std::arch::x86_64::*;
+    assert!(out.len() >= idx.len());
+    let n = idx.len();
+    let (mut m, mut t) = (0usize, 0usize);
     while t + 4 <= n {
-        // SAFETY: as in `compact_f64_avx2`.
+        let keep = mask(t) & 15;
+        // SAFETY: `t + 4 ≤ n` for the load; the store writes `out[m..m + 4]` with `m ≤ t`, so
+        // within `out` (`out.len() ≥ n`).
         unsafe {
-            let d = _mm_loadu_ps(d2.as_ptr().add(t));
-            let mask = _mm_movemask_ps(_mm_cmplt_ps(d, r)) as usize;
             let j = _mm_loadu_si128(idx.as_ptr().add(t) as *const __m128i);
-            let s = _mm_loadu_si128(PACK[mask].as_ptr() as *const __m128i);
+            let s = _mm_loadu_si128(PACK[keep].as_ptr() as *const __m128i);
             _mm_storeu_si128(
                 out.as_mut_ptr().add(m) as *mut __m128i,
                 _mm_shuffle_epi8(j, s),
             );
-            m += mask.count_ones() as usize;
         }
+        m += keep.count_ones() as usize;
         t += 4;
     }
-    m + compact_scalar(&d2[t..], &idx[t..], r2, &mut out[m..])
+    (m, t)
 }
 
 #[cfg(test)]

@@ -243,7 +243,7 @@ struct RowChunk<'a, T, const D: usize> {
     /// The squared link length, when links are asked for.
     l2: Option<f64>,
     noise: Option<(&'a Noise, Option<&'a [bool]>)>,
-    /// Scratch: the squared distances of a row, then its weights.
+    /// Scratch: the squared distances of a row, and its weights.
     d2: &'a mut Vec<f64>,
     w: &'a mut Vec<f64>,
 }
