@@ -16,7 +16,15 @@
 //! A third copy with AVX-512F and AVX-512VL (32 vector registers instead of 16, the same
 //! bits) was tried on the fluid's order-2 rows and gained nothing measurable (one thread, paper
 //! case, 4.3–4.8 ms per evaluation either way), so the spilled partial sums of the assembly are
-//! not what bounds it; it is not kept.
+//! not what bounds it; it is not kept. Nor is a hand-written AVX2 kernel of the 2D order-2
+//! assembly (`f64`, quadratic basis, Wendland C2: one 256-bit register per basis component and
+//! 15 register accumulators, the same operations in the same order, so the same bits): on the
+//! paper case it took about 28 % of the samples of `mls-corr`'s interactions in `perf`, and
+//! the interactions ran no faster than with the generic loop (one thread, in-process p10 of 40
+//! repeats, three runs interleaved with the generic build: generic 10.0–11.7 ms, hand-written
+//! 10.2–12.6 ms), so the generic loop compiled here is already close to what the vector units
+//! give. Splitting the assembly into a weights pass and a sums pass changed nothing measurable
+//! either.
 //!
 //! **The results do not depend on the copy taken**: both execute the same IEEE operations in
 //! the same order (Rust never fuses `a * b + c` into an FMA on its own, and AVX2 adds no other
