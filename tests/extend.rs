@@ -11,7 +11,7 @@ use mlsph::fluid::forces::{
 };
 use mlsph::fluid::schemes::{Scheme, scheme_of};
 use mlsph::fluid::walls::{BoxWalls, LennardJones};
-use mlsph::fluid::{FluidError, Method, Params, Simulation, State};
+use mlsph::fluid::{DensityDiffusion, FluidError, Method, Params, Simulation, State};
 use mlsph::kernel::Kernel;
 use mlsph::mls::MlsStencil;
 use mlsph::neighbors::NeighborList;
@@ -131,6 +131,92 @@ fn a_scheme_defined_in_the_test_runs_through_with_model() {
         100.0 * vmax / vref
     );
     assert!(vmax < 0.02 * vref, "max speed {vmax} ≥ 2 % of √(gH)");
+}
+
+/// A scheme that wraps another and leaves the density diffusion to `evaluate`'s separate pass:
+/// it runs the inner scheme's interactions with the diffusion switched off and keeps the default
+/// `adds_density_diffusion() = false`.
+struct SeparateDiffusion(Box<dyn Scheme<f64, 2>>);
+
+impl Scheme<f64, 2> for SeparateDiffusion {
+    fn name(&self) -> &'static str {
+        "separate-diffusion"
+    }
+    fn interactions(
+        &self,
+        fp: &ForceParams<f64>,
+        parts: &Particles<f64, 2>,
+        nl: &NeighborList,
+        out: &mut Derivs<f64, 2>,
+    ) -> Result<(), ForceError> {
+        let mut fp = *fp;
+        fp.diffusion = DensityDiffusion::None;
+        self.0.interactions(&fp, parts, nl, out)
+    }
+}
+
+/// The MLS schemes add the density diffusion inside their particle loop, over the neighbours
+/// within 2h they have selected (`Scheme::adds_density_diffusion`); `evaluate` adds it in a
+/// separate pass over the whole list for the others. The two give the same bits (same terms in
+/// the same order; the list's other entries add +0): checked on a dam break after 40 steps for
+/// direct MLS (its default, the hydrostatic Fourtakas form), for `mls-corr` with Molteni's, and
+/// for direct MLS with every particle on the SPH fallback (`min_mls_neighbors` above any count).
+#[test]
+fn fused_density_diffusion_equals_the_separate_pass_bit_for_bit() {
+    let cases = [
+        (Method::Mls, DensityDiffusion::Auto, None),
+        (Method::MlsCorr, DensityDiffusion::Molteni, None),
+        (Method::Mls, DensityDiffusion::Auto, Some(1000)),
+    ];
+    for (method, diffusion, min_nb) in cases {
+        let mut p = tank();
+        p.case.column_width = 0.4;
+        p.numerics.method = method;
+        p.numerics.density_diffusion = diffusion;
+        p.mls.solver = SolverKind::Auto;
+        p.mls.epsilon = Some(1e-2);
+        let mut dam = Simulation::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
+        for _ in 0..40 {
+            dam.step().unwrap();
+        }
+        if let Some(m) = min_nb {
+            p.mls.min_mls_neighbors = m;
+        }
+        let mut fused = Simulation::new(p.clone(), dam.state.clone()).unwrap();
+        assert!(fused.model.scheme.adds_density_diffusion());
+        let mut model = Simulation::new(p.clone(), dam.state.clone()).unwrap().model;
+        model.scheme = Box::new(SeparateDiffusion(scheme_of(method, p.mls.solver)));
+        let mut separate = Simulation::with_model(p.clone(), dam.state.clone(), model).unwrap();
+        assert!(fused.fp.diffusion != DensityDiffusion::None);
+        let (a, b) = (initial_derivs(&mut fused), initial_derivs(&mut separate));
+        let n = a.drho.len();
+        if min_nb.is_some() {
+            assert_eq!(a.sph_fallbacks, n, "every particle on the SPH fallback");
+        }
+        // The diffusion must matter here, or the comparison says nothing.
+        let mut plain = p.clone();
+        plain.numerics.density_diffusion = DensityDiffusion::None;
+        let mut none = Simulation::new(plain, dam.state.clone()).unwrap();
+        let c = initial_derivs(&mut none);
+        let changed = (0..n).filter(|&k| c.drho[k] != a.drho[k]).count();
+        eprintln!(
+            "{} with {diffusion:?} (fallback for all: {}): diffusion changes dρ/dt of {changed} \
+             of {n} particles",
+            method.name(),
+            min_nb.is_some()
+        );
+        assert!(changed > n / 2, "{changed} of {n}");
+        for k in 0..n {
+            assert_eq!(
+                a.drho[k].to_bits(),
+                b.drho[k].to_bits(),
+                "dρ/dt of particle {k}"
+            );
+            for d in 0..2 {
+                assert_eq!(a.acc[k][d].to_bits(), b.acc[k][d].to_bits(), "dv/dt of {k}");
+            }
+        }
+    }
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -475,10 +475,72 @@ pub fn evaluate<T: Real, const D: usize>(
     out.max_acc = super::max_over(n, |k| dot(&acc[k], &acc[k])).sqrt();
     let sound = &parts.sound[..n];
     out.max_sound = super::max_over(n, |k| sound[k]);
-    if fp.diffusion != DensityDiffusion::None && fp.diffusion_delta > T::zero() {
-        add_density_diffusion(fp, parts, nl, &mut out.drho);
+    if let Some(dd) = Diffusion::of::<D>(fp)
+        && !model.scheme.adds_density_diffusion()
+    {
+        add_density_diffusion(&dd, parts, nl, &mut out.drho);
     }
     Ok(())
+}
+
+/// The density-diffusion term of a run (formula in the module docs): its constants, and one
+/// particle's sum over a list of neighbours. The per-particle MLS schemes add it inside their
+/// own particle loop, over the neighbours within `2h` they have already selected
+/// ([`Scheme::adds_density_diffusion`](super::schemes::Scheme::adds_density_diffusion)); the
+/// others get the separate pass of [`evaluate`]. Both give the same bits.
+#[derive(Clone, Copy, Debug)]
+pub struct Diffusion<T> {
+    c: SphConsts<T>,
+    /// `2 δ h c₀`.
+    coef: T,
+    /// With the hydrostatic part of `ψ` (Fourtakas).
+    hydro: bool,
+    g: T,
+}
+
+impl<T: Real> Diffusion<T> {
+    /// The term of `fp` in `D` dimensions, `None` when the run has none (`δ = 0` or `none`).
+    pub fn of<const D: usize>(fp: &ForceParams<T>) -> Option<Self> {
+        (fp.diffusion != DensityDiffusion::None && fp.diffusion_delta > T::zero()).then(|| {
+            Diffusion {
+                c: SphConsts::new::<D>(fp),
+                coef: fp.diffusion_delta * fp.h * fp.tait.c0 * T::c(2.0),
+                hydro: fp.diffusion == DensityDiffusion::Fourtakas,
+                g: fp.gravity,
+            }
+        })
+    }
+
+    /// `D_i`, to be added to `dρ_i/dt`, from the neighbours `row` of fluid particle `i` (any
+    /// superset of its fluid neighbours within `2h`, in the list's order: the others, the
+    /// centre and ghosts contribute nothing); `terms` is scratch. Inline, so that it is
+    /// compiled into the caller's [`crate::wide`] copy.
+    #[inline(always)]
+    pub fn of_particle<const D: usize>(
+        &self,
+        parts: &Particles<T, D>,
+        i: usize,
+        row: &[u32],
+        terms: &mut Vec<T>,
+    ) -> T {
+        // The terms without branches (the list reaches beyond 2h, about a third of its
+        // entries, so a test there is one the CPU cannot predict), into a buffer, so that this
+        // loop is vector code; then their sum in row order. A skipped neighbour (a ghost, the
+        // centre, beyond the support) subtracts +0, which leaves any sum as it is: the same bits
+        // as skipping it. `q < SUPPORT` is the kernel's own test, under which `f_inside = f`.
+        terms.resize(row.len(), T::zero());
+        // One loop per setting, so that neither tests `hydro`.
+        if self.hydro {
+            diffusion_terms::<T, D, true>(parts, &self.c, i, self.g, row, terms);
+        } else {
+            diffusion_terms::<T, D, false>(parts, &self.c, i, self.g, row, terms);
+        }
+        let mut sum = T::zero();
+        for &t in terms.iter() {
+            sum -= t;
+        }
+        self.coef * sum
+    }
 }
 
 /// Adds the density-diffusion term to `dρ_i/dt` of every fluid particle (see the module docs):
@@ -488,42 +550,33 @@ pub fn evaluate<T: Real, const D: usize>(
 /// antisymmetric in the pair, so `Σ_i V_i D_i = 0`. Each particle sums its own neighbours
 /// serially: the result does not depend on the thread count.
 fn add_density_diffusion<T: Real, const D: usize>(
-    fp: &ForceParams<T>,
+    dd: &Diffusion<T>,
     parts: &Particles<T, D>,
     nl: &NeighborList,
     drho: &mut [T],
 ) {
     let n = parts.n_fluid;
-    let c = SphConsts::new::<D>(fp);
-    let coef = fp.diffusion_delta * fp.h * fp.tait.c0 * T::c(2.0);
-    let hydro = fp.diffusion == DensityDiffusion::Fourtakas;
-    let g = fp.gravity;
     drho[..n]
         .par_iter_mut()
         .enumerate()
         .for_each_init(Vec::new, |terms, (i, d)| {
             // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits either way).
-            *d += coef
-                * crate::wide::run(DiffusionRow {
-                    parts,
-                    nl,
-                    c: &c,
-                    i,
-                    hydro,
-                    g,
-                    terms,
-                });
+            *d += crate::wide::run(DiffusionRow {
+                dd,
+                parts,
+                nl,
+                i,
+                terms,
+            });
         });
 }
 
 /// One particle's sum of [`add_density_diffusion`], as a [`crate::wide::Task`].
 struct DiffusionRow<'a, T: Real, const D: usize> {
+    dd: &'a Diffusion<T>,
     parts: &'a Particles<T, D>,
     nl: &'a NeighborList,
-    c: &'a SphConsts<T>,
     i: usize,
-    hydro: bool,
-    g: T,
     /// Scratch: the row's terms.
     terms: &'a mut Vec<T>,
 }
@@ -533,36 +586,17 @@ impl<T: Real, const D: usize> crate::wide::Task for DiffusionRow<'_, T, D> {
     #[inline(always)]
     fn call(self) -> T {
         let DiffusionRow {
+            dd,
             parts,
             nl,
-            c,
             i,
-            hydro,
-            g,
             terms,
         } = self;
-        // The terms without branches (the list reaches beyond 2h, about a third of its
-        // entries, so a test there is one the CPU cannot predict), into a buffer, so that this
-        // loop is vector code; then their sum in row order. A skipped neighbour (a ghost, the
-        // centre, beyond the support) subtracts +0, which leaves any sum as it is: the same bits
-        // as skipping it. `q < SUPPORT` is the kernel's own test, under which `f_inside = f`.
-        let row = nl.neighbors(i);
-        terms.resize(row.len(), T::zero());
-        // One loop per setting, so that neither tests `hydro`.
-        if hydro {
-            diffusion_terms::<T, D, true>(parts, c, i, g, row, terms);
-        } else {
-            diffusion_terms::<T, D, false>(parts, c, i, g, row, terms);
-        }
-        let mut sum = T::zero();
-        for &t in terms.iter() {
-            sum -= t;
-        }
-        sum
+        dd.of_particle(parts, i, nl.neighbors(i), terms)
     }
 }
 
-/// The terms `ψ_ij F_ij V_j` of [`DiffusionRow`] (0 for a skipped neighbour), `HYDRO` with the
+/// The terms `ψ_ij F_ij V_j` of [`Diffusion::of_particle`] (0 for a skipped neighbour), `HYDRO` with the
 /// hydrostatic part of `ψ`: in blocks of 4 neighbours with the lanes innermost (straight-line
 /// code the compiler turns into vector code; a plain loop over the row is not, for its bounds
 /// checks), the last block padded with the centre, which is skipped.

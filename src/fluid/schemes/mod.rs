@@ -1,7 +1,8 @@
 //! The force schemes: the pair interactions of the momentum and continuity equations. A
 //! [`Scheme`] fills `dv/dt` and `dρ/dt` of the fluid particles from their neighbours (ghosts
-//! included); [`crate::fluid::forces::evaluate`] then adds the body forces and the density
-//! diffusion. The paper's three (Section 4) are [`sph::Sph`], [`mls_corr::MlsCorrected`] and
+//! included); [`crate::fluid::forces::evaluate`] then adds the body forces and, unless the
+//! scheme adds it itself ([`Scheme::adds_density_diffusion`]: the MLS schemes do, inside their
+//! particle loop), the density diffusion. The paper's three (Section 4) are [`sph::Sph`], [`mls_corr::MlsCorrected`] and
 //! [`mls::DirectMls`]; [`scheme_of`] maps the config's `method` to them. A new scheme is a type
 //! implementing [`Scheme`] (in a new file here, plus one line in [`scheme_of`], or in user code:
 //! tests/extend.rs defines one) and is run with
@@ -69,7 +70,8 @@ pub mod mls_corr;
 pub mod sph;
 
 use super::forces::{
-    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, per_particle, sph_particle,
+    Derivs, Diffusion, FluidKernel, ForceError, ForceParams, One, Particles, per_particle,
+    sph_particle,
 };
 use super::params::Method;
 use crate::Real;
@@ -84,8 +86,9 @@ pub trait Scheme<T: Real, const D: usize>: Send + Sync {
     fn name(&self) -> &'static str;
     /// Fills `out.acc` and `out.drho` of the `parts.n_fluid` fluid particles (sized and zeroed
     /// by the caller) from their neighbours in `nl` (fluid and ghosts, centre included, radius
-    /// ≥ 2h), and raises `out.max_mu`, `out.max_nu` and the fallback counts. No body forces,
-    /// no density diffusion: [`crate::fluid::forces::evaluate`] adds them.
+    /// ≥ 2h), and raises `out.max_mu`, `out.max_nu` and the fallback counts. No body forces:
+    /// [`crate::fluid::forces::evaluate`] adds them, and the density diffusion unless
+    /// [`adds_density_diffusion`](Scheme::adds_density_diffusion) says this adds it.
     fn interactions(
         &self,
         fp: &ForceParams<T>,
@@ -93,6 +96,13 @@ pub trait Scheme<T: Real, const D: usize>: Send + Sync {
         nl: &NeighborList,
         out: &mut Derivs<T, D>,
     ) -> Result<(), ForceError>;
+    /// True when [`interactions`](Scheme::interactions) also adds the run's density diffusion
+    /// (`fp.diffusion`, [`Diffusion`]) to `out.drho`, in its own neighbour loop;
+    /// [`crate::fluid::forces::evaluate`] then does not add it again. The default is false:
+    /// `evaluate` adds it in a separate pass.
+    fn adds_density_diffusion(&self) -> bool {
+        false
+    }
 }
 
 struct MakeScheme<T, const D: usize> {
@@ -140,6 +150,8 @@ where
     pub rows: Vec<<Dim<D> as MlsDim<D>>::Row<T>>,
     /// The neighbours within `2h`.
     pub close: Vec<u32>,
+    /// The density-diffusion terms ([`Diffusion::of_particle`]).
+    pub terms: Vec<T>,
 }
 
 impl<T: Real, const D: usize> Default for MlsScratch<T, D>
@@ -151,6 +163,7 @@ where
             pw: vec![<Dim<D> as MlsDim<D>>::zero_scratch(); 128],
             rows: vec![<Dim<D> as MlsDim<D>>::zero_row(); 128],
             close: Vec::with_capacity(128),
+            terms: Vec::with_capacity(128),
         }
     }
 }
@@ -213,7 +226,9 @@ pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
 /// The interactions of a per-particle MLS scheme: for every fluid particle `i`, its rows
 /// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`; a particle with fewer than
 /// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for a
-/// trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback.
+/// trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's density
+/// diffusion, if any, is added too, over the same neighbours within `2h` (a scheme built on
+/// this returns true from [`Scheme::adds_density_diffusion`]).
 pub fn mls_interactions<T, const D: usize, S, F>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,
@@ -227,6 +242,7 @@ where
     Dim<D>: MlsDim<D>,
     F: Fn(usize, &[u32], &[MlsRow<T, D>], RowInfo) -> One<T, D> + Sync + Send,
 {
+    let diffusion = Diffusion::of::<D>(fp);
     per_particle(parts.n_fluid, out, MlsScratch::<T, D>::default, |sc, i| {
         // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits either way).
         crate::wide::run(MlsParticle::<T, D, S, F> {
@@ -235,6 +251,7 @@ where
             nl,
             i,
             sc,
+            diffusion: diffusion.as_ref(),
             particle: &particle,
             _s: std::marker::PhantomData,
         })
@@ -251,6 +268,7 @@ where
     nl: &'a NeighborList,
     i: usize,
     sc: &'a mut MlsScratch<T, D>,
+    diffusion: Option<&'a Diffusion<T>>,
     particle: &'a F,
     _s: std::marker::PhantomData<S>,
 }
@@ -271,16 +289,25 @@ where
             nl,
             i,
             sc,
+            diffusion,
             particle,
             ..
         } = self;
         let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
-        if info.in_support < fp.min_mls_neighbors {
+        let mut one = if info.in_support < fp.min_mls_neighbors {
             let mut one = sph_particle(fp, parts, nl, i);
             one.sph_fallback = true;
-            return Ok(one);
+            one
+        } else {
+            let n = sc.close.len();
+            particle(i, &sc.close, &sc.rows[..n], info)
+        };
+        // The density diffusion over the neighbours within 2h just selected (their data are
+        // in the cache): the same terms in the same order as `evaluate`'s separate pass over
+        // the whole list, whose other entries add nothing, so the same bits.
+        if let Some(dd) = diffusion {
+            one.drho += dd.of_particle(parts, i, &sc.close, &mut sc.terms);
         }
-        let n = sc.close.len();
-        Ok(particle(i, &sc.close, &sc.rows[..n], info))
+        Ok(one)
     }
 }
