@@ -1,11 +1,12 @@
 //! The report generator on a tiny study: every table and figure it names exists, and no number
 //! in it is missing or NaN.
 
-use mlsph::cases::dam_break::{RunOptions, run};
+use mlsph::cases::dam_break::{RunOptions, run_with};
 use mlsph::cloud::{CloudKind, Field};
 use mlsph::convergence::{self, Config, Precision};
 use mlsph::fluid::{Method, Params};
 use mlsph::report::paper::{PaperInputs, generate};
+use mlsph::report::timing::{batches_from_samples, write_timings};
 use mlsph::solve::SolverKind;
 
 #[test]
@@ -50,7 +51,16 @@ fn report_on_a_tiny_study_is_complete() {
             snapshots: true,
             progress: false,
         };
-        let r = run::<f64>(&p, &opts).unwrap();
+        // As `dam_break --method M` does: the run's own Figure 4 and timings.csv in its folder.
+        let name = method.name();
+        let r = run_with::<f64>(&p, &opts, |dir, r| {
+            write_timings(
+                dir,
+                &[(name, &batches_from_samples(&r.timing_samples, 50))],
+                "CPU (f64)",
+            )
+        })
+        .unwrap();
         assert!(r.error.is_none());
     }
 
@@ -81,6 +91,15 @@ fn report_on_a_tiny_study_is_complete() {
         }
     }
     assert!(links >= rep.figures.len());
+    // The runs were made one method at a time, so Figure 4 is drawn from their timings.csv.
+    assert!(
+        rep.figures
+            .iter()
+            .any(|f| f.starts_with("figures/figure4_")),
+        "no Figure 4: {:?}",
+        rep.figures
+    );
+    assert!(md.contains("drawn from the runs' own `timings.csv` (`sph`, `mls-corr`)"));
     // Tables and sections it promises.
     for needle in [
         "Table 1",

@@ -498,6 +498,41 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             "![Figure 4: time per iteration against simulated time](figures/{dst})\n"
         );
         rep.figures.push(format!("figures/{dst}"));
+    } else {
+        // Runs made one method at a time (`--method M` into the same folder) have no combined
+        // figure: draw it from their own timings.csv, side by side in the summaries' order.
+        let mut per = vec![];
+        for r in &runs {
+            let p = inp.dam_break.join(&r.method).join("timings.csv");
+            if !p.is_file() {
+                continue;
+            }
+            let text = std::fs::read_to_string(&p)
+                .map_err(|e| format!("cannot read {}: {e}", p.display()))?;
+            let batches = crate::report::timing::parse_timings_csv(&text)
+                .map_err(|e| format!("{}: {e}", p.display()))?;
+            per.extend(batches.into_iter().filter(|(m, _)| *m == r.method));
+        }
+        if !per.is_empty() {
+            let dst = format!("figure4_{backend}.png");
+            let refs: Vec<(&str, &[crate::gpu::GpuTimings])> = per
+                .iter()
+                .map(|(m, b)| (m.as_str(), b.as_slice()))
+                .collect();
+            let device = format!("{backend_desc}, {}", runs[0].precision);
+            crate::report::timing::timings_png(&figs.join(&dst), &refs, &device)?;
+            let _ = writeln!(
+                md,
+                "![Figure 4: time per iteration against simulated time](figures/{dst})\n\n\
+                 *Figure 4 drawn from the runs' own `timings.csv` ({}), which were made one \
+                 method at a time.*\n",
+                per.iter()
+                    .map(|(m, _)| format!("`{m}`"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+            rep.figures.push(format!("figures/{dst}"));
+        }
     }
     let fig = format!("timings_{backend}.png");
     crate::report::timing::timing_bars(

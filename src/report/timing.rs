@@ -209,6 +209,50 @@ pub fn timings_csv(runs: &[(&str, &[GpuTimings])]) -> String {
     s
 }
 
+/// Reads back a [`timings_csv`] file: per method, in the order of the file, its batches (the
+/// per-step times multiplied back by the batch's steps; the file keeps 7 significant digits).
+/// The error names the line and what is wrong with it.
+pub fn parse_timings_csv(text: &str) -> Result<Vec<(String, Vec<GpuTimings>)>, String> {
+    let mut lines = text.lines().enumerate();
+    match lines.next() {
+        Some((_, h)) if h.starts_with("method,t,steps,cumulative_steps,") => {}
+        _ => return Err("line 1: not the header of a timings.csv".into()),
+    }
+    let mut out: Vec<(String, Vec<GpuTimings>)> = vec![];
+    for (k, line) in lines {
+        if line.trim().is_empty() {
+            continue;
+        }
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 8 {
+            return Err(format!("line {}: {} fields, expected 8", k + 1, f.len()));
+        }
+        let num = |c: usize| -> Result<f64, String> {
+            f[c].trim()
+                .parse::<f64>()
+                .map_err(|e| format!("line {}, field {}: {e}", k + 1, c + 1))
+        };
+        let steps: usize = f[2]
+            .trim()
+            .parse()
+            .map_err(|e| format!("line {}, field 3: {e}", k + 1))?;
+        let d = steps as f64;
+        let b = GpuTimings {
+            t: num(1)?,
+            steps,
+            neighbors: num(4)? * d,
+            forces: num(5)? * d,
+            integrate: num(6)? * d,
+            wall: num(7)? * d,
+        };
+        match out.last_mut() {
+            Some((m, v)) if m == f[0] => v.push(b),
+            _ => out.push((f[0].to_string(), vec![b])),
+        }
+    }
+    Ok(out)
+}
+
 /// The paper's Figure 4: for each run (side by side), the average time per iteration of the
 /// neighbour list, forces and integration against simulated time (top), and the iteration
 /// count (bottom).
@@ -310,4 +354,60 @@ pub fn timings_png(
         Ok(())
     })();
     crate::io::finish_tmp(&tmp, path, drawn)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{parse_timings_csv, timings_csv};
+    use crate::gpu::GpuTimings;
+
+    /// `timings.csv` reads back to its batches (to the file's 7 digits: a relative 1e-6), one
+    /// entry per method in the file's order; a batch without steps is not written, so not read.
+    #[test]
+    fn timings_csv_reads_back() {
+        let b = |t: f64, steps: usize, x: f64| GpuTimings {
+            t,
+            steps,
+            neighbors: 1e-4 * x,
+            forces: 3e-3 * x,
+            integrate: 2e-4 * x,
+            wall: 4e-3 * x,
+        };
+        let a = [b(0.1, 10, 1.0), b(0.2, 0, 0.0), b(0.3, 12, 1.3)];
+        let c = [b(0.15, 7, 2.0)];
+        let text = timings_csv(&[("sph", &a), ("mls-corr", &c)]);
+        let back = parse_timings_csv(&text).unwrap();
+        assert_eq!(back.len(), 2);
+        assert_eq!(
+            (back[0].0.as_str(), back[1].0.as_str()),
+            ("sph", "mls-corr")
+        );
+        let want = [vec![a[0], a[2]], vec![c[0]]];
+        for (got, want) in back.iter().zip(&want) {
+            assert_eq!(got.1.len(), want.len());
+            for (g, w) in got.1.iter().zip(want) {
+                assert_eq!(g.steps, w.steps);
+                for (x, y) in [
+                    (g.t, w.t),
+                    (g.neighbors, w.neighbors),
+                    (g.forces, w.forces),
+                    (g.integrate, w.integrate),
+                    (g.wall, w.wall),
+                ] {
+                    assert!((x - y).abs() <= 1e-6 * y.abs(), "{x} against {y}");
+                }
+            }
+        }
+        assert!(
+            parse_timings_csv("t,steps\n")
+                .unwrap_err()
+                .contains("line 1")
+        );
+        let bad = text.replacen(",10,", ",ten,", 1);
+        assert!(
+            parse_timings_csv(&bad)
+                .unwrap_err()
+                .contains("line 2, field 3")
+        );
+    }
 }
