@@ -64,6 +64,18 @@
 //! The MLS stencils use weights `V_j W(r_ij, h_mls)` with `V_j = m_j/ρ_j` and the Wendland C2
 //! kernel; ghosts take part as neighbours. Only the gradient and Laplacian rows are formed
 //! ([`crate::mls::MlsDim::grad_lap_rows`]), inside the particle loop, so nothing per pair is stored.
+//!
+//! # Where the MLS schemes' time goes
+//!
+//! Measured on the paper's case after 300 steps (12 800 fluid particles, one thread, in-process,
+//! alternating with the built-in scheme; 2-core AMD EPYC): `mls-corr`'s interactions took 10.9 ms
+//! (p10), of which the rows alone (the 2h filter, the assembly, the solve and the projection)
+//! took 7.9 ms, so the per-neighbour pair terms about 3 ms (28 %). Computing the pair terms in
+//! blocks of 4 neighbours with the lanes innermost (as the SPH loop does), then adding them in
+//! list order, gives the same bits but was slower (11.2 against 9.6 ms), so the loop stays
+//! scalar. The density diffusion of direct MLS, added inside the particle loop over the
+//! neighbours within 2h rather than in a separate pass over the whole list, made its evaluation
+//! about 7 % cheaper (p10 6.44–6.55 against 6.91–7.09 ms, 2 threads).
 
 pub mod mls;
 pub mod mls_corr;
