@@ -134,8 +134,8 @@ fn a_scheme_defined_in_the_test_runs_through_with_model() {
 }
 
 /// A scheme that wraps another and leaves the density diffusion to `evaluate`'s separate pass:
-/// it runs the inner scheme's interactions with the diffusion switched off and keeps the default
-/// `adds_density_diffusion() = false`.
+/// it runs the inner scheme's interactions with the diffusion switched off, so they leave
+/// `Derivs::diffusion_added` false.
 struct SeparateDiffusion(Box<dyn Scheme<f64, 2>>);
 
 impl Scheme<f64, 2> for SeparateDiffusion {
@@ -156,7 +156,7 @@ impl Scheme<f64, 2> for SeparateDiffusion {
 }
 
 /// The MLS schemes add the density diffusion inside their particle loop, over the neighbours
-/// within 2h they have selected (`Scheme::adds_density_diffusion`); `evaluate` adds it in a
+/// within 2h they have selected (and say so in `Derivs::diffusion_added`); `evaluate` adds it in a
 /// separate pass over the whole list for the others. The two give the same bits (same terms in
 /// the same order; the list's other entries add +0): checked on a dam break after 40 steps for
 /// direct MLS (its default, the hydrostatic Fourtakas form), for `mls-corr` with Molteni's, and
@@ -183,12 +183,12 @@ fn fused_density_diffusion_equals_the_separate_pass_bit_for_bit() {
             p.mls.min_mls_neighbors = m;
         }
         let mut fused = Simulation::new(p.clone(), dam.state.clone()).unwrap();
-        assert!(fused.model.scheme.adds_density_diffusion());
         let mut model = Simulation::new(p.clone(), dam.state.clone()).unwrap().model;
         model.scheme = Box::new(SeparateDiffusion(scheme_of(method, p.mls.solver)));
         let mut separate = Simulation::with_model(p.clone(), dam.state.clone(), model).unwrap();
         assert!(fused.fp.diffusion != DensityDiffusion::None);
         let (a, b) = (initial_derivs(&mut fused), initial_derivs(&mut separate));
+        assert!(a.diffusion_added && !b.diffusion_added);
         let n = a.drho.len();
         if min_nb.is_some() {
             assert_eq!(a.sph_fallbacks, n, "every particle on the SPH fallback");

@@ -352,6 +352,10 @@ pub struct Derivs<T, const D: usize = 2> {
     pub fallbacks: usize,
     /// Particles that had too few MLS neighbours and used the plain SPH formulas.
     pub sph_fallbacks: usize,
+    /// The scheme's interactions already added the run's density diffusion to `drho` (the
+    /// per-particle MLS schemes do, inside their particle loop); [`evaluate`] then does not
+    /// add it again.
+    pub diffusion_added: bool,
 }
 
 /// A force evaluation that could not be completed.
@@ -458,6 +462,7 @@ pub fn evaluate<T: Real, const D: usize>(
     out.max_nu = fp.nu;
     out.fallbacks = 0;
     out.sph_fallbacks = 0;
+    out.diffusion_added = false;
     model.scheme.interactions(fp, parts, nl, out)?;
     // Gravity, then the boundary's body force, then the others: each applied once.
     for a in &mut out.acc {
@@ -476,7 +481,7 @@ pub fn evaluate<T: Real, const D: usize>(
     let sound = &parts.sound[..n];
     out.max_sound = super::max_over(n, |k| sound[k]);
     if let Some(dd) = Diffusion::of::<D>(fp)
-        && !model.scheme.adds_density_diffusion()
+        && !out.diffusion_added
     {
         add_density_diffusion(&dd, parts, nl, &mut out.drho);
     }
@@ -485,9 +490,9 @@ pub fn evaluate<T: Real, const D: usize>(
 
 /// The density-diffusion term of a run (formula in the module docs): its constants, and one
 /// particle's sum over a list of neighbours. The per-particle MLS schemes add it inside their
-/// own particle loop, over the neighbours within `2h` they have already selected
-/// ([`Scheme::adds_density_diffusion`](super::schemes::Scheme::adds_density_diffusion)); the
-/// others get the separate pass of [`evaluate`]. Both give the same bits.
+/// own particle loop, over the neighbours within `2h` they have already selected (and set
+/// [`Derivs::diffusion_added`]); the others get the separate pass of [`evaluate`]. Both give
+/// the same bits.
 #[derive(Clone, Copy, Debug)]
 pub struct Diffusion<T> {
     c: SphConsts<T>,

@@ -40,11 +40,6 @@ where
             particle(fp, parts, i, nb, rows, info)
         })
     }
-
-    /// [`mls_interactions`] adds it.
-    fn adds_density_diffusion(&self) -> bool {
-        true
-    }
 }
 
 /// The scheme's terms for fluid particle `i` from its neighbours `nb` and their MLS rows.

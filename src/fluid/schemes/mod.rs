@@ -1,8 +1,8 @@
 //! The force schemes: the pair interactions of the momentum and continuity equations. A
 //! [`Scheme`] fills `dv/dt` and `dρ/dt` of the fluid particles from their neighbours (ghosts
 //! included); [`crate::fluid::forces::evaluate`] then adds the body forces and, unless the
-//! scheme adds it itself ([`Scheme::adds_density_diffusion`]: the MLS schemes do, inside their
-//! particle loop), the density diffusion. The paper's three (Section 4) are [`sph::Sph`], [`mls_corr::MlsCorrected`] and
+//! scheme added it itself (`Derivs::diffusion_added`: the MLS schemes do, inside their particle
+//! loop), the density diffusion. The paper's three (Section 4) are [`sph::Sph`], [`mls_corr::MlsCorrected`] and
 //! [`mls::DirectMls`]; [`scheme_of`] maps the config's `method` to them. A new scheme is a type
 //! implementing [`Scheme`] (in a new file here, plus one line in [`scheme_of`], or in user code:
 //! tests/extend.rs defines one) and is run with
@@ -99,8 +99,8 @@ pub trait Scheme<T: Real, const D: usize>: Send + Sync {
     /// Fills `out.acc` and `out.drho` of the `parts.n_fluid` fluid particles (sized and zeroed
     /// by the caller) from their neighbours in `nl` (fluid and ghosts, centre included, radius
     /// ≥ 2h), and raises `out.max_mu`, `out.max_nu` and the fallback counts. No body forces:
-    /// [`crate::fluid::forces::evaluate`] adds them, and the density diffusion unless
-    /// [`adds_density_diffusion`](Scheme::adds_density_diffusion) says this adds it.
+    /// [`crate::fluid::forces::evaluate`] adds them, and the density diffusion unless this
+    /// added it (and set `out.diffusion_added`).
     fn interactions(
         &self,
         fp: &ForceParams<T>,
@@ -108,13 +108,6 @@ pub trait Scheme<T: Real, const D: usize>: Send + Sync {
         nl: &NeighborList,
         out: &mut Derivs<T, D>,
     ) -> Result<(), ForceError>;
-    /// True when [`interactions`](Scheme::interactions) also adds the run's density diffusion
-    /// (`fp.diffusion`, [`Diffusion`]) to `out.drho`, in its own neighbour loop;
-    /// [`crate::fluid::forces::evaluate`] then does not add it again. The default is false:
-    /// `evaluate` adds it in a separate pass.
-    fn adds_density_diffusion(&self) -> bool {
-        false
-    }
 }
 
 struct MakeScheme<T, const D: usize> {
@@ -239,8 +232,8 @@ pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
 /// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`; a particle with fewer than
 /// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for a
 /// trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's density
-/// diffusion, if any, is added too, over the same neighbours within `2h` (a scheme built on
-/// this returns true from [`Scheme::adds_density_diffusion`]).
+/// diffusion, if any, is added too, over the same neighbours within `2h`, and
+/// `out.diffusion_added` says so.
 pub fn mls_interactions<T, const D: usize, S, F>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,
@@ -255,6 +248,7 @@ where
     F: Fn(usize, &[u32], &[MlsRow<T, D>], RowInfo) -> One<T, D> + Sync + Send,
 {
     let diffusion = Diffusion::of::<D>(fp);
+    out.diffusion_added = diffusion.is_some();
     per_particle(parts.n_fluid, out, MlsScratch::<T, D>::default, |sc, i| {
         // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits either way).
         crate::wide::run(MlsParticle::<T, D, S, F> {
