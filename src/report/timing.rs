@@ -179,12 +179,14 @@ pub fn binned(batches: &[GpuTimings], bins: usize) -> Vec<(f64, usize, f64, f64,
     out
 }
 
+/// The header of [`timings_csv`].
+const TIMINGS_CSV_HEADER: &str = "method,t,steps,cumulative_steps,neighbors_per_step_s,\
+    forces_per_step_s,integrate_per_step_s,wall_per_step_s";
+
 /// `timings.csv`: per batch, the simulated time, steps, cumulative steps and the time per
 /// iteration of each phase (s), for one or more runs.
 pub fn timings_csv(runs: &[(&str, &[GpuTimings])]) -> String {
-    let mut s = String::from(
-        "method,t,steps,cumulative_steps,neighbors_per_step_s,forces_per_step_s,integrate_per_step_s,wall_per_step_s\n",
-    );
+    let mut s = format!("{TIMINGS_CSV_HEADER}\n");
     for (m, batches) in runs {
         let mut total = 0;
         for b in batches.iter() {
@@ -213,29 +215,16 @@ pub fn timings_csv(runs: &[(&str, &[GpuTimings])]) -> String {
 /// per-step times multiplied back by the batch's steps; the file keeps 7 significant digits).
 /// The error names the line and what is wrong with it.
 pub fn parse_timings_csv(text: &str) -> Result<Vec<(String, Vec<GpuTimings>)>, String> {
-    let mut lines = text.lines().enumerate();
-    match lines.next() {
-        Some((_, h)) if h.starts_with("method,t,steps,cumulative_steps,") => {}
-        _ => return Err("line 1: not the header of a timings.csv".into()),
+    let t = crate::report::csv::parse(text).map_err(|e| e.to_string())?;
+    if t.header.join(",") != TIMINGS_CSV_HEADER {
+        return Err("line 1: not the header of a timings.csv".into());
     }
     let mut out: Vec<(String, Vec<GpuTimings>)> = vec![];
-    for (k, line) in lines {
-        if line.trim().is_empty() {
-            continue;
-        }
-        let f: Vec<&str> = line.split(',').collect();
-        if f.len() != 8 {
-            return Err(format!("line {}: {} fields, expected 8", k + 1, f.len()));
-        }
-        let num = |c: usize| -> Result<f64, String> {
-            f[c].trim()
-                .parse::<f64>()
-                .map_err(|e| format!("line {}, field {}: {e}", k + 1, c + 1))
-        };
-        let steps: usize = f[2]
-            .trim()
-            .parse()
-            .map_err(|e| format!("line {}, field 3: {e}", k + 1))?;
+    for (f, &line) in t.rows.iter().zip(&t.lines) {
+        let field =
+            |c: usize, e: &dyn std::fmt::Display| format!("line {line}, field {}: {e}", c + 1);
+        let num = |c: usize| f[c].parse::<f64>().map_err(|e| field(c, &e));
+        let steps: usize = f[2].parse().map_err(|e| field(2, &e))?;
         let d = steps as f64;
         let b = GpuTimings {
             t: num(1)?,
@@ -246,8 +235,8 @@ pub fn parse_timings_csv(text: &str) -> Result<Vec<(String, Vec<GpuTimings>)>, S
             wall: num(7)? * d,
         };
         match out.last_mut() {
-            Some((m, v)) if m == f[0] => v.push(b),
-            _ => out.push((f[0].to_string(), vec![b])),
+            Some((m, v)) if *m == f[0] => v.push(b),
+            _ => out.push((f[0].clone(), vec![b])),
         }
     }
     Ok(out)

@@ -2,10 +2,10 @@
 //! [`Scheme`] fills `dv/dt` and `dρ/dt` of the fluid particles from their neighbours (ghosts
 //! included); [`crate::fluid::forces::evaluate`] then adds the body forces and, unless the
 //! scheme added it itself (`Derivs::diffusion_added`: the MLS schemes do, inside their particle
-//! loop), the density diffusion. The paper's three (Section 4) are [`sph::Sph`], [`mls_corr::MlsCorrected`] and
-//! [`mls::DirectMls`]; [`scheme_of`] maps the config's `method` to them. A new scheme is a type
-//! implementing [`Scheme`] (in a new file here, plus one line in [`scheme_of`], or in user code:
-//! tests/extend.rs defines one) and is run with
+//! loop), the density diffusion. The paper's three (Section 4) are [`sph::Sph`],
+//! [`mls_corr::MlsCorrected`] and [`mls::DirectMls`]; [`scheme_of`] maps the config's `method`
+//! to them. A new scheme is a type implementing [`Scheme`] (in a new file here, plus one line
+//! in [`scheme_of`], or in user code: tests/extend.rs defines one) and is run with
 //! [`Simulation::with_model`](crate::fluid::Simulation::with_model).
 //!
 //! With `x_ij = x_i − x_j`, `v_ij = v_i − v_j`, `∇_i W_ij = x_ij F_ij` and `η² = 0.01 h²`:
