@@ -76,6 +76,43 @@
 //! scalar. The density diffusion of direct MLS, added inside the particle loop over the
 //! neighbours within 2h rather than in a separate pass over the whole list, made its evaluation
 //! about 7 % cheaper (p10 6.44–6.55 against 6.91–7.09 ms, 2 threads).
+//!
+//! # Why an MLS step costs several SPH steps: the operation count
+//!
+//! Counted from the code, per fluid particle and force evaluation, with the neighbour counts
+//! of the paper's case measured over `t` = 0.27–1.54 s: 43.5–45.2 list entries per particle
+//! (the list reaches `2h (1 + skin)`), 30.4–31.7 of them within `2h` (the centre included),
+//! 14.4–15.2 fluid pairs `j > i` and 0.4–0.6 ghost pairs within `2h`. An operation is one
+//! add, multiply, compare, square root or division:
+//!
+//! | part | `sph` | `mls-corr` | `mls` |
+//! |---|---|---|---|
+//! | the `2h` filter, 5 per entry | 22 upper entries: 110 | 45 entries: 225 | 225 |
+//! | `M`: offset, `q²`, `√`, `W`, `V W`, basis, `w p`, 15 products (57 per lane), then the lanes summed | — | 32 lanes: 1 870 | 1 870 |
+//! | LDLᵀ of the 5×5 `M`, and the three solves of `proj M⁻¹` | — | 250 | 250 |
+//! | the rows `α_ij = P w p(y)`, 30 per lane | — | 32 lanes: 960 | 960 |
+//! | pair terms: `sph` 53 per pair, for both particles; `mls-corr` 38 and `mls` 30 per neighbour | 15.5 pairs: 820 | 30.5: 1 160 | 30.5: 915 |
+//! | density diffusion (Fourtakas), about 31 per lane | — | — | 32 lanes: 1 000 |
+//! | **total** | **≈ 930** | **≈ 4 470 (4.8×)** | **≈ 5 220 (5.6×)** |
+//!
+//! Two things set this ratio, not the implementation:
+//! - SPH's pair terms are antisymmetric in the pair, so each pair is evaluated once for both
+//!   particles. The corrected gradient is not (`α_ij ≠ −α_ji`), so `mls-corr` evaluates
+//!   every pair from both sides: twice the pairs, before any MLS work.
+//! - Each particle builds and solves its own 5×5 moment matrix over its 31 neighbours. A
+//!   pair-once assembly (`w p pᵀ` once per pair, added to `M_i` and, with the linear
+//!   components' signs flipped, to `M_j`) would share the square root, kernel and basis of a
+//!   pair, but it still adds 15 products into each of the two matrices, and the rows need
+//!   `w p(y)` per neighbour again afterwards. It does not lower the count.
+//!
+//! Measured against this (the report's Claim 4: whole runs of commit `1154c05` on a quiet
+//! machine, 2 threads), the forces took 3.91 ms per step for `sph` and 12.36 ms for `mls-corr`: 3.2× the time for
+//! 4.8× the operations, i.e. about 9.3 against 6.1 G operations/s. The MLS loops are vector
+//! code over blocks of 4 neighbours, while SPH's pair loop adds each pair's terms to `j` one
+//! pair at a time. The rest of a step (the neighbour list, the integration, the driver's
+//! diagnostics) takes 1.25–1.5 ms per step for either scheme. At equal operation rates,
+//! `mls-corr` would cost about 3.9 SPH steps per step. To cost 2, its forces would have to
+//! run at 2.1× SPH's operation rate: 9.0 ms per step, against 12.4 measured.
 
 pub mod mls;
 pub mod mls_corr;
