@@ -62,6 +62,18 @@ fn report_on_a_tiny_study_is_complete() {
         })
         .unwrap();
         assert!(r.error.is_none());
+        // Where the machine's CPU counters can be read (Linux), the run records the share the
+        // hypervisor took, a fraction; the counters tick every 10 ms per CPU, so a run of
+        // 50 ms or more has moved them.
+        if let Some(f) = r.summary.cpu_steal {
+            assert!((0.0..=1.0).contains(&f), "CPU steal {f}");
+        } else {
+            assert!(
+                mlsph::resources::cpu_times().is_none() || r.summary.wall_s < 0.05,
+                "no CPU steal recorded for a run of {} s",
+                r.summary.wall_s
+            );
+        }
     }
 
     let inputs = PaperInputs {
@@ -109,6 +121,7 @@ fn report_on_a_tiny_study_is_complete() {
         "Claim 3",
         "Claim 4",
         "per step (ms)",
+        "CPU steal",
         "Machine:",
         "commit",
     ] {

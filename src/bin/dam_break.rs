@@ -300,7 +300,7 @@ fn main() -> ExitCode {
                     failed = true;
                 } else {
                     eprintln!(
-                        "{}: {} steps in {:.1} s, {:.3e} particle-steps/s (neighbours {:.1} s, forces {:.1} s, integration {:.1} s, diagnostics {:.1} s)",
+                        "{}: {} steps in {:.1} s, {:.3e} particle-steps/s (neighbours {:.1} s, forces {:.1} s, integration {:.1} s, diagnostics {:.1} s){}",
                         s.method,
                         s.steps,
                         s.wall_s,
@@ -308,7 +308,10 @@ fn main() -> ExitCode {
                         s.timings_s.neighbors,
                         s.timings_s.forces,
                         s.timings_s.integrate,
-                        s.timings_s.diagnostics
+                        s.timings_s.diagnostics,
+                        s.cpu_steal
+                            .map(|f| format!("; CPU steal {:.1} %", 100.0 * f))
+                            .unwrap_or_default()
                     );
                 }
                 if !s.warnings.is_empty() {

@@ -39,6 +39,10 @@ pub struct PaperReport {
     pub methods: Vec<String>,
 }
 
+/// The CPU steal (a fraction) above which Claim 4 says that a run's timings are partly the
+/// machine's load.
+const STEAL_NOTE: f64 = 0.02;
+
 /// The machine, as a short line (CPU model, cores, OS).
 pub fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
@@ -439,14 +443,14 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
     );
     let _ = writeln!(
         md,
-        "| method | steps | wall (s) | per step (ms) | neighbours (ms/step) | forces (ms/step) | integration (ms/step) | diagnostics (ms/step) | particle-steps/s |"
+        "| method | steps | wall (s) | per step (ms) | neighbours (ms/step) | forces (ms/step) | integration (ms/step) | diagnostics (ms/step) | particle-steps/s | CPU steal |"
     );
-    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|");
+    let _ = writeln!(md, "|---|---|---|---|---|---|---|---|---|---|");
     for r in &runs {
         let n = r.steps.max(1) as f64;
         let _ = writeln!(
             md,
-            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3e} |",
+            "| {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.3e} | {} |",
             r.method,
             r.steps,
             r.wall_s,
@@ -455,10 +459,32 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             1e3 * r.timings_s.forces / n,
             1e3 * r.timings_s.integrate / n,
             1e3 * r.timings_s.diagnostics / n,
-            r.particle_steps_per_s
+            r.particle_steps_per_s,
+            r.cpu_steal
+                .map(|f| format!("{:.1} %", 100.0 * f))
+                .unwrap_or_else(|| "—".into())
         );
     }
     let _ = writeln!(md);
+    let _ = writeln!(
+        md,
+        "CPU steal: the share of the machine's CPU time that the hypervisor took during the run \
+         (Linux's `/proc/stat`; — where it could not be read).\n"
+    );
+    let stolen: Vec<String> = runs
+        .iter()
+        .filter(|r| r.cpu_steal.is_some_and(|f| f > STEAL_NOTE))
+        .map(|r| format!("`{}`", r.method))
+        .collect();
+    if !stolen.is_empty() {
+        let _ = writeln!(
+            md,
+            "**The host took more than {:.0} % of the CPU time during {}:** those runs' timings \
+             are partly the machine's load, and so are the ratios below.\n",
+            100.0 * STEAL_NOTE,
+            stolen.join(", ")
+        );
+    }
     if let Some(sph) = runs.iter().find(|r| r.method == "sph") {
         for r in runs.iter().filter(|r| r.method != "sph") {
             let per_step =

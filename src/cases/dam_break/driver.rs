@@ -197,6 +197,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
     };
     let mut next_vtk = 0.0;
     let t_start = Instant::now();
+    let cpu_start = crate::resources::cpu_times();
     let mut error = None;
     let mut timing_samples = vec![];
     let mut profiles = WallProfiles::default();
@@ -342,6 +343,9 @@ fn drive_into<B: Backend<D>, const D: usize>(
         wall,
         min_dt: if min_dt.is_finite() { min_dt } else { 0.0 },
         diagnostics: diag_s.get(),
+        cpu_steal: cpu_start
+            .zip(crate::resources::cpu_times())
+            .and_then(|(a, b)| crate::resources::steal_fraction(a, b)),
     };
     let mut summary = summary_of(params, rec, &series, error.as_ref());
     summary.wall_layer.clone_from(&profiles.layers);

@@ -183,6 +183,13 @@ pub struct Summary {
     /// summaries of runs older than these checks, which have no `run_id`.)
     #[serde(default)]
     pub trusted: bool,
+    /// The fraction of the machine's CPU time that the hypervisor took while the run ran
+    /// (Linux's `steal`, [`crate::resources::steal_fraction`]); `None` where it cannot be read
+    /// (and in older summaries). On a shared virtual machine, timings made under more than a
+    /// few percent of steal are the host's as much as the code's: compare such runs' timings
+    /// with care, or not at all.
+    #[serde(default)]
+    pub cpu_steal: Option<f64>,
     /// The run's id (`<pid>-<unix ns>`), the same as in the folder's `manifest.json`.
     #[serde(default)]
     pub run_id: String,
@@ -221,6 +228,8 @@ pub struct RunRecord<'a> {
     pub min_dt: f64,
     /// Wall-clock time of the diagnostic samples (s).
     pub diagnostics: f64,
+    /// The share of the machine's CPU time stolen by the hypervisor during the run.
+    pub cpu_steal: Option<f64>,
 }
 
 /// The bounds of [`trust_warnings`].
@@ -436,6 +445,7 @@ pub fn summary_of(
         error: error.map(|e| e.to_string()),
         trusted: error.is_none() && warnings.is_empty(),
         warnings,
+        cpu_steal: rec.cpu_steal,
         run_id: String::new(),
         commit: String::new(),
         params: params.clone(),
