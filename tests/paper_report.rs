@@ -29,6 +29,7 @@ fn report_on_a_tiny_study_is_complete() {
     convergence::write_outputs(&study, &conv, true).unwrap();
 
     // A coarse, short dam break for two methods, with one snapshot each.
+    let mut steals = vec![];
     for method in [Method::Sph, Method::MlsCorr] {
         let p = {
             let mut p = Params::default();
@@ -67,6 +68,7 @@ fn report_on_a_tiny_study_is_complete() {
         // 50 ms or more has moved them.
         if let Some(f) = r.summary.cpu_steal {
             assert!((0.0..=1.0).contains(&f), "CPU steal {f}");
+            steals.push(f);
         } else {
             assert!(
                 mlsph::resources::cpu_times().is_none() || r.summary.wall_s < 0.05,
@@ -127,6 +129,12 @@ fn report_on_a_tiny_study_is_complete() {
     ] {
         assert!(md.contains(needle), "the report lacks '{needle}'");
     }
+    // Claim 4 says when a run's timings were made under more than 2 % of steal, and only then.
+    assert_eq!(
+        md.contains("The host took more than 2 % of the CPU time"),
+        steals.iter().any(|&f| f > 0.02),
+        "steals {steals:?}"
+    );
     // No missing or non-finite numbers.
     for token in md.split(|c: char| !c.is_alphanumeric()) {
         assert!(
