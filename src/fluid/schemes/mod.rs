@@ -106,13 +106,14 @@
 //!   `w p(y)` per neighbour again afterwards. It does not lower the count.
 //!
 //! Measured against this (the report's Claim 4: whole runs of commit `1154c05` on a quiet
-//! machine, 2 threads), the forces took 3.91 ms per step for `sph` and 12.36 ms for `mls-corr`: 3.2× the time for
-//! 4.8× the operations, i.e. about 9.3 against 6.1 G operations/s. The MLS loops are vector
-//! code over blocks of 4 neighbours, while SPH's pair loop adds each pair's terms to `j` one
-//! pair at a time. The rest of a step (the neighbour list, the integration, the driver's
-//! diagnostics) takes 1.25–1.5 ms per step for either scheme. At equal operation rates,
-//! `mls-corr` would cost about 3.9 SPH steps per step. To cost 2, its forces would have to
-//! run at 2.1× SPH's operation rate: 9.0 ms per step, against 12.4 measured.
+//! machine, 2 threads), the forces took 3.91 ms per step for `sph` and 12.36 ms for `mls-corr`:
+//! 3.2× the time for 4.8× the operations, i.e. about 9.3 against 6.1 G operations/s. The MLS
+//! assembly and projection (two thirds of its operations) are vector code over blocks of 4
+//! neighbours; SPH's pair loop computes its terms in blocks of 4 too, but adds them to `i` and
+//! `j` one pair at a time. The rest of a step (the neighbour list, the integration, the
+//! driver's diagnostics) takes 1.25–1.5 ms per step for either scheme. At equal operation
+//! rates, `mls-corr` would cost about 3.9 SPH steps per step. To cost 2, its forces would have
+//! to run at 2.1× SPH's operation rate: 9.0 ms per step, against 12.4 measured.
 
 pub mod mls;
 pub mod mls_corr;
