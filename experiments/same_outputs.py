@@ -2,7 +2,7 @@
 """Compares two output folders of `dam_break` or `convergence` file by file, bit for bit,
 except for what measures the machine (and the nesting of `params` in summary.json: its
 leaves are compared by name) rather than the numerics: wall-clock fields of
-summary.json (wall_s, particle_steps_per_s, step_s, timings_s), the timing files
+summary.json (wall_s, particle_steps_per_s, step_s, timings_s, cpu_steal), the timing files
 (timings.csv/png, gpu.json), timing columns of the convergence CSVs (names ending in _ns,
 _ns_per_point, _s) and of Markdown tables, and `Run: … s` lines. Keys present only in the second folder's JSON are listed as new fields, not
 differences.
@@ -12,7 +12,7 @@ differences.
 Used for refactors that must not change results (issue 11)."""
 import csv, io, json, os, sys
 
-TIMING_KEYS = {"wall_s", "particle_steps_per_s", "step_s", "timings_s"}
+TIMING_KEYS = {"wall_s", "particle_steps_per_s", "step_s", "timings_s", "cpu_steal"}
 TIMING_FILES = {"timings.csv", "timings.png", "gpu.json"}
 
 

@@ -434,6 +434,7 @@ fn without_timings(v: &mut serde_json::Value) {
         "particle_steps_per_s",
         "step_s",
         "timings_s",
+        "cpu_steal",
         "run_id",
     ] {
         o.remove(k);
