@@ -749,6 +749,22 @@ fn variants_section(root: &Path) -> Result<String, String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    let mut commits: Vec<&str> = vec![];
+    for (_, s) in &found {
+        let c = if s.commit.is_empty() {
+            "unknown"
+        } else {
+            &s.commit
+        };
+        if !commits.contains(&c) {
+            commits.push(c);
+        }
+    }
+    let _ = writeln!(
+        md,
+        "*Commit of these runs: `{}` (`experiments/variants.sh`).*\n",
+        commits.join("`, `")
+    );
     Ok(md)
 }
 
