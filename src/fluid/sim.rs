@@ -730,8 +730,7 @@ mod tests {
     /// Direct MLS's adaptive viscosity `ν_i = ν + k_ν α c_s h` where `(∇·v)_i < 0` switches on
     /// the sign of the divergence: where it is near zero, any perturbation of the rows (or of
     /// the round-off) can flip it, a jump of `k_ν α c_s h |∇²v|` in that particle's acceleration
-    /// (97 % of it, measured when the pseudo-inverse rows were reused too) that the bound does
-    /// not cover. So direct MLS is
+    /// (up to its whole acceleration, measured) that the bound does not cover. So direct MLS is
     /// checked against the bound with `k_ν = 0`, and with the default `k_ν` for the median and
     /// the density rates only.
     #[test]

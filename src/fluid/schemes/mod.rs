@@ -152,17 +152,16 @@
 //!
 //! | | `mls-corr` | `mls`, `k_ν = 0` | `mls` |
 //! |---|---|---|---|
-//! | median particle's `‖Δa‖/g` (largest over the predictors) | 1.8·10⁻⁵ | 1.9·10⁻⁶ | 1.6·10⁻⁶ |
-//! | largest `‖Δa_i‖/max(‖a_i‖, g)` | 3.6 % (step 2) | 8.2 % (step < 20) | 8.2 % (step < 20) |
-//! | the same from step 20 on | 0.44 % | 0.16 % | 0.22 % |
+//! | median particle's `‖Δa‖/g` (largest over the predictors) | 1.8·10⁻⁵ | 2.3·10⁻⁶ | 1.9·10⁻⁶ |
+//! | largest `‖Δa_i‖/max(‖a_i‖, g)` | 3.6 % (step 2) | 8.2 % (step < 20) | 97 % |
+//! | the same from step 20 on | 0.44 % | 0.19 % | 97 % |
 //! | largest `‖Δ(dρ/dt)‖/(ρ₀ √(2 g H₀)/h)` | 3.9·10⁻⁵ | 4.2·10⁻⁵ | 3.7·10⁻⁵ |
 //!
 //! The largest errors are in the second step, at the face of the column as it is released
-//! (accelerations up to 650 m/s²), growing with depth. Direct MLS's viscosity
-//! `ν_i = ν + k_ν α c_s h` switches on the sign of `(∇·v)_i`: where the divergence is near
-//! zero any perturbation can flip it (round-off too), a jump of `k_ν α c_s h |∇²v|` in that
-//! particle's acceleration that the estimate above does not cover. With the pseudo-inverse
-//! rows reused as well, one such particle's acceleration changed by 97 %. The
+//! (accelerations up to 650 m/s²), growing with depth. Direct MLS's 97 % is not the rows'
+//! error as such: its viscosity `ν_i = ν + k_ν α c_s h` switches on the sign of `(∇·v)_i`, and
+//! where the divergence is near zero any perturbation flips it, a jump of
+//! `k_ν α c_s h |∇²v|` in that particle's acceleration (round-off can flip it too). The
 //! corrector's rows are formed afresh at every step, so the error does not accumulate
 //! through the rows. What it does to the flow is in the report's sensitivity runs
 //! (`paper-mls-rows-once`, `experiments/variants.sh --full`): Tables 1–2 at the paper's
@@ -175,9 +174,7 @@
 //!
 //! What it saves, measured by `examples/step_ratio` (the steps of `sph`, of each MLS scheme
 //! and of its once-per-step twin started from the same state interleaved one by one, 300 each,
-//! 2 threads, on a machine also running other work; the ratios are per step against `sph`;
-//! measured while the pseudo-inverse rows were reused too: forming those 3 % afresh takes back
-//! a little of the saving, not measured separately):
+//! 2 threads, on a machine also running other work; the ratios are per step against `sph`):
 //!
 //! | after (steps) | t (s) | `mls-corr` | once per step | `mls` | once per step | predictors reusing rows (`mls-corr`; `mls`) |
 //! |---|---|---|---|---|---|---|
