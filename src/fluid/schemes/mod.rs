@@ -131,12 +131,7 @@
 //! runs one step in 5.8 starts with a build for `mls-corr`, one in 4.0 for `mls`, so 83 % and
 //! 75 % of the predictors can reuse rows). The pair terms are still evaluated at the current positions and
 //! velocities; only `α_ij` (and the neighbours within `2h`, and the fallback decisions) are
-//! the corrector's. Rows that the LDLᵀ could not factor (the `auto` solver's pseudo-inverse
-//! rows, at free-surface corners and in splashes: 3 % of the particle evaluations in the paper
-//! case) are formed afresh: with their truncated modes they are the most sensitive to the
-//! positions, and with them reused too `mls-corr` blew up at t = 1.355 s of the paper case
-//! (a density gone negative; its kinetic energy had run 5–13 % above the default's since the
-//! impact), while the default completes.
+//! the corrector's.
 //!
 //! What that costs in accuracy. The rows reproduce the derivatives of linear fields exactly
 //! at the positions they were formed at; at positions moved by `δ_j` the rows are off by a
@@ -165,12 +160,7 @@
 //! corrector's rows are formed afresh at every step, so the error does not accumulate
 //! through the rows. What it does to the flow is in the report's sensitivity runs
 //! (`paper-mls-rows-once`, `experiments/variants.sh --full`): Tables 1–2 at the paper's
-//! resolution with the rows once per step. There, `mls-corr` completed with Tables 1–2 within
-//! 0.02 of the default's, but its kinetic energy ran 1–6 % above the default's after the impact
-//! and it took 7 % more steps (20 393 against 19 081); direct MLS, with its diffusion and
-//! adaptive viscosity, stayed within ±3 % of the default's kinetic energy (22 523 against
-//! 22 772 steps). Two runs of a dam break diverge after the impact whatever is changed, so these
-//! differences bound the option's effect on the flow rather than measure it.
+//! resolution with the rows once per step.
 //!
 //! What it saves, measured by `examples/step_ratio` (the steps of `sph`, of each MLS scheme
 //! and of its once-per-step twin started from the same state interleaved one by one, 300 each,
@@ -586,22 +576,15 @@ where
             particle,
             ..
         } = self;
-        let kept = match rows {
-            ChunkRows::Reuse(kept) => Some(
-                kept.get(i % PARTICLE_CHUNK)
-                    .expect("a filled store has rows for every particle"),
-            ),
-            _ => None,
-        };
-        let (nb, row, info): KeptRows<'_, T, D> = match (rows, kept) {
-            // Rows the LDLᵀ could not factor (the pseudo-inverse's, at free-surface corners and
-            // in splashes) are the most sensitive to the positions: formed afresh.
-            (_, Some(k)) if !k.2.fell_back => k,
-            (ChunkRows::Compute | ChunkRows::Reuse(_), _) => {
+        let (nb, row, info): KeptRows<'_, T, D> = match rows {
+            ChunkRows::Reuse(kept) => kept
+                .get(i % PARTICLE_CHUNK)
+                .expect("a filled store has rows for every particle"),
+            ChunkRows::Compute => {
                 let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
                 (&sc.close, &sc.rows[..sc.close.len()], info)
             }
-            (ChunkRows::Keep(kept), _) => {
+            ChunkRows::Keep(kept) => {
                 let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
                 let m = sc.close.len();
                 kept.push(&sc.close, &sc.rows[..m], info);
