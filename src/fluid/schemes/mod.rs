@@ -162,22 +162,6 @@
 //! (`paper-mls-rows-once`, `experiments/variants.sh --full`): Tables 1–2 at the paper's
 //! resolution with the rows once per step.
 //!
-//! What it saves, measured by `examples/step_ratio` (the steps of `sph`, of each MLS scheme
-//! and of its once-per-step twin started from the same state interleaved one by one, 300 each,
-//! 2 threads, on a machine also running other work; the ratios are per step against `sph`):
-//!
-//! | after (steps) | t (s) | `mls-corr` | once per step | `mls` | once per step | predictors reusing rows (`mls-corr`; `mls`) |
-//! |---|---|---|---|---|---|---|
-//! | 300 | 0.06 | 2.99 | 2.25 (−25 %) | 3.37 | 2.83 (−16 %) | 98 %; 98 % |
-//! | 6 000 | 0.55 | 2.71 | 2.22 (−18 %) | 3.07 | 2.73 (−11 %) | 83 %; 85 % |
-//! | 12 000 | 0.95–1.05 | 2.84 | 2.37 (−17 %) | 3.37 | 2.99 (−11 %) | 76 %; 77 % |
-//!
-//! Less than the rows' share of the work would give: the list is rebuilt more often as the
-//! flow speeds up (0.02 builds per step at first, 0.24 at t ≈ 1 s), every corrector writes its
-//! rows out (about 28 bytes per neighbour, 11 MB per evaluation at the paper's resolution)
-//! and every reusing predictor reads them back, and direct MLS's density diffusion and pair
-//! terms, which are not rows, are a larger part of its evaluation.
-//!
 //! It is not the paper's method (which forms the rows at each evaluation, as the default
 //! does), and the GPU does not offer it.
 
