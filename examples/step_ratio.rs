@@ -1,11 +1,9 @@
 //! `cargo run --release --example step_ratio -- [warm] [rounds]`: the cost of `mls-corr` and
 //! `mls` per step relative to `sph`'s, on the paper's dam break (12 800 particles, 2D, f64),
-//! each MLS scheme with its rows formed at each evaluation (the default) and once per step
-//! (`mls_rows = "once-per-step"`), measured with the five simulations' steps interleaved one
-//! by one (`rounds` steps each, default 400, after `warm` steps each, default 300). `warm` may
-//! be a comma-separated list of increasing step counts (`300,6000,12000`): the same
-//! simulations are then measured at each in turn, which shows how the ratio changes as the
-//! flow does.
+//! measured with the three simulations' steps interleaved one by one (`rounds` steps each,
+//! default 400, after `warm` steps each, default 300). `warm` may be a comma-separated list of
+//! increasing step counts (`300,6000,12000`): the same three simulations are then measured at
+//! each in turn, which shows how the ratio changes as the flow does.
 //!
 //! On a shared machine whose speed drifts by 10–30 % over minutes, the per-step ratio of three
 //! whole runs made one after the other mixes that drift into the ratio; here every method sees
@@ -15,7 +13,7 @@
 //! per-step diagnostics cost the same for every method).
 
 use mlsph::cases::dam_break::water_column;
-use mlsph::fluid::{Method, MlsRows, Params, Simulation};
+use mlsph::fluid::{Method, Params, Simulation};
 use std::time::Instant;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -34,20 +32,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if marks.windows(2).any(|w| w[1] < w[0] + rounds) {
         return Err("the warm-up marks must increase by at least `rounds` steps".into());
     }
-    let each = MlsRows::EachEvaluation;
-    let once = MlsRows::OncePerStep;
-    let methods = [
-        (Method::Sph, each),
-        (Method::MlsCorr, each),
-        (Method::MlsCorr, once),
-        (Method::Mls, each),
-        (Method::Mls, once),
-    ];
+    let methods = [Method::Sph, Method::MlsCorr, Method::Mls];
     let mut sims = vec![];
-    for (m, rows) in methods {
+    for m in methods {
         let mut p = Params::default();
         p.numerics.method = m;
-        p.mls.mls_rows = rows;
         let mut s = Simulation::<f64, 2>::new(p.clone(), water_column::<f64, 2>(&p))?;
         s.prepare()?;
         sims.push(s);
@@ -57,10 +46,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         rayon::current_num_threads()
     );
     println!(
-        "| after (steps) | t (s) | sph ms/step (mean / median) | mls-corr × sph (means / medians) | \
-         mls-corr once-per-step × sph | mls × sph | mls once-per-step × sph |"
+        "| after (steps) | t (s) | sph ms/step (mean / median) | mls-corr × sph (means / medians) | mls × sph (means / medians) |"
     );
-    println!("|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|");
     for &warm in &marks {
         for s in &mut sims {
             while s.step < warm {
@@ -87,15 +75,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             sims.iter().map(|s| s.time).fold(f64::INFINITY, f64::min),
             sims.iter().map(|s| s.time).fold(0.0, f64::max),
         );
-        let ratios: Vec<String> = stats[1..]
-            .iter()
-            .map(|st| format!("{:.2} / {:.2}", st.0 / stats[0].0, st.1 / stats[0].1))
-            .collect();
         println!(
-            "| {warm} | {t_lo:.3}–{t_hi:.3} | {:.3} / {:.3} | {} |",
+            "| {warm} | {t_lo:.3}–{t_hi:.3} | {:.3} / {:.3} | {:.2} / {:.2} | {:.2} / {:.2} |",
             stats[0].0,
             stats[0].1,
-            ratios.join(" | ")
+            stats[1].0 / stats[0].0,
+            stats[1].1 / stats[0].1,
+            stats[2].0 / stats[0].0,
+            stats[2].1 / stats[0].1,
         );
     }
     Ok(())

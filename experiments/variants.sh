@@ -12,10 +12,8 @@
 #   paper-mls-corr-fourtakas (with --full) MLS-corrected SPH at the paper's resolution with the
 #                            hydrostatically consistent density diffusion
 #   paper-free-slip          (with --full) direct MLS at the paper's resolution, free-slip, to 1.6 s
-#   paper-mls-rows-once      (with --full) both MLS schemes at the paper's resolution with their
-#                            rows formed once per step (mls_rows = "once-per-step")
 # Each run's configuration is written beside it as config.toml. About 8 minutes on 2 cores
-# (--full: add about 50).
+# (--full: add about 40).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --bin dam_break
@@ -55,6 +53,4 @@ if [[ "${1:-}" == "--full" ]]; then
   run paper-mls-visc-1 mls 'mls_visc_factor = 1'
   run paper-mls-corr-fourtakas mls-corr 'density_diffusion = "fourtakas"'
   run paper-free-slip mls 'wall_slip = "free-slip"'
-  run paper-mls-rows-once mls-corr 'mls_rows = "once-per-step"'
-  run paper-mls-rows-once mls 'mls_rows = "once-per-step"'
 fi

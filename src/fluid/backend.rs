@@ -30,9 +30,6 @@ pub struct Counters {
     /// Particle evaluations of the forces (fluid particles × force evaluations): the
     /// denominator of the fallback fractions.
     pub evaluations: usize,
-    /// Force evaluations (not particle evaluations) that took their MLS rows from the step
-    /// before (`mls_rows = "once-per-step"`).
-    pub rows_reused: usize,
 }
 
 /// A simulation in `D` dimensions a driver can advance and observe.
@@ -121,7 +118,6 @@ where
             neighbor_builds: self.builds,
             predictor_builds: self.predictor_builds,
             evaluations: self.evaluations,
-            rows_reused: self.rows_reused,
         }
     }
 }

@@ -30,10 +30,9 @@
 use super::boundary::Boundary;
 use super::eos::{Tait, TaitEval};
 use super::params::{DensityDiffusion, MlsPressure, Params};
-use super::schemes::{Rows, Scheme};
+use super::schemes::Scheme;
 use crate::Real;
 use crate::kernel::{Kernel, WendlandC2};
-use crate::mls::{Dim, MlsDim};
 use crate::neighbors::NeighborList;
 use crate::solve::{Epsilon, SolveError, SolverKind};
 use crate::sph::MORRIS_EPS;
@@ -455,27 +454,7 @@ pub fn evaluate<T: Real, const D: usize>(
     parts: &Particles<T, D>,
     nl: &NeighborList,
     out: &mut Derivs<T, D>,
-) -> Result<(), ForceError>
-where
-    Dim<D>: MlsDim<D>,
-{
-    evaluate_with_rows(fp, model, parts, nl, Rows::Compute, out)
-}
-
-/// [`evaluate`], with the MLS schemes' rows formed as `rows` says: computed (as
-/// [`evaluate`]), computed and kept in a [`RowStore`](super::schemes::RowStore), or taken from one
-/// ([`Scheme::interactions_with_rows`]; schemes without rows ignore it).
-pub fn evaluate_with_rows<T: Real, const D: usize>(
-    fp: &ForceParams<T>,
-    model: &Model<T, D>,
-    parts: &Particles<T, D>,
-    nl: &NeighborList,
-    rows: Rows<'_, T, D>,
-    out: &mut Derivs<T, D>,
-) -> Result<(), ForceError>
-where
-    Dim<D>: MlsDim<D>,
-{
+) -> Result<(), ForceError> {
     let n = parts.n_fluid;
     out.acc.resize(n, [T::zero(); D]);
     out.drho.resize(n, T::zero());
@@ -484,9 +463,7 @@ where
     out.fallbacks = 0;
     out.sph_fallbacks = 0;
     out.diffusion_added = false;
-    model
-        .scheme
-        .interactions_with_rows(fp, parts, nl, rows, out)?;
+    model.scheme.interactions(fp, parts, nl, out)?;
     // Gravity, then the boundary's body force, then the others: each applied once.
     for a in &mut out.acc {
         a[1] -= fp.gravity;
@@ -900,16 +877,12 @@ pub fn sph_particle<T: Real, const D: usize>(
     one
 }
 
-/// Particles per chunk of [`per_particle`]: enough to amortise the task, small enough to
-/// balance two to a few dozen threads.
-pub const PARTICLE_CHUNK: usize = 256;
-
 /// Runs `f` for every fluid particle in parallel (with per-thread scratch from `init`) and
 /// writes the results into `out` (`acc`, `drho`, the maxima of `μ` and `ν`, the fallback
 /// counts), in particle order: the building block of per-particle schemes. The particles run
-/// in chunks of [`PARTICLE_CHUNK`], each writing its own part of `out` directly; the maxima and
-/// counts are combined chunk by chunk (the same values for any thread count). The first
-/// failure in particle order is returned.
+/// in chunks, each writing its own part of `out` directly; the maxima and counts are combined
+/// chunk by chunk (the same values for any thread count). The first failure in particle order
+/// is returned.
 pub fn per_particle<T, const D: usize, S, I, F>(
     n: usize,
     out: &mut Derivs<T, D>,
@@ -921,32 +894,9 @@ where
     I: Fn() -> S + Sync + Send,
     F: Fn(&mut S, usize) -> Result<One<T, D>, ForceError> + Sync + Send,
 {
-    let mut none = vec![(); n.div_ceil(PARTICLE_CHUNK)];
-    per_particle_with(n, out, &mut none, init, |sc, _, i| f(sc, i))
-}
-
-/// [`per_particle`] with a value per chunk: `f(scratch, &mut chunks[c], i)` for particle `i`
-/// of chunk `c = i / PARTICLE_CHUNK`, the particles of a chunk in order (`chunks` has
-/// `n.div_ceil(PARTICLE_CHUNK)` entries). The MLS schemes keep their rows per chunk with it.
-pub fn per_particle_with<T, const D: usize, C, S, I, F>(
-    n: usize,
-    out: &mut Derivs<T, D>,
-    chunks: &mut [C],
-    init: I,
-    f: F,
-) -> Result<(), ForceError>
-where
-    T: Real,
-    C: Send,
-    I: Fn() -> S + Sync + Send,
-    F: Fn(&mut S, &mut C, usize) -> Result<One<T, D>, ForceError> + Sync + Send,
-{
-    const CHUNK: usize = PARTICLE_CHUNK;
-    assert_eq!(
-        chunks.len(),
-        n.div_ceil(CHUNK),
-        "one value per chunk of particles"
-    );
+    /// Particles per chunk: enough to amortise the task, small enough to balance two to a
+    /// few dozen threads.
+    const CHUNK: usize = 256;
     struct Tally<T> {
         mu: T,
         nu: T,
@@ -956,9 +906,8 @@ where
     let tallies: Vec<Result<Tally<T>, ForceError>> = out.acc[..n]
         .par_chunks_mut(CHUNK)
         .zip(out.drho[..n].par_chunks_mut(CHUNK))
-        .zip(chunks.par_iter_mut())
         .enumerate()
-        .map_init(init, |sc, (c, ((acc, drho), cv))| {
+        .map_init(init, |sc, (c, (acc, drho))| {
             let mut t = Tally {
                 mu: T::zero(),
                 nu: T::zero(),
@@ -966,7 +915,7 @@ where
                 sph_fallbacks: 0,
             };
             for (o, (a, d)) in acc.iter_mut().zip(drho.iter_mut()).enumerate() {
-                let one = f(sc, cv, c * CHUNK + o)?;
+                let one = f(sc, c * CHUNK + o)?;
                 *a = one.acc;
                 *d = one.drho;
                 t.mu = t.mu.max(one.mu);

@@ -36,7 +36,7 @@ pub mod state;
 pub mod walls;
 
 pub use backend::Backend;
-pub use params::{DensityDiffusion, Method, MlsPressure, MlsRows, Params, WallSlip};
+pub use params::{DensityDiffusion, Method, MlsPressure, Params, WallSlip};
 pub use sim::{FluidError, Simulation};
 pub use state::State;
 

@@ -76,30 +76,6 @@ pub enum MlsPressure {
     Difference,
 }
 
-/// When the MLS schemes (`mls-corr`, `mls`) form their rows `α_ij`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum MlsRows {
-    /// At every force evaluation, from that evaluation's positions and volumes (the paper).
-    #[default]
-    EachEvaluation,
-    /// Once per step: the corrector's rows (at the predicted positions `X̃ = Xⁿ + Δt Vⁿ`) are
-    /// kept and reused by the next step's predictor (at `Xⁿ⁺¹`, which differs from `X̃` by
-    /// `Δt² Fⁿ⁺¹/2`), unless the neighbour list was rebuilt in between. It saves the rows of
-    /// one evaluation in two; the error it makes is in [`crate::fluid::schemes`]. CPU only.
-    OncePerStep,
-}
-
-impl MlsRows {
-    /// The name used in configs (`each-evaluation`, `once-per-step`).
-    pub fn name(self) -> &'static str {
-        match self {
-            MlsRows::EachEvaluation => "each-evaluation",
-            MlsRows::OncePerStep => "once-per-step",
-        }
-    }
-}
-
 /// A density-diffusion term added to the continuity equation (δ-SPH), see
 /// [`crate::fluid::forces`] for the formulas.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -296,9 +272,6 @@ pub struct MlsParams {
     /// effective kinematic viscosity of Monaghan's artificial term in 2D, `α c_s h/(2(d + 2))`
     /// (our reading of the paper's formula; 1 is the literal reading, eight times as viscous).
     pub mls_visc_factor: f64,
-    /// When the MLS schemes form their rows: at each evaluation (the paper, the default), or
-    /// once per step ([`MlsRows::OncePerStep`], CPU only).
-    pub mls_rows: MlsRows,
 }
 
 impl Default for MlsParams {
@@ -312,7 +285,6 @@ impl Default for MlsParams {
             surface_lo: 0.05,
             surface_hi: 0.2,
             mls_visc_factor: 0.125,
-            mls_rows: MlsRows::EachEvaluation,
         }
     }
 }
@@ -394,7 +366,6 @@ pub const KEY_TABLES: &[(&str, &str)] = &[
     ("surface_lo", "mls"),
     ("surface_hi", "mls"),
     ("mls_visc_factor", "mls"),
-    ("mls_rows", "mls"),
     ("diag_every", "output"),
     ("snapshot_times", "output"),
     ("vtk_interval", "output"),

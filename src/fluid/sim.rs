@@ -17,11 +17,9 @@
 
 use super::LIGHT_LOOP_MIN;
 use super::boundary::Ghost;
-use super::forces::{
-    Derivs, ForceError, ForceParams, Model, Particles, evaluate, evaluate_with_rows,
-};
-use super::params::{MlsRows, Params, box_size};
-use super::schemes::{RowStore, Rows, scheme_of};
+use super::forces::{Derivs, ForceError, ForceParams, Model, Particles, evaluate};
+use super::params::{Params, box_size};
+use super::schemes::scheme_of;
 use super::state::State;
 use super::walls::{BoxWalls, LennardJones, MirrorBox};
 use crate::Real;
@@ -168,10 +166,7 @@ where
 
 /// A running simulation in `D` dimensions (2 by default): the state, the [`Model`] (scheme,
 /// boundary, body forces) and the time loop.
-pub struct Simulation<T: Real, const D: usize = 2>
-where
-    Dim<D>: MlsDim<D>,
-{
+pub struct Simulation<T: Real, const D: usize = 2> {
     /// The parameters it was built from.
     pub params: Params,
     /// The run constants in the working precision.
@@ -199,9 +194,6 @@ where
     /// Particle evaluations of the forces, summed (two evaluations of every fluid particle per
     /// step).
     pub evaluations: usize,
-    /// Force evaluations that took their MLS rows from the step before instead of forming
-    /// them (`mls_rows = "once-per-step"`; 0 otherwise).
-    pub rows_reused: usize,
     ghosts: Vec<Ghost<D>>,
     x_build: Vec<[T; D]>,
     /// The list builds' buffers, kept with `nl` from one build to the next.
@@ -216,10 +208,6 @@ where
     pub predictor_builds: usize,
     d1: Derivs<T, D>,
     d2: Derivs<T, D>,
-    /// The corrector's MLS rows, for the next step's predictor (`mls_rows = "once-per-step"`),
-    /// and the list they are over ([`list_id`](Self::list_id)).
-    kept_rows: RowStore<T, D>,
-    kept_for: Option<usize>,
     /// The predictor's particles: the fluid at the half step (written there by the
     /// predictor), then its ghosts.
     tmp: Particles<T, D>,
@@ -260,7 +248,6 @@ where
             fallbacks: 0,
             sph_fallbacks: 0,
             evaluations: 0,
-            rows_reused: 0,
             ghosts: vec![],
             x_build: vec![],
             list_bufs: ListBuffers::default(),
@@ -270,16 +257,8 @@ where
             predictor_builds: 0,
             d1: Derivs::default(),
             d2: Derivs::default(),
-            kept_rows: RowStore::default(),
-            kept_for: None,
             tmp: Particles::default(),
         })
-    }
-
-    /// Identifies the current neighbour list: it changes with every build, at the start of a
-    /// step ([`prepare`](Self::prepare)) or for the predictor's positions.
-    fn list_id(&self) -> usize {
-        self.builds + self.predictor_builds
     }
 
     fn search_radius(&self) -> T {
@@ -464,29 +443,7 @@ where
         };
 
         let t0 = Instant::now();
-        // With `mls_rows = "once-per-step"` the predictor takes the rows the last corrector
-        // kept, if they are over this list (no build since): they were formed at the positions
-        // X̃ of that step, which differ from these by Δt² F/2 (see crate::fluid::schemes).
-        let once = self.params.mls.mls_rows == MlsRows::OncePerStep;
-        let reuse = once
-            && self.kept_for == Some(self.list_id())
-            && self.kept_rows.is_filled(self.parts.n_fluid);
-        let rows = if reuse {
-            Rows::Reuse(&self.kept_rows)
-        } else {
-            Rows::Compute
-        };
-        evaluate_with_rows(
-            &self.fp,
-            &self.model,
-            &self.parts,
-            &self.nl,
-            rows,
-            &mut self.d1,
-        )
-        .map_err(ferr)?;
-        self.rows_reused += reuse as usize;
-        self.kept_for = None;
+        evaluate(&self.fp, &self.model, &self.parts, &self.nl, &mut self.d1).map_err(ferr)?;
         self.timings.forces += t0.elapsed().as_secs_f64();
 
         let t1 = Instant::now();
@@ -533,23 +490,7 @@ where
         self.timings.neighbors += t2.elapsed().as_secs_f64();
 
         let t3 = Instant::now();
-        let rows = if once {
-            Rows::Keep(&mut self.kept_rows)
-        } else {
-            Rows::Compute
-        };
-        evaluate_with_rows(
-            &self.fp,
-            &self.model,
-            &self.tmp,
-            &self.nl,
-            rows,
-            &mut self.d2,
-        )
-        .map_err(ferr)?;
-        if once && self.kept_rows.is_filled(self.tmp.n_fluid) {
-            self.kept_for = Some(self.list_id());
-        }
+        evaluate(&self.fp, &self.model, &self.tmp, &self.nl, &mut self.d2).map_err(ferr)?;
         self.timings.forces += t3.elapsed().as_secs_f64();
 
         let t4 = Instant::now();
@@ -705,102 +646,4 @@ pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 fn dist2<T: Real, const D: usize>(a: &[T; D], b: &[T; D]) -> T {
     let e = super::forces::diff(a, b);
     super::forces::dot(&e, &e)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::cases::dam_break::water_column;
-    use crate::fluid::params::Method;
-
-    /// The error `mls_rows = "once-per-step"` makes, measured where it is made: at the
-    /// predictors of a run, the derivatives from the kept rows against those from rows formed
-    /// at the predictor's own positions, over the coarse case's first 400 steps (the release,
-    /// where the accelerations are largest).
-    ///
-    /// The bounds are the estimates of `crate::fluid::schemes` ("Rows once per step"): the
-    /// rows' positions are off by `|δ| ≤ Δt² max|a|/2`, so a sum of terms `(P/ρ) α_ij`
-    /// (`P/ρ ≤ g H₀`, `|α_ij| ~ 1/h`) over `N ≈ 28` neighbours is off by at most about
-    /// `2 g H₀ N |δ|/h²`; every particle's error is asserted below that, per predictor. A
-    /// typical particle (`|a| ≈ g`, Δt = 1.9·10⁻⁴ s, h = 0.04 m) moves by `Δt² g/2` relative to
-    /// its neighbours at most, so `|Δa|/g ≲ (Δt² g/2h)(H₀/h) ≈ 2·10⁻⁴`: the median particle's
-    /// error is asserted below that. The density rates, `ρ ∇·v` or `Σ ρ_j v_ij·α_ij`, have no
-    /// pressure in them; asserted below 10⁻³ of `ρ₀ √(2 g H₀)/h`.
-    ///
-    /// Direct MLS's adaptive viscosity `ν_i = ν + k_ν α c_s h` where `(∇·v)_i < 0` switches on
-    /// the sign of the divergence: where it is near zero, any perturbation of the rows (or of
-    /// the round-off) can flip it, a jump of `k_ν α c_s h |∇²v|` in that particle's acceleration
-    /// (up to its whole acceleration, measured) that the bound does not cover. So direct MLS is
-    /// checked against the bound with `k_ν = 0`, and with the default `k_ν` for the median and
-    /// the density rates only.
-    #[test]
-    fn kept_rows_change_the_predictor_little() {
-        let k_default = Params::default().mls.mls_visc_factor;
-        for (method, k_nu) in [
-            (Method::MlsCorr, k_default),
-            (Method::Mls, 0.0),
-            (Method::Mls, k_default),
-        ] {
-            let mut p = Params::default();
-            p.numerics.method = method;
-            p.numerics.dp = 0.025;
-            p.numerics.h = 0.04;
-            p.mls.mls_rows = MlsRows::OncePerStep;
-            p.mls.mls_visc_factor = k_nu;
-            let switch = method == Method::Mls && k_nu > 0.0;
-            let mut s = Simulation::<f64, 2>::new(p.clone(), water_column::<f64, 2>(&p)).unwrap();
-            s.prepare().unwrap();
-            let (g, h, h0) = (p.physics.gravity, p.numerics.h, p.case.column_height);
-            let drho_scale = p.physics.rho0 * (2.0 * g * h0).sqrt() / h;
-            let (mut median, mut worst_ratio, mut worst_drho) = (0.0f64, 0.0f64, 0.0f64);
-            let (mut compared, mut worst_rel, mut worst_rel_late) = (0, 0.0f64, 0.0f64);
-            for _ in 0..400 {
-                s.refresh().unwrap();
-                if s.kept_for == Some(s.list_id()) {
-                    let (mut fresh, mut kept) = (Derivs::default(), Derivs::default());
-                    let (fp, m, parts, nl) = (&s.fp, &s.model, &s.parts, &s.nl);
-                    evaluate_with_rows(fp, m, parts, nl, Rows::Compute, &mut fresh).unwrap();
-                    let reuse = Rows::Reuse(&s.kept_rows);
-                    evaluate_with_rows(fp, m, parts, nl, reuse, &mut kept).unwrap();
-                    // The bound on the largest error: 2 g H₀ N |δ|/h², |δ| = Δt² max|a|/2.
-                    let delta = s.last_dt.powi(2) * fresh.max_acc / 2.0;
-                    let bound = 2.0 * g * h0 * 28.0 * delta / (h * h);
-                    let mut over_g: Vec<f64> = vec![];
-                    for (a, b) in fresh.acc.iter().zip(&kept.acc) {
-                        let e = dist2(a, b).sqrt();
-                        over_g.push(e / g);
-                        worst_ratio = worst_ratio.max(e / bound);
-                        let rel = e / dist2(a, &[0.0; 2]).sqrt().max(g);
-                        worst_rel = worst_rel.max(rel);
-                        if s.step >= 20 {
-                            worst_rel_late = worst_rel_late.max(rel);
-                        }
-                    }
-                    over_g.sort_by(f64::total_cmp);
-                    median = median.max(over_g[over_g.len() / 2]);
-                    for (a, b) in fresh.drho.iter().zip(&kept.drho) {
-                        worst_drho = worst_drho.max((a - b).abs() / drho_scale);
-                    }
-                    compared += 1;
-                }
-                s.step().unwrap();
-            }
-            println!(
-                "{method:?}, k_ν = {k_nu}: {compared} predictors; largest median |Δa|/g {median:.2e}; largest \
-                 |Δa_i| / bound {worst_ratio:.2e}; largest |Δa_i|/max(|a_i|, g) {worst_rel:.2e} \
-                 ({worst_rel_late:.2e} from step 20); largest |Δ(dρ/dt)|/(ρ₀ √(2 g H₀)/h) \
-                 {worst_drho:.2e}"
-            );
-            assert!(
-                compared > 300,
-                "{method:?}: only {compared} predictors reused rows"
-            );
-            assert!(median < 2e-4, "{method:?}: median |Δa|/g = {median:.2e}");
-            assert!(
-                switch || worst_ratio < 1.0,
-                "{method:?}: |Δa| / bound = {worst_ratio:.2e}"
-            );
-            assert!(worst_drho < 1e-3, "{method:?}: {worst_drho:.2e}");
-        }
-    }
 }

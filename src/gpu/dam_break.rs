@@ -127,7 +127,6 @@ impl Backend for GpuBackend {
             predictor_builds: 0,
             // Two force evaluations of every particle per step, as on the CPU.
             evaluations: 2 * self.gpu.step * self.gpu.len(),
-            rows_reused: 0,
         }
     }
 }

@@ -92,18 +92,6 @@ impl GpuSimulation {
         params
             .validate()
             .map_err(|e| GpuError::Fluid(FluidError::Config(e)))?;
-        if params.mls.mls_rows != crate::fluid::MlsRows::EachEvaluation {
-            return Err(GpuError::Fluid(FluidError::Config(
-                crate::fluid::params::bad(
-                    "mls_rows",
-                    format!(
-                        "\"{}\" is CPU only: the GPU forms the MLS rows at each evaluation; \
-                         set mls_rows = \"each-evaluation\" or run on the CPU",
-                        params.mls.mls_rows.name()
-                    ),
-                ),
-            )));
-        }
         let n = state.len();
         if n == 0 {
             return Err(GpuError::Limits("no fluid particles".into()));

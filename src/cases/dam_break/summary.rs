@@ -164,10 +164,6 @@ pub struct Summary {
     /// Particle evaluations of the forces (the denominator of the fallback fractions).
     #[serde(default)]
     pub evaluations: usize,
-    /// Force evaluations that took their MLS rows from the step before
-    /// (`mls_rows = "once-per-step"`; 0 otherwise, and in older summaries).
-    #[serde(default)]
-    pub mls_rows_reused: usize,
     /// The smallest time step taken (s; on a batched backend, the smallest last step of a
     /// batch).
     #[serde(default)]
@@ -443,7 +439,6 @@ pub fn summary_of(
         neighbor_builds: rec.counters.neighbor_builds,
         predictor_builds: rec.counters.predictor_builds,
         evaluations: rec.counters.evaluations,
-        mls_rows_reused: rec.counters.rows_reused,
         min_dt: rec.min_dt,
         max_mean_density_dev,
         status: status.into(),

@@ -3,7 +3,7 @@
 //! free-surface switch of the pressure gradient and the adaptive viscosity `ν_i`. Formulas in
 //! [`super`].
 
-use super::{MlsRow, Rows, Scheme, mls_interactions};
+use super::{MlsRow, Scheme, mls_interactions};
 use crate::Real;
 use crate::fluid::forces::{
     Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial, diff, dot,
@@ -36,18 +36,7 @@ where
         nl: &NeighborList,
         out: &mut Derivs<T, D>,
     ) -> Result<(), ForceError> {
-        self.interactions_with_rows(fp, parts, nl, Rows::Compute, out)
-    }
-
-    fn interactions_with_rows(
-        &self,
-        fp: &ForceParams<T>,
-        parts: &Particles<T, D>,
-        nl: &NeighborList,
-        rows: Rows<'_, T, D>,
-        out: &mut Derivs<T, D>,
-    ) -> Result<(), ForceError> {
-        mls_interactions::<T, D, S, _>(fp, parts, nl, rows, out, |i, nb, rows, info| {
+        mls_interactions::<T, D, S, _>(fp, parts, nl, out, |i, nb, rows, info| {
             particle(fp, parts, i, nb, rows, info)
         })
     }

@@ -2,7 +2,7 @@
 //! `∇_i W_ij` replaced by the order-2 corrected kernel gradient `∇̃_i W_ij` (Eq. 18), and the
 //! viscous term by `ν (∇²v)_i` from the order-2 MLS Laplacian (Eq. 17). Formulas in [`super`].
 
-use super::{MlsRow, Rows, Scheme, mls_interactions};
+use super::{MlsRow, Scheme, mls_interactions};
 use crate::Real;
 use crate::fluid::forces::{
     Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial, diff, dot,
@@ -35,18 +35,7 @@ where
         nl: &NeighborList,
         out: &mut Derivs<T, D>,
     ) -> Result<(), ForceError> {
-        self.interactions_with_rows(fp, parts, nl, Rows::Compute, out)
-    }
-
-    fn interactions_with_rows(
-        &self,
-        fp: &ForceParams<T>,
-        parts: &Particles<T, D>,
-        nl: &NeighborList,
-        rows: Rows<'_, T, D>,
-        out: &mut Derivs<T, D>,
-    ) -> Result<(), ForceError> {
-        mls_interactions::<T, D, S, _>(fp, parts, nl, rows, out, |i, nb, rows, info| {
+        mls_interactions::<T, D, S, _>(fp, parts, nl, out, |i, nb, rows, info| {
             particle(fp, parts, i, nb, rows, info)
         })
     }

@@ -114,64 +114,14 @@
 //! driver's diagnostics) takes 1.25–1.5 ms per step for either scheme. At equal operation
 //! rates, `mls-corr` would cost about 3.9 SPH steps per step. To cost 2, its forces would have
 //! to run at 2.1× SPH's operation rate: 9.0 ms per step, against 12.4 measured.
-//!
-//! # Rows once per step (`mls_rows = "once-per-step"`)
-//!
-//! The rows are three quarters of the MLS schemes' operations, and a step forms them twice:
-//! at `Xⁿ` for the predictor and at `X̃ = Xⁿ + Δt₁ Vⁿ` for the corrector (the integrator in
-//! [`crate::fluid::sim`]). The step then ends at
-//!
-//! `Xⁿ⁺¹ = Xⁿ + Δt (Vⁿ + Vⁿ⁺¹)/2 = X̃ + (Δt − Δt₁) Vⁿ + Δt² Fⁿ⁺¹/2`,
-//!
-//! so the next predictor's positions differ from the corrector's by `O(Δt²)`, not `O(Δt)`
-//! (`Δt = Δt₁` unless the corrector's own time step is the smaller one), and the densities, so
-//! the volumes `V_j`, likewise. With `mls_rows = "once-per-step"` the corrector keeps its rows
-//! ([`RowStore`]) and the next predictor uses them instead of forming its own, unless the
-//! neighbour list was built in between (a build may reorder the particles; in the paper-case
-//! runs one step in 5.8 starts with a build for `mls-corr`, one in 4.0 for `mls`, so 83 % and
-//! 75 % of the predictors can reuse rows). The pair terms are still evaluated at the current positions and
-//! velocities; only `α_ij` (and the neighbours within `2h`, and the fallback decisions) are
-//! the corrector's.
-//!
-//! What that costs in accuracy. The rows reproduce the derivatives of linear fields exactly
-//! at the positions they were formed at; at positions moved by `δ_j` the rows are off by a
-//! relative `|δ_j − δ_i|/h`, with `|δ| ≤ Δt² |F|/2`. That error multiplies the terms the rows
-//! weight: differences `u_j − u_i` in the difference forms (the velocity's divergence and
-//! Laplacian), so a small error of a small term, but in `mls-corr`'s momentum equation the sum
-//! `Σ_j ρ_j (P_i/ρ_i² + P_j/ρ_j²) α_ij` weights the pressure itself, and direct MLS's
-//! free-surface switch weights `P_i Σ_j α_ij`: an error of up to about
-//! `2 (P/ρ) N |δ_j − δ_i|/h²` (`N ≈ 28` neighbours), largest at depth and where the flow
-//! accelerates most. Measured at the predictors of the coarse case's first 400 steps (the
-//! release; the kept rows against rows formed at the predictor's own positions; the unit test
-//! `kept_rows_change_the_predictor_little` in `crate::fluid::sim`):
-//!
-//! | | `mls-corr` | `mls`, `k_ν = 0` | `mls` |
-//! |---|---|---|---|
-//! | median particle's `‖Δa‖/g` (largest over the predictors) | 1.8·10⁻⁵ | 2.3·10⁻⁶ | 1.9·10⁻⁶ |
-//! | largest `‖Δa_i‖/max(‖a_i‖, g)` | 3.6 % (step 2) | 8.2 % (step < 20) | 97 % |
-//! | the same from step 20 on | 0.44 % | 0.19 % | 97 % |
-//! | largest `‖Δ(dρ/dt)‖/(ρ₀ √(2 g H₀)/h)` | 3.9·10⁻⁵ | 4.2·10⁻⁵ | 3.7·10⁻⁵ |
-//!
-//! The largest errors are in the second step, at the face of the column as it is released
-//! (accelerations up to 650 m/s²), growing with depth. Direct MLS's 97 % is not the rows'
-//! error as such: its viscosity `ν_i = ν + k_ν α c_s h` switches on the sign of `(∇·v)_i`, and
-//! where the divergence is near zero any perturbation flips it, a jump of
-//! `k_ν α c_s h |∇²v|` in that particle's acceleration (round-off can flip it too). The
-//! corrector's rows are formed afresh at every step, so the error does not accumulate
-//! through the rows. What it does to the flow is in the report's sensitivity runs
-//! (`paper-mls-rows-once`, `experiments/variants.sh --full`): Tables 1–2 at the paper's
-//! resolution with the rows once per step.
-//!
-//! It is not the paper's method (which forms the rows at each evaluation, as the default
-//! does), and the GPU does not offer it.
 
 pub mod mls;
 pub mod mls_corr;
 pub mod sph;
 
 use super::forces::{
-    Derivs, Diffusion, FluidKernel, ForceError, ForceParams, One, PARTICLE_CHUNK, Particles,
-    per_particle_with, sph_particle,
+    Derivs, Diffusion, FluidKernel, ForceError, ForceParams, One, Particles, per_particle,
+    sph_particle,
 };
 use super::params::Method;
 use crate::Real;
@@ -196,137 +146,6 @@ pub trait Scheme<T: Real, const D: usize>: Send + Sync {
         nl: &NeighborList,
         out: &mut Derivs<T, D>,
     ) -> Result<(), ForceError>;
-
-    /// [`interactions`](Self::interactions) with the MLS rows formed as `rows` says
-    /// (`mls_rows = "once-per-step"`): computed, computed and kept in a [`RowStore`], or taken
-    /// from one. The default, for schemes without MLS rows, ignores `rows` (and so leaves a
-    /// store it was to fill empty, which [`Rows::Reuse`] then does not use).
-    fn interactions_with_rows(
-        &self,
-        fp: &ForceParams<T>,
-        parts: &Particles<T, D>,
-        nl: &NeighborList,
-        rows: Rows<'_, T, D>,
-        out: &mut Derivs<T, D>,
-    ) -> Result<(), ForceError>
-    where
-        Dim<D>: MlsDim<D>,
-    {
-        let _ = rows;
-        self.interactions(fp, parts, nl, out)
-    }
-}
-
-/// How an evaluation forms the MLS rows of its particles.
-pub enum Rows<'a, T: Real, const D: usize>
-where
-    Dim<D>: MlsDim<D>,
-{
-    /// From this evaluation's positions and volumes.
-    Compute,
-    /// As `Compute`, and kept in the store (which is filled, [`RowStore::is_filled`], when the
-    /// evaluation succeeds).
-    Keep(&'a mut RowStore<T, D>),
-    /// Taken from the store, filled by an earlier evaluation over the same neighbour list and
-    /// the same particles (in the same order); computed as `Compute` when the store is not
-    /// filled for this many fluid particles.
-    Reuse(&'a RowStore<T, D>),
-}
-
-/// The MLS rows of one evaluation, kept for a later one: for each fluid particle, its
-/// neighbours within `2h`, their rows `(α^∇_ij, α^Δ_ij)` and the [`RowInfo`] of its system,
-/// stored per chunk of [`PARTICLE_CHUNK`] particles (each chunk written by one task).
-pub struct RowStore<T: Real, const D: usize>
-where
-    Dim<D>: MlsDim<D>,
-{
-    chunks: Vec<StoredRows<T, D>>,
-    /// The fluid particles the rows are for, when filled.
-    filled: Option<usize>,
-}
-
-impl<T: Real, const D: usize> Default for RowStore<T, D>
-where
-    Dim<D>: MlsDim<D>,
-{
-    fn default() -> Self {
-        RowStore {
-            chunks: vec![],
-            filled: None,
-        }
-    }
-}
-
-impl<T: Real, const D: usize> RowStore<T, D>
-where
-    Dim<D>: MlsDim<D>,
-{
-    /// True when an evaluation of `n` fluid particles filled the store.
-    pub fn is_filled(&self, n: usize) -> bool {
-        self.filled == Some(n)
-    }
-    /// Marks the store as not filled (its buffers are kept for the next fill).
-    pub fn invalidate(&mut self) {
-        self.filled = None;
-    }
-    /// The rows kept for particle `i`: its neighbours within `2h` (the centre included), their
-    /// rows and its [`RowInfo`]; `None` when the store is not filled or has no particle `i`.
-    pub fn rows_of(&self, i: usize) -> Option<KeptRows<'_, T, D>> {
-        self.filled?;
-        self.chunks.get(i / PARTICLE_CHUNK)?.get(i % PARTICLE_CHUNK)
-    }
-}
-
-/// One particle's kept rows: its neighbours within `2h` (the centre included), their rows, and
-/// the [`RowInfo`] of its system.
-pub type KeptRows<'a, T, const D: usize> = (&'a [u32], &'a [MlsRow<T, D>], RowInfo);
-
-/// The rows of one chunk of particles: particle `o` of the chunk has the entries
-/// `start[o]..start[o + 1]` of `nb` and `rows`.
-struct StoredRows<T: Real, const D: usize>
-where
-    Dim<D>: MlsDim<D>,
-{
-    start: Vec<u32>,
-    nb: Vec<u32>,
-    rows: Vec<MlsRow<T, D>>,
-    info: Vec<RowInfo>,
-}
-
-impl<T: Real, const D: usize> StoredRows<T, D>
-where
-    Dim<D>: MlsDim<D>,
-{
-    fn clear(&mut self) {
-        self.start.clear();
-        self.start.push(0);
-        self.nb.clear();
-        self.rows.clear();
-        self.info.clear();
-    }
-    fn push(&mut self, nb: &[u32], rows: &[MlsRow<T, D>], info: RowInfo) {
-        self.nb.extend_from_slice(nb);
-        self.rows.extend_from_slice(rows);
-        self.info.push(info);
-        self.start.push(self.nb.len() as u32);
-    }
-    fn get(&self, o: usize) -> Option<KeptRows<'_, T, D>> {
-        let (a, b) = (
-            *self.start.get(o)? as usize,
-            *self.start.get(o + 1)? as usize,
-        );
-        Some((&self.nb[a..b], &self.rows[a..b], self.info[o]))
-    }
-}
-
-/// Where one chunk of [`mls_interactions`] gets its rows.
-enum ChunkRows<'a, T: Real, const D: usize>
-where
-    Dim<D>: MlsDim<D>,
-{
-    Compute,
-    Keep(&'a mut StoredRows<T, D>),
-    Reuse(&'a StoredRows<T, D>),
 }
 
 struct MakeScheme<T, const D: usize> {
@@ -448,16 +267,15 @@ where
 pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
 
 /// The interactions of a per-particle MLS scheme: for every fluid particle `i`, its rows
-/// ([`mls_rows`], or those kept in a store: [`Rows`]) and then
-/// `particle(i, neighbours, rows, info)`; a particle with fewer than `min_mls_neighbors`
-/// neighbours in the MLS support (a splash, a thin sheet: too few for a trustworthy quadratic
-/// fit) gets plain SPH instead, flagged as a fallback. The run's density diffusion, if any, is
-/// added too, over the same neighbours within `2h`, and `out.diffusion_added` says so.
+/// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`; a particle with fewer than
+/// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for a
+/// trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's density
+/// diffusion, if any, is added too, over the same neighbours within `2h`, and
+/// `out.diffusion_added` says so.
 pub fn mls_interactions<T, const D: usize, S, F>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,
     nl: &NeighborList,
-    rows: Rows<'_, T, D>,
     out: &mut Derivs<T, D>,
     particle: F,
 ) -> Result<(), ForceError>
@@ -469,62 +287,23 @@ where
 {
     let diffusion = Diffusion::of::<D>(fp);
     out.diffusion_added = diffusion.is_some();
-    let n = parts.n_fluid;
-    let n_chunks = n.div_ceil(PARTICLE_CHUNK);
-    let run = |chunks: &mut [ChunkRows<'_, T, D>], out: &mut Derivs<T, D>| {
-        per_particle_with(
-            n,
-            out,
-            chunks,
-            MlsScratch::<T, D>::default,
-            |sc, rows, i| {
-                // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits either
-                // way).
-                crate::wide::run(MlsParticle::<T, D, S, F> {
-                    fp,
-                    parts,
-                    nl,
-                    i,
-                    sc,
-                    rows,
-                    diffusion: diffusion.as_ref(),
-                    particle: &particle,
-                    _s: std::marker::PhantomData,
-                })
-            },
-        )
-    };
-    match rows {
-        Rows::Reuse(store) if store.is_filled(n) => {
-            let mut chunks: Vec<_> = store.chunks.iter().map(ChunkRows::Reuse).collect();
-            run(&mut chunks, out)
-        }
-        Rows::Keep(store) => {
-            store.filled = None;
-            store.chunks.resize_with(n_chunks, || StoredRows {
-                start: vec![],
-                nb: vec![],
-                rows: vec![],
-                info: vec![],
-            });
-            store.chunks.truncate(n_chunks);
-            for c in &mut store.chunks {
-                c.clear();
-            }
-            let mut chunks: Vec<_> = store.chunks.iter_mut().map(ChunkRows::Keep).collect();
-            run(&mut chunks, out)?;
-            store.filled = Some(n);
-            Ok(())
-        }
-        Rows::Compute | Rows::Reuse(_) => {
-            let mut chunks: Vec<_> = (0..n_chunks).map(|_| ChunkRows::Compute).collect();
-            run(&mut chunks, out)
-        }
-    }
+    per_particle(parts.n_fluid, out, MlsScratch::<T, D>::default, |sc, i| {
+        // Compiled for AVX2 where the CPU has it (`crate::wide`: the same bits either way).
+        crate::wide::run(MlsParticle::<T, D, S, F> {
+            fp,
+            parts,
+            nl,
+            i,
+            sc,
+            diffusion: diffusion.as_ref(),
+            particle: &particle,
+            _s: std::marker::PhantomData,
+        })
+    })
 }
 
 /// One particle of [`mls_interactions`], as a [`crate::wide::Task`].
-struct MlsParticle<'a, 'r, T: Real, const D: usize, S, F>
+struct MlsParticle<'a, T: Real, const D: usize, S, F>
 where
     Dim<D>: MlsDim<D>,
 {
@@ -533,13 +312,12 @@ where
     nl: &'a NeighborList,
     i: usize,
     sc: &'a mut MlsScratch<T, D>,
-    rows: &'a mut ChunkRows<'r, T, D>,
     diffusion: Option<&'a Diffusion<T>>,
     particle: &'a F,
     _s: std::marker::PhantomData<S>,
 }
 
-impl<T, const D: usize, S, F> crate::wide::Task for MlsParticle<'_, '_, T, D, S, F>
+impl<T, const D: usize, S, F> crate::wide::Task for MlsParticle<'_, T, D, S, F>
 where
     T: Real,
     S: SymSolver,
@@ -555,39 +333,24 @@ where
             nl,
             i,
             sc,
-            rows,
             diffusion,
             particle,
             ..
         } = self;
-        let (nb, row, info): KeptRows<'_, T, D> = match rows {
-            ChunkRows::Reuse(kept) => kept
-                .get(i % PARTICLE_CHUNK)
-                .expect("a filled store has rows for every particle"),
-            ChunkRows::Compute => {
-                let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
-                (&sc.close, &sc.rows[..sc.close.len()], info)
-            }
-            ChunkRows::Keep(kept) => {
-                let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
-                let m = sc.close.len();
-                kept.push(&sc.close, &sc.rows[..m], info);
-                (&sc.close, &sc.rows[..m], info)
-            }
-        };
+        let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
         let mut one = if info.in_support < fp.min_mls_neighbors {
             let mut one = sph_particle(fp, parts, nl, i);
             one.sph_fallback = true;
             one
         } else {
-            particle(i, nb, row, info)
+            let n = sc.close.len();
+            particle(i, &sc.close, &sc.rows[..n], info)
         };
         // The density diffusion over the neighbours within 2h just selected (their data are
         // in the cache): the same terms in the same order as `evaluate`'s separate pass over
-        // the whole list, whose other entries add nothing, so the same bits (with rows kept
-        // from an earlier evaluation: over the neighbours within 2h then).
+        // the whole list, whose other entries add nothing, so the same bits.
         if let Some(dd) = diffusion {
-            one.drho += dd.of_particle(parts, i, nb, &mut sc.terms);
+            one.drho += dd.of_particle(parts, i, &sc.close, &mut sc.terms);
         }
         Ok(one)
     }
