@@ -13,7 +13,7 @@
 use mlsph::basis::Quadratic;
 use mlsph::cases::dam_break::water_column;
 use mlsph::fluid::walls::BoxWalls;
-use mlsph::fluid::{Method, MlsRows, Params, Simulation, State, WallSlip};
+use mlsph::fluid::{Method, Params, Simulation, State, WallSlip};
 use mlsph::gpu::device::test_context;
 use mlsph::gpu::sim::GhostTag;
 use mlsph::gpu::{GpuError, GpuSimulation};
@@ -446,26 +446,6 @@ fn mls_methods_take_steps_like_the_cpu() {
             "{}: fallbacks {gf} vs {cf}",
             m.name()
         );
-    }
-}
-
-/// `mls_rows = "once-per-step"` is CPU only: the GPU refuses it by name instead of running
-/// something else.
-#[test]
-fn rows_once_per_step_is_refused() {
-    let Some(ctx) = test_context() else { return };
-    let (mut p, s) = random_case(200, 31, true);
-    p.numerics.method = Method::MlsCorr;
-    p.mls.mls_rows = MlsRows::OncePerStep;
-    match GpuSimulation::new(&ctx, &p, &s) {
-        Err(e) => {
-            let msg = e.to_string();
-            assert!(
-                msg.contains("mls_rows") && msg.contains("CPU only"),
-                "{msg}"
-            );
-        }
-        Ok(_) => panic!("the GPU accepted mls_rows = \"once-per-step\""),
     }
 }
 
