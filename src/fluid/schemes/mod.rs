@@ -114,6 +114,28 @@
 //! driver's diagnostics) takes 1.25–1.5 ms per step for either scheme. At equal operation
 //! rates, `mls-corr` would cost about 3.9 SPH steps per step. To cost 2, its forces would have
 //! to run at 2.1× SPH's operation rate: 9.0 ms per step, against 12.4 measured.
+//!
+//! # Tried and not kept: the rows once per step
+//!
+//! The rows are three quarters of the MLS work, and a step forms them twice: at `Xⁿ` for the
+//! predictor and at `X̃ = Xⁿ + Δt₁ Vⁿ` for the corrector. Since the step ends at
+//! `Xⁿ⁺¹ = X̃ + (Δt − Δt₁) Vⁿ + Δt² Fⁿ⁺¹/2`, the corrector's rows could serve the next
+//! predictor (unless the list is rebuilt in between) with positions off by only `O(Δt²)`.
+//! This was built and measured (December 2026, commits `ceaaff2`–`9b7c2d4`, reverted):
+//! - **Saving**: 17–25 % of an `mls-corr` step and 11–16 % of an `mls` step (steps interleaved
+//!   with the default's from the same state), less than the rows' share because the list is
+//!   rebuilt every 4–6 steps after the impact and the kept rows (28 bytes per neighbour, 11 MB
+//!   per evaluation) are written and read back.
+//! - **Error per evaluation** (coarse case, release): the median particle's acceleration
+//!   changed by 2·10⁻⁵ g, the largest by 3.6 % (`mls-corr`) and 8 % (`mls`) of its own, since
+//!   `mls-corr`'s sum form weights the pressure itself, not its differences, and direct MLS's
+//!   adaptive viscosity switches on the sign of `∇·v`.
+//! - **Stability**: at the paper's resolution, 2 of 4 full runs blew up (a density gone
+//!   negative): `mls-corr` at t = 1.355 s with every row reused, `mls` at t = 1.067 s with the
+//!   pseudo-inverse rows formed afresh; the other two completed with Tables 1–2 within 0.02 of
+//!   the default's, but `mls-corr`'s kinetic energy ran 1–13 % above the default's after the
+//!   impact. The default has never blown up on this case. An option that trades a fifth of the
+//!   time for runs that may not finish was not kept.
 
 pub mod mls;
 pub mod mls_corr;
