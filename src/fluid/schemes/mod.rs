@@ -134,8 +134,8 @@
 //!   negative): `mls-corr` at t = 1.355 s with every row reused, `mls` at t = 1.067 s with the
 //!   pseudo-inverse rows formed afresh; the other two completed with Tables 1–2 within 0.02 of
 //!   the default's, but `mls-corr`'s kinetic energy ran 1–13 % above the default's after the
-//!   impact. The default has never blown up on this case. An option that trades a fifth of the
-//!   time for runs that may not finish was not kept.
+//!   impact. The default runs of this case have completed in every regeneration of the report.
+//!   An option that trades a fifth of the time for runs that may not finish was not kept.
 
 pub mod mls;
 pub mod mls_corr;
