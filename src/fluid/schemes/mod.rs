@@ -132,9 +132,11 @@
 //!   adaptive viscosity switches on the sign of `∇·v`.
 //! - **Stability**: at the paper's resolution, 2 of 4 full runs blew up (a density gone
 //!   negative): `mls-corr` at t = 1.355 s with every row reused, `mls` at t = 1.067 s with the
-//!   pseudo-inverse rows formed afresh; the other two completed with Tables 1–2 within 0.02 of
-//!   the default's, but `mls-corr`'s kinetic energy ran 1–13 % above the default's after the
-//!   impact. The default runs of this case have completed in every regeneration of the report.
+//!   pseudo-inverse rows formed afresh (the first had run 5–13 % above the default's kinetic
+//!   energy since the impact). The other two completed: `mls-corr` with the pseudo-inverse
+//!   rows afresh (Tables 1–2 within 0.02 of the default's, kinetic energy 1–6 % above it after
+//!   the impact, 7 % more steps), `mls` with every row reused (kinetic energy within ±3 %).
+//!   The default runs of this case have completed in every regeneration of the report.
 //!   An option that trades a fifth of the time for runs that may not finish was not kept.
 
 pub mod mls;
