@@ -235,12 +235,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
     // The commits the inputs were made by (what their binaries were built from), not the
     // report generator's: the dam-break runs' (one per distinct commit, in method order) and
     // the convergence study's (its manifest; the generator's own for a study without one).
-    let mut dam_commits: Vec<&str> = vec![];
-    for r in &runs {
-        if !dam_commits.contains(&r.commit.as_str()) {
-            dam_commits.push(&r.commit);
-        }
-    }
+    let dam_commits = distinct(runs.iter().map(|r| r.commit.as_str()));
     let dam_commit = dam_commits.join(", ");
     let conv_commit = crate::io::Manifest::read(&inp.convergence)
         .map(|m| m.commit)
@@ -656,6 +651,17 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
     Ok(rep)
 }
 
+/// The distinct values of `items`, in order of first appearance (the commits of a set of runs).
+fn distinct<'a>(items: impl IntoIterator<Item = &'a str>) -> Vec<&'a str> {
+    let mut out: Vec<&str> = vec![];
+    for c in items {
+        if !out.contains(&c) {
+            out.push(c);
+        }
+    }
+    out
+}
+
 /// The sensitivity runs under `root` as one table: a row per run, the crossing times of
 /// Tables 1–2 as columns, a `*` on each time more than 0.1 outside the experimental range.
 fn variants_section(root: &Path) -> Result<String, String> {
@@ -749,17 +755,10 @@ fn variants_section(root: &Path) -> Result<String, String> {
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let mut commits: Vec<&str> = vec![];
-    for (_, s) in &found {
-        let c = if s.commit.is_empty() {
-            "unknown"
-        } else {
-            &s.commit
-        };
-        if !commits.contains(&c) {
-            commits.push(c);
-        }
-    }
+    let commits = distinct(found.iter().map(|(_, s)| match s.commit.as_str() {
+        "" => "unknown",
+        c => c,
+    }));
     let _ = writeln!(
         md,
         "*Commit of these runs: `{}` (`experiments/variants.sh`).*\n",
