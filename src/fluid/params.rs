@@ -225,7 +225,8 @@ pub struct NumericsParams {
     /// The coefficient `δ` of the density diffusion (0.1, Molteni & Colagrossi's value).
     pub diffusion_delta: f64,
     /// Neighbour-list skin as a multiple of `h`: the list is built with radius `2h (1 + skin)`
-    /// and kept, over steps, while no particle has moved more than `skin · h` since.
+    /// and kept, over steps, while no particle has moved more than `skin · h` since (the
+    /// default 0.2 from measurement: [`crate::fluid::sim`]'s docs, "The skin").
     pub skin: f64,
     /// Particles are re-sorted by cell at the first list rebuild after this many steps (0: never).
     pub sort_every: usize,
