@@ -320,6 +320,9 @@ fn main() -> ExitCode {
                         eprintln!("  - {w}");
                     }
                 }
+                for n in &s.notes {
+                    eprintln!("note: {}: {n}", s.method);
+                }
                 summaries.push(r.summary);
                 if interrupted {
                     break;

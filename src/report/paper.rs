@@ -345,6 +345,9 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
                 let _ = writeln!(md, "  - **not to be trusted**: {w}.");
             }
         }
+        for n in &r.notes {
+            let _ = writeln!(md, "  - note: {n}.");
+        }
     }
     for u in &unchecked {
         let _ = writeln!(md, "- Note: {u}.");

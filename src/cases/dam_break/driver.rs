@@ -202,10 +202,13 @@ fn drive_into<B: Backend<D>, const D: usize>(
     let mut timing_samples = vec![];
     let mut profiles = WallProfiles::default();
     let diag_s = std::cell::Cell::new(0.0f64);
+    let counters_at = std::cell::RefCell::new(vec![]);
     let record = |b: &B, series: &mut Vec<Sample>, timing: &mut Vec<_>| {
         let t0 = Instant::now();
         series.push(sample_of(b, params));
-        timing.push((b.time(), b.steps(), b.counters().timings));
+        let c = b.counters();
+        timing.push((b.time(), b.steps(), c.timings));
+        counters_at.borrow_mut().push((b.time(), c));
         diag_s.set(diag_s.get() + t0.elapsed().as_secs_f64());
     };
     let tag = if backend.name() == "cpu" {
@@ -343,6 +346,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
         wall,
         min_dt: if min_dt.is_finite() { min_dt } else { 0.0 },
         diagnostics: diag_s.get(),
+        counters_at: counters_at.take(),
         cpu_steal: cpu_start
             .zip(crate::resources::cpu_times())
             .and_then(|(a, b)| crate::resources::steal_fraction(a, b)),

@@ -13,7 +13,8 @@
 //! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
 //!   times, mass drift, largest density ratio, `status` (`"completed"`, `"failed"` with the
 //!   error, or `"interrupted"`), `warnings` and `trusted` (see [`trust_warnings`] and its
-//!   [`bounds`]), the run's id and commit;
+//!   [`bounds`]), `notes` (what the checks noticed short of a warning, [`fallback_note`]), the
+//!   run's id and commit;
 //! - `series.csv`: `t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,`
 //!   `column_wall,density_noise,mean_density_dev` every `diag_every` steps and at the snapshot times
 //!   (`front_z` = `Z/a`; `column_h`, `column_near`, `column_wall` = `H/H_0` from the gauge at
@@ -51,7 +52,8 @@ pub use snapshots::{
     write_vtu_state,
 };
 pub use summary::{
-    Crossing, LayerPoint, NoisePoint, RunRecord, Summary, TimingsJson, WallProfiles, bounds,
-    summary_of, trust_warnings, write_outputs, write_summary, write_wall_profile,
+    Crossing, LayerPoint, NoisePoint, RunRecord, Summary, TablesWindow, TimingsJson, WallProfiles,
+    bounds, fallback_note, summary_of, trust_warnings, write_outputs, write_summary,
+    write_wall_profile,
 };
 pub use validation::{TABLES_CSV, TableRow, table_rows, tables_markdown};

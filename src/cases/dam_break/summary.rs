@@ -179,6 +179,10 @@ pub struct Summary {
     /// empty for a trusted run.
     #[serde(default)]
     pub warnings: Vec<String>,
+    /// What the trust checks noticed that does not make the run untrusted, one sentence each
+    /// (see [`fallback_note`]).
+    #[serde(default)]
+    pub notes: Vec<String>,
     /// True when the run completed and [`trust_warnings`] found nothing. (False in the
     /// summaries of runs older than these checks, which have no `run_id`.)
     #[serde(default)]
@@ -228,15 +232,27 @@ pub struct RunRecord<'a> {
     pub min_dt: f64,
     /// Wall-clock time of the diagnostic samples (s).
     pub diagnostics: f64,
+    /// `(t, cumulative counters)` at every diagnostic sample (empty: only the totals of
+    /// `counters` are known).
+    pub counters_at: Vec<(f64, Counters)>,
     /// The share of the machine's CPU time stolen by the hypervisor during the run.
     pub cpu_steal: Option<f64>,
 }
 
 /// The bounds of [`trust_warnings`].
 pub mod bounds {
-    /// Most particle evaluations that may fall back to plain SPH (too few MLS neighbours): 1 %.
-    /// The paper-resolution runs have 0.4–0.5 %, `--quick`'s 0.06–0.08 % (splashes and thin
-    /// sheets); beyond 1 % the run is no longer the method it is named after.
+    /// Most particle evaluations that may fall back to plain SPH (too few MLS neighbours): 1 %,
+    /// counted up to the last of Tables 1–2's times when the run reaches them all (the span
+    /// the Tables are measured in; [`super::TablesWindow`]), else over the whole run. The
+    /// fallbacks are the particles that splashes, droplets and thin sheets leave with fewer
+    /// than `min_mls_neighbors` neighbours, so they grow after the impact on the far wall.
+    /// Measured with `examples/fallback_profile` on the paper-resolution `mls` run (December
+    /// 2026, per 0.05 s interval): at most 0.21 % up to t = 0.7 s (the Tables end at about
+    /// 0.72 s), 1 % by t = 1.0 s, 3.2 % by 1.55 s, 1.1 % over the whole run; of the particles
+    /// with too few neighbours at each sample (up to 416 of 12 800) at most 6 belonged to the
+    /// main body: the late fallbacks are detached spray. `mls-corr`: 0.32 % over the whole run. Beyond 1 % while the Tables are
+    /// measured, a run is no longer the method it is named after; beyond it only later, the
+    /// run stays trusted with a note ([`super::fallback_note`]).
     pub const SPH_FALLBACKS: f64 = 0.01;
     /// Most particle evaluations that may fall back from LDLᵀ to the Jacobi pseudo-inverse:
     /// 10 %. With the shipped `solver = "auto"` and `ε = 1e-2`, LDLᵀ hands the ill-conditioned
@@ -261,23 +277,65 @@ pub mod bounds {
     pub const DT_FLOOR: f64 = 0.01;
 }
 
+/// The span of a run that Tables 1–2 are measured in: up to `t`, the last of their times,
+/// when the run reached every one of them; the counters there.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TablesWindow {
+    /// The last of the Tables' times (s).
+    pub t: f64,
+    /// Particle evaluations up to the first diagnostic sample at or after `t`.
+    pub evaluations: usize,
+    /// Of them, fallbacks to plain SPH.
+    pub sph_fallbacks: usize,
+}
+
+impl TablesWindow {
+    /// The window of a run whose Tables' crossing times are `times` (`None` where a value was
+    /// not reached) and whose counters at the diagnostic samples are `counters_at`: `None`
+    /// when a time is missing or no sample reaches the last.
+    pub fn of(times: &[Option<f64>], counters_at: &[(f64, Counters)]) -> Option<Self> {
+        let t = times
+            .iter()
+            .try_fold(f64::NEG_INFINITY, |m, t| t.map(|t| m.max(t)))?;
+        let (_, c) = counters_at.iter().find(|(ts, _)| *ts >= t)?;
+        Some(TablesWindow {
+            t,
+            evaluations: c.evaluations,
+            sph_fallbacks: c.sph_fallbacks,
+        })
+    }
+
+    fn fraction(&self) -> f64 {
+        self.sph_fallbacks as f64 / self.evaluations.max(1) as f64
+    }
+}
+
 /// Why a run's results should not be trusted: a sentence for each bound of [`bounds`] it
-/// breaks (fallback fractions, density, the smallest step). Empty: nothing found.
+/// breaks (fallback fractions, density, the smallest step). Empty: nothing found. The SPH
+/// fallbacks are counted in `tables` when given (see [`bounds::SPH_FALLBACKS`]), else over
+/// the whole run.
 pub fn trust_warnings(
     params: &Params,
     counters: &Counters,
+    tables: Option<TablesWindow>,
     max_density_ratio: f64,
     max_mean_density_dev: f64,
     min_dt: f64,
 ) -> Vec<String> {
     let mut w = vec![];
     let evals = counters.evaluations.max(1) as f64;
-    let sph = counters.sph_fallbacks as f64 / evals;
+    let (sph, span) = match tables {
+        Some(tw) => (
+            tw.fraction(),
+            format!(" up to t = {:.3} s (the last of Tables 1–2's times)", tw.t),
+        ),
+        None => (counters.sph_fallbacks as f64 / evals, String::new()),
+    };
     if counters.evaluations > 0 && sph > bounds::SPH_FALLBACKS {
         w.push(format!(
-            "{:.1} % of particle evaluations fell back to plain SPH (fewer than \
-             min_mls_neighbors = {} MLS neighbours; the bound is {:.0} %): the run is largely SPH, \
-             not {}; check h_mls_ratio and min_mls_neighbors",
+            "{:.1} % of particle evaluations{span} fell back to plain SPH (fewer than \
+             min_mls_neighbors = {} MLS neighbours; the bound is {:.0} %): those particles are \
+             plain SPH, not {}; check h_mls_ratio and min_mls_neighbors",
             100.0 * sph,
             params.mls.min_mls_neighbors,
             100.0 * bounds::SPH_FALLBACKS,
@@ -318,6 +376,29 @@ pub fn trust_warnings(
         ));
     }
     w
+}
+
+/// The note on a run whose SPH fallbacks break [`bounds::SPH_FALLBACKS`] over the whole run
+/// but not in `tables`, where the bound applies: how many fell back, and when.
+pub fn fallback_note(counters: &Counters, tables: Option<TablesWindow>) -> Option<String> {
+    let tw = tables?;
+    let whole = counters.sph_fallbacks as f64 / counters.evaluations.max(1) as f64;
+    let after = (counters.sph_fallbacks - tw.sph_fallbacks) as f64
+        / counters.evaluations.saturating_sub(tw.evaluations).max(1) as f64;
+    (whole > bounds::SPH_FALLBACKS && tw.fraction() <= bounds::SPH_FALLBACKS).then(|| {
+        format!(
+            "{:.1} % of particle evaluations over the whole run fell back to plain SPH (too few \
+             MLS neighbours: splashes, droplets, thin sheets), above the {:.0} % bound, but \
+             {:.2} % up to t = {:.3} s, the last of Tables 1–2's times, where the bound \
+             applies; {:.1} % after it, so later snapshots show those particles computed by \
+             plain SPH",
+            100.0 * whole,
+            100.0 * bounds::SPH_FALLBACKS,
+            100.0 * tw.fraction(),
+            tw.t,
+            100.0 * after
+        )
+    })
 }
 
 /// Builds `summary.json` from a backend's record and the diagnostic series (both backends).
@@ -389,13 +470,21 @@ pub fn summary_of(
         .iter()
         .fold(0.0f64, |m, s| m.max(s.max_density_ratio));
     let max_mean_density_dev = series.iter().fold(0.0f64, |m, s| m.max(s.mean_density_dev));
+    let (front, column) = (
+        crossings(true, &front_series),
+        crossings(false, &column_series),
+    );
+    let times: Vec<Option<f64>> = front.iter().chain(&column).map(|c| c.t).collect();
+    let tables = TablesWindow::of(&times, &rec.counters_at);
     let warnings = trust_warnings(
         params,
         &rec.counters,
+        tables,
         max_density_ratio,
         max_mean_density_dev,
         rec.min_dt,
     );
+    let notes: Vec<String> = fallback_note(&rec.counters, tables).into_iter().collect();
     let status = match error {
         None => "completed",
         Some(FluidError::Interrupted { .. }) => "interrupted",
@@ -425,8 +514,8 @@ pub fn summary_of(
             integrate,
             diagnostics: rec.diagnostics,
         },
-        front: crossings(true, &front_series),
-        column: crossings(false, &column_series),
+        front,
+        column,
         column_near: crossings(false, &near_series),
         column_wall: crossings(false, &wall_series),
         density_noise,
@@ -445,6 +534,7 @@ pub fn summary_of(
         error: error.map(|e| e.to_string()),
         trusted: error.is_none() && warnings.is_empty(),
         warnings,
+        notes,
         cpu_steal: rec.cpu_steal,
         run_id: String::new(),
         commit: String::new(),
