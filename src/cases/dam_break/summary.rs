@@ -247,8 +247,9 @@ pub mod bounds {
     /// fallbacks are the particles that splashes, droplets and thin sheets leave with fewer
     /// than `min_mls_neighbors` neighbours, so they grow after the impact on the far wall.
     /// Measured with `examples/fallback_profile` on the paper-resolution `mls` run (December
-    /// 2026, per 0.05 s interval): at most 0.21 % up to t = 0.7 s (the Tables end at about
-    /// 0.72 s), 1 % by t = 1.0 s, 3.2 % by 1.55 s, 1.1 % over the whole run; of the particles
+    /// 2026, per 0.05 s interval): at most 0.12 % up to t = 0.55 s (the Tables end at
+    /// t = 0.518 s, with 0.04 % of the evaluations up to there), 0.21 % by 0.7 s, 1 % by
+    /// 1.0 s, 3.2 % by 1.55 s, 1.1 % over the whole run; of the particles
     /// with too few neighbours at each sample (up to 416 of 12 800) at most 6 belonged to the
     /// main body: the late fallbacks are detached spray. `mls-corr`: 0.32 % over the whole run. Beyond 1 % while the Tables are
     /// measured, a run is no longer the method it is named after; beyond it only later, the
