@@ -31,12 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let steps: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(2000);
     let mut p = Params::default();
     if let Some(m) = args.next() {
-        p.numerics.method = match m.as_str() {
-            "sph" => Method::Sph,
-            "mls-corr" => Method::MlsCorr,
-            "mls" => Method::Mls,
-            other => return Err(format!("unknown method {other:?}: sph, mls-corr or mls").into()),
-        };
+        p.numerics.method = Method::parse(&m)?;
     }
     let mut sim = Simulation::new(p.clone(), water_column::<f64, 2>(&p))?;
     sim.prepare()?;

@@ -26,12 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let mut p = Params::default();
     if let Some(m) = args.next() {
-        p.numerics.method = match m.as_str() {
-            "sph" => Method::Sph,
-            "mls-corr" => Method::MlsCorr,
-            "mls" => Method::Mls,
-            other => return Err(format!("unknown method {other:?}: sph, mls-corr or mls").into()),
-        };
+        p.numerics.method = Method::parse(&m)?;
     }
     let marks: Vec<usize> = args
         .next()
