@@ -44,6 +44,8 @@ fn the_window_ends_at_the_last_table_time_and_takes_the_counters_of_the_next_sam
     assert_eq!((tw.evaluations, tw.sph_fallbacks), (1_000_000, 2_000));
     // A Table value the run never reached: no window (the whole run is checked).
     assert_eq!(TablesWindow::of(&[Some(0.2), None], &s), None);
+    // No Table times at all: no window.
+    assert_eq!(TablesWindow::of(&[], &s), None);
     // No sample at or after the last time: no window either.
     assert_eq!(TablesWindow::of(&[Some(2.0)], &s), None);
 }

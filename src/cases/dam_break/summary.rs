@@ -293,8 +293,11 @@ pub struct TablesWindow {
 impl TablesWindow {
     /// The window of a run whose Tables' crossing times are `times` (`None` where a value was
     /// not reached) and whose counters at the diagnostic samples are `counters_at`: `None`
-    /// when a time is missing or no sample reaches the last.
+    /// when there are no times, a time is missing or no sample reaches the last.
     pub fn of(times: &[Option<f64>], counters_at: &[(f64, Counters)]) -> Option<Self> {
+        if times.is_empty() {
+            return None;
+        }
         let t = times
             .iter()
             .try_fold(f64::NEG_INFINITY, |m, t| t.map(|t| m.max(t)))?;
