@@ -8,7 +8,7 @@ use super::summary::{
 };
 use crate::Real;
 use crate::cases::dam_break::geometry::water_column;
-use crate::fluid::backend::Backend;
+use crate::fluid::backend::{Backend, Counters};
 use crate::fluid::eos::Tait;
 use crate::fluid::params::{Method, Params};
 use crate::fluid::sim::MAX_STEPS;
@@ -202,13 +202,12 @@ fn drive_into<B: Backend<D>, const D: usize>(
     let mut timing_samples = vec![];
     let mut profiles = WallProfiles::default();
     let diag_s = std::cell::Cell::new(0.0f64);
-    let counters_at = std::cell::RefCell::new(vec![]);
-    let record = |b: &B, series: &mut Vec<Sample>, timing: &mut Vec<_>| {
+    // `(t, step, cumulative counters)` at every sample: the timings give Figure 4, the
+    // fallback counts the trust check's window.
+    let record = |b: &B, series: &mut Vec<Sample>, samples: &mut Vec<(f64, usize, Counters)>| {
         let t0 = Instant::now();
         series.push(sample_of(b, params));
-        let c = b.counters();
-        timing.push((b.time(), b.steps(), c.timings));
-        counters_at.borrow_mut().push((b.time(), c));
+        samples.push((b.time(), b.steps(), b.counters()));
         diag_s.set(diag_s.get() + t0.elapsed().as_secs_f64());
     };
     let tag = if backend.name() == "cpu" {
@@ -346,7 +345,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
         wall,
         min_dt: if min_dt.is_finite() { min_dt } else { 0.0 },
         diagnostics: diag_s.get(),
-        counters_at: counters_at.take(),
+        counters_at: timing_samples.iter().map(|&(t, _, c)| (t, c)).collect(),
         cpu_steal: cpu_start
             .zip(crate::resources::cpu_times())
             .and_then(|(a, b)| crate::resources::steal_fraction(a, b)),
@@ -359,7 +358,10 @@ fn drive_into<B: Backend<D>, const D: usize>(
         summary,
         series,
         error,
-        timing_samples,
+        timing_samples: timing_samples
+            .into_iter()
+            .map(|(t, step, c)| (t, step, c.timings))
+            .collect(),
     })
 }
 
