@@ -720,7 +720,7 @@ pub fn artificial<T: Real, const D: usize>(
 
 /// [`artificial`] from the pair's sum of sound speeds `c_i + c_j`.
 #[inline(always)]
-fn artificial_of<T: Real>(
+pub fn artificial_of<T: Real>(
     fp: &ForceParams<T>,
     sound_sum: T,
     vdx: T,

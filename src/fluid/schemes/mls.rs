@@ -6,7 +6,7 @@
 use super::{MlsRow, Scheme, mls_interactions};
 use crate::Real;
 use crate::fluid::forces::{
-    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial, diff, dot,
+    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, diff, dot,
 };
 use crate::kernel::Kernel;
 use crate::mls::{Dim, MlsDim, RowInfo};
@@ -57,8 +57,10 @@ where
 {
     let h = fp.h;
     let eta2 = T::c(MORRIS_EPS) * h * h;
-    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
-    let (xi, vi, pi, rhoi) = (parts.pos[i], parts.vel[i], parts.press[i], parts.rho[i]);
+    // The particle arrays cut to one length: one bounds check per neighbour, not four.
+    let n = parts.pos.len();
+    let (pos, vel, press) = (&parts.pos[..n], &parts.vel[..n], &parts.press[..n]);
+    let (xi, vi, pi, rhoi) = (pos[i], vel[i], press[i], parts.rho[i]);
     let mut one: One<T, D> = One {
         fallback: info.fell_back,
         ..Default::default()
@@ -70,26 +72,27 @@ where
     let mut anchor = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        if j == i {
+        if j == i || j >= n {
             continue;
         }
         let grad: [T; D] = crate::real::arr(|k| row[k]);
         let alap = row[D];
-        let x = diff(&xi, &parts.pos[j]);
+        let x = diff(&xi, &pos[j]);
         let r2 = dot(&x, &x);
-        let v = diff(&vi, &parts.vel[j]);
-        let mu = if r2 < r2max {
-            let inv_rs = T::one() / (rhoi + parts.rho[j]);
-            artificial(fp, parts, i, j, dot(&v, &x), T::one() / (r2 + eta2), inv_rs).1
-        } else {
-            T::zero()
-        };
-        one.mu = one.mu.max(mu);
+        // `nb` holds the neighbours within 2h only (`mls_rows`).
+        debug_assert!(r2 < FluidKernel::radius(h) * FluidKernel::radius(h));
+        let v = diff(&vi, &vel[j]);
+        // |μ_ij| of the artificial viscosity, for the time step only.
+        let mu = -(h * dot(&v, &x).min(T::zero()) * (T::one() / (r2 + eta2)));
+        // A plain comparison (μ is never NaN for finite input; `max` would test for it).
+        if mu > one.mu {
+            one.mu = mu;
+        }
         // u_ji = u_j − u_i = −v_ij.
         for k in 0..D {
             lap[k] -= alap * v[k];
         }
-        let pj = parts.press[j];
+        let pj = press[j];
         for k in 0..D {
             grad_p[k] += grad[k] * pj;
             anchor[k] += grad[k];

@@ -5,7 +5,7 @@
 use super::{MlsRow, Scheme, mls_interactions};
 use crate::Real;
 use crate::fluid::forces::{
-    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial, diff, dot,
+    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial_of, diff, dot,
 };
 use crate::kernel::Kernel;
 use crate::mls::{Dim, MlsDim, RowInfo};
@@ -56,8 +56,16 @@ where
 {
     let h = fp.h;
     let eta2 = T::c(MORRIS_EPS) * h * h;
-    let r2max = FluidKernel::radius(h) * FluidKernel::radius(h);
-    let (xi, vi, pri, rhoi) = (parts.pos[i], parts.vel[i], parts.p_rho2[i], parts.rho[i]);
+    // The particle arrays cut to one length: one bounds check per neighbour, not five.
+    let n = parts.pos.len();
+    let (pos, vel, rho, prr, snd) = (
+        &parts.pos[..n],
+        &parts.vel[..n],
+        &parts.rho[..n],
+        &parts.p_rho2[..n],
+        &parts.sound[..n],
+    );
+    let (xi, vi, pri, rhoi, ci) = (pos[i], vel[i], prr[i], rho[i], snd[i]);
     let mut one: One<T, D> = One {
         fallback: info.fell_back,
         ..Default::default()
@@ -65,28 +73,30 @@ where
     let mut lap = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        if j == i {
+        if j == i || j >= n {
             continue;
         }
         let grad: [T; D] = crate::real::arr(|k| row[k]);
         let alap = row[D];
-        let x = diff(&xi, &parts.pos[j]);
+        let x = diff(&xi, &pos[j]);
         let r2 = dot(&x, &x);
-        let v = diff(&vi, &parts.vel[j]);
-        let (pi_ij, mu) = if r2 < r2max {
-            let inv_rs = T::one() / (rhoi + parts.rho[j]);
-            artificial(fp, parts, i, j, dot(&v, &x), T::one() / (r2 + eta2), inv_rs)
-        } else {
-            (T::zero(), T::zero())
-        };
-        one.mu = one.mu.max(mu);
+        // `nb` holds the neighbours within 2h only (`mls_rows`), so every pair has Π_ij.
+        debug_assert!(r2 < FluidKernel::radius(h) * FluidKernel::radius(h));
+        let v = diff(&vi, &vel[j]);
+        let rj = rho[j];
+        let inv_rs = T::one() / (rhoi + rj);
+        let (pi_ij, mu) =
+            artificial_of(fp, ci + snd[j], dot(&v, &x), T::one() / (r2 + eta2), inv_rs);
+        // A plain comparison (μ is never NaN for finite input; `max` would test for it).
+        if mu > one.mu {
+            one.mu = mu;
+        }
         // u_ji = u_j − u_i = −v_ij.
         for k in 0..D {
             lap[k] -= alap * v[k];
         }
         // m_j ∇̃_i W_ij = m_j α_ij / V_j = ρ_j α_ij.
-        let rj = parts.rho[j];
-        let pc = -rj * (pri + parts.p_rho2[j] + pi_ij);
+        let pc = -rj * (pri + prr[j] + pi_ij);
         for k in 0..D {
             one.acc[k] += pc * grad[k];
         }

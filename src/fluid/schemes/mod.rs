@@ -75,7 +75,12 @@
 //! list order, gives the same bits but was slower (11.2 against 9.6 ms), so the loop stays
 //! scalar. The density diffusion of direct MLS, added inside the particle loop over the
 //! neighbours within 2h rather than in a separate pass over the whole list, made its evaluation
-//! about 7 % cheaper (p10 6.44–6.55 against 6.91–7.09 ms, 2 threads).
+//! about 7 % cheaper (p10 6.44–6.55 against 6.91–7.09 ms, 2 threads). In the scalar pair loop,
+//! the particle arrays are cut to one length first (one bounds check per neighbour instead of
+//! four or five), the `2h` test that the rows' filter has already made is not repeated, and the
+//! largest `μ` is kept by a plain comparison: the same bits, and the interactions 6 % cheaper
+//! for `mls-corr` and 3 % for `mls` (medians of 300 alternated evaluations against the previous
+//! code in one process, at t = 0.03 and 0.53 s, 2 threads; December 2026).
 //!
 //! # Why an MLS step costs several SPH steps: the operation count
 //!
