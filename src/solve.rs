@@ -272,6 +272,20 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
 /// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations: returns the eigenvalues
 /// `e` and the orthogonal `v` with `M = V diag(e) Vᵀ` (columns of `v` are eigenvectors; the
 /// paper's `G` is `Vᵀ`).
+///
+/// Each sweep visits every pair `(p, q)` once, in the round-robin ("parallel") ordering: the
+/// `N − 1` rounds (`N` rounded up to even) of a tournament by the circle method, each a set of
+/// disjoint pairs. A rotation in the plane `(p, q)` changes only rows and columns `p` and `q`,
+/// so the rotations of one round do not change each other's `a_pp`, `a_qq`, `a_pq`: their
+/// angles are computed together from the same matrix, and the processor overlaps those chains
+/// of divisions and square roots, which dominate the cost of a small matrix. Measured on the
+/// 5×5 MLS matrices that fall back to the pseudo-inverse in the paper's dam break (direct MLS;
+/// 239 of 12 800 at t = 0.03 s, 619 at t = 0.96 s; one thread): 1 014–1 059 → 748–786 and
+/// 1 326–1 419 → 1 025–1 094 ns per eigen-decomposition against the row-by-row cyclic ordering
+/// (22–28 % less, four runs; a fifth, on a busier machine, 13 and 21 %), with pseudo-inverses equal
+/// to 4·10⁻¹⁵ (relative) and the same ranks (`cargo run --release --example solver_timing`,
+/// December 2026). Both orderings converge quadratically (Forsythe & Henrici 1960; Brent &
+/// Luk 1985 for the parallel one).
 pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
     let mut a = *m;
     // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the
@@ -286,6 +300,8 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
         row[i] = T::one();
     }
     let tiny = T::MACHINE_EPSILON * T::MACHINE_EPSILON;
+    // Players of the tournament: N, plus a bye when N is odd.
+    let np = N + N % 2;
     for _sweep in 0..60 {
         let mut off = T::zero();
         let mut diag = T::zero();
@@ -298,12 +314,22 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
         if off <= tiny * diag || off == T::zero() {
             break;
         }
-        for p in 0..N {
-            for q in p + 1..N {
-                let apq = a[p][q];
-                if apq == T::zero() {
+        for round in 0..np.saturating_sub(1) {
+            // The round's rotations `(p, q, c, s)`: player np − 1 meets `round`, the others
+            // pair off symmetrically about it on the circle of the remaining np − 1.
+            let mut rot = [(0usize, 0usize, T::zero(), T::zero()); N];
+            let mut n_rot = 0;
+            for k in 0..np / 2 {
+                let (x, y) = if k == 0 {
+                    (round, np - 1)
+                } else {
+                    ((round + k) % (np - 1), (round + np - 1 - k) % (np - 1))
+                };
+                let (p, q) = (x.min(y), x.max(y));
+                if q >= N || a[p][q] == T::zero() {
                     continue;
                 }
+                let apq = a[p][q];
                 // Rutishauser's stable rotation: t = tan θ with |θ| ≤ π/4.
                 let theta = (a[q][q] - a[p][p]) / (T::c(2.0) * apq);
                 let t = if theta.is_infinite() {
@@ -322,7 +348,10 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
                     continue;
                 }
                 let c = T::one() / (t * t + T::one()).sqrt();
-                let s = t * c;
+                rot[n_rot] = (p, q, c, t * c);
+                n_rot += 1;
+            }
+            for &(p, q, c, s) in &rot[..n_rot] {
                 // A ← Jᵀ A J with J the rotation in the (p, q) plane.
                 for k in 0..N {
                     let akp = a[k][p];
