@@ -510,6 +510,12 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
                 );
             }
         }
+        let _ = writeln!(
+            md,
+            "\nThe per-step ratios are the stable figures: after the impact on the far wall a few \
+             spray particles set the time step, and the step count is chaotic there (a change in \
+             the last bits moved `mls-corr`'s by about 10 %; see the README)."
+        );
         let _ = writeln!(md);
     }
     // The runs' own Figure 4 (time per iteration against simulated time), when they wrote one.
