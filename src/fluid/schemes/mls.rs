@@ -57,7 +57,7 @@ where
 {
     let h = fp.h;
     let eta2 = T::c(MORRIS_EPS) * h * h;
-    // The particle arrays cut to one length: one bounds check per neighbour, not four.
+    // The particle arrays cut to one length: the bounds check of `pos[j]` covers the others.
     let n = parts.pos.len();
     let (pos, vel, press) = (&parts.pos[..n], &parts.vel[..n], &parts.press[..n]);
     let (xi, vi, pi, rhoi) = (pos[i], vel[i], press[i], parts.rho[i]);
@@ -72,7 +72,7 @@ where
     let mut anchor = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        if j == i || j >= n {
+        if j == i {
             continue;
         }
         let grad: [T; D] = crate::real::arr(|k| row[k]);

@@ -56,7 +56,7 @@ where
 {
     let h = fp.h;
     let eta2 = T::c(MORRIS_EPS) * h * h;
-    // The particle arrays cut to one length: one bounds check per neighbour, not five.
+    // The particle arrays cut to one length: the bounds check of `pos[j]` covers the others.
     let n = parts.pos.len();
     let (pos, vel, rho, prr, snd) = (
         &parts.pos[..n],
@@ -73,7 +73,7 @@ where
     let mut lap = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        if j == i || j >= n {
+        if j == i {
             continue;
         }
         let grad: [T; D] = crate::real::arr(|k| row[k]);
