@@ -6,7 +6,7 @@
 use super::{MlsRow, Scheme, mls_interactions};
 use crate::Real;
 use crate::fluid::forces::{
-    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, diff, dot,
+    Derivs, FluidKernel, ForceError, ForceParams, One, Particles, artificial_of, diff, dot,
 };
 use crate::kernel::Kernel;
 use crate::mls::{Dim, MlsDim, RowInfo};
@@ -82,8 +82,10 @@ where
         // `nb` holds the neighbours within 2h only (`mls_rows`).
         debug_assert!(r2 < FluidKernel::radius(h) * FluidKernel::radius(h));
         let v = diff(&vi, &vel[j]);
-        // |μ_ij| of the artificial viscosity, for the time step only.
-        let mu = -(h * dot(&v, &x).min(T::zero()) * (T::one() / (r2 + eta2)));
+        // |μ_ij| of the artificial viscosity, for the time step only (no Π_ij: its sound
+        // speeds and densities are not needed, and the unused product is dropped).
+        let inv_e = T::one() / (r2 + eta2);
+        let mu = artificial_of(fp, T::zero(), dot(&v, &x), inv_e, T::zero()).1;
         // A plain comparison (μ is never NaN for finite input; `max` would test for it).
         if mu > one.mu {
             one.mu = mu;
