@@ -147,6 +147,7 @@ fn bad_neighbourhoods() {
     let nl = NeighborList {
         offsets: vec![0, 1, 2],
         indices: vec![0, 1],
+        ..NeighborList::default()
     };
     assert!(matches!(
         MlsStencil::<f64, 2, 2, Linear>::build::<WendlandC2, Jacobi>(

@@ -66,6 +66,26 @@ fn check_grid<T: Real, const D: usize>(grid: &CellGrid<D>, points: &[[T; D]]) {
 }
 
 /// All builders agree with brute force, exactly; grids of several cell sizes too.
+/// The fluid's list records, for every row, the run of larger indices after the centre: the
+/// same slice as the bisection of a list without the record, and exactly the row's entries
+/// `j > i`.
+fn check_upper(list: &NeighborList) {
+    assert_eq!(list.upper_len.len(), list.len(), "one recorded run per row");
+    let mut plain = list.clone();
+    plain.upper_len.clear();
+    for i in 0..list.len() {
+        let (row, up) = (list.neighbors(i), list.upper(i));
+        assert_eq!(
+            up,
+            plain.upper(i),
+            "row {i}: recorded run against bisection"
+        );
+        assert_eq!(row[0] as usize, i, "row {i} starts with its centre");
+        let larger: Vec<u32> = row.iter().copied().filter(|&j| j as usize > i).collect();
+        assert_eq!(up, &larger[..], "row {i}: the run holds the larger indices");
+    }
+}
+
 fn check_all<T: Real, const D: usize>(points: &[[T; D]], radius: T) {
     let n = points.len();
     let reference = NeighborList::brute_force(points, radius);
@@ -92,6 +112,7 @@ fn check_all<T: Real, const D: usize>(points: &[[T; D]], radius: T) {
         "cell_list_unsorted differs from brute force once sorted (n = {n}, D = {D})"
     );
     assert_eq!(cell_list_unsorted(points, radius).unwrap(), unsorted);
+    check_upper(&unsorted);
 
     // Built into a list and buffers that held other builds (a larger radius: longer rows;
     // half the points: fewer rows), over their memory: the same list each time.
@@ -111,6 +132,10 @@ fn check_all<T: Real, const D: usize>(points: &[[T; D]], radius: T) {
     );
     cell_list_unsorted_into(points, radius, &mut bufs, &mut into).unwrap();
     assert_eq!(into, unsorted, "cell_list_unsorted_into after fewer points");
+    assert_eq!(
+        into.upper_len, unsorted.upper_len,
+        "cell_list_unsorted_into after fewer points: the recorded upper runs"
+    );
 
     let kd = kd_tree_list(points, radius).unwrap();
     assert_eq!(

@@ -287,12 +287,22 @@ impl<T: Real, const D: usize> crate::wide::Task for RowChunk<'_, T, D> {
                 *d = dist2_f64(&xi, &state.pos[(j as usize).min(n - 1)]);
             }
             if let Some(l2) = l2 {
+                // From the row's upper part (`j > i` after the centre, the rows of
+                // `cell_list_unsorted`; else the whole row): the same links in the same order
+                // as the whole row tested for `j > i`, from half the entries. `upper` is `row`
+                // itself or `row[1..]`'s first run.
+                let up = if want_dev == Some(true) {
+                    nl.upper(i)
+                } else {
+                    row
+                };
+                let off = usize::from(up.len() != row.len());
                 // Kept without branches (the test is unpredictable once the fluid moves).
                 let links = &mut out.links;
                 let start = links.len();
-                links.resize(start + row.len(), (0, 0));
+                links.resize(start + up.len(), (0, 0));
                 let mut k = start;
-                for (&j, &d) in row.iter().zip(d2.iter()) {
+                for (&j, &d) in up.iter().zip(&d2[off..]) {
                     let jj = j as usize;
                     links[k] = (i as u32, j);
                     k += ((jj > i) & (jj < n) & (d < l2)) as usize;

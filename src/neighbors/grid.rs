@@ -300,7 +300,7 @@ impl<const D: usize> CellGrid<D> {
         if n == 0 {
             return NeighborList {
                 offsets: vec![0],
-                indices: Vec::new(),
+                ..NeighborList::default()
             };
         }
         let mut rows = Vec::new();
@@ -355,6 +355,7 @@ impl<const D: usize> CellGrid<D> {
             out.offsets.clear();
             out.offsets.push(0);
             out.indices.clear();
+            out.upper_len.clear();
             return;
         }
         self.search_sorted(points, radius, true, &mut bufs.rows);
@@ -600,29 +601,40 @@ fn place_rows(
     at: &mut Vec<RowAt>,
     out: &mut NeighborList,
 ) {
-    let NeighborList { offsets, indices } = out;
+    let NeighborList {
+        offsets,
+        indices,
+        upper_len,
+    } = out;
     locate_rows(n, order, rows, at, offsets);
     let total = offsets[n];
     // Every entry is written below, so the last build's values may stay in place: resizing
     // (not clearing) writes zeros only where the list grew.
     indices.resize(total, 0);
+    upper_len.resize(n, 0);
     let found = &at[..];
-    // Ranges of particles, and the matching pieces of `indices`.
+    // Ranges of particles, and the matching pieces of `indices` and `upper_len`.
     let part = chunk_target(n);
     let mut pieces = Vec::with_capacity(n.div_ceil(part));
-    let mut rest = &mut indices[..];
+    let (mut rest, mut rest_up) = (&mut indices[..], &mut upper_len[..]);
     for a in (0..n).step_by(part) {
         let b = (a + part).min(n);
         let (head, tail) = std::mem::take(&mut rest).split_at_mut(offsets[b] - offsets[a]);
-        pieces.push((a..b, head));
+        let (up, up_tail) = std::mem::take(&mut rest_up).split_at_mut(b - a);
+        pieces.push((a..b, head, up));
         rest = tail;
+        rest_up = up_tail;
     }
-    pieces.into_par_iter().for_each(|(range, piece)| {
+    pieces.into_par_iter().for_each(|(range, piece, up)| {
         let mut at = 0;
-        for &a in &found[range] {
+        for ((i, &a), k) in range.clone().zip(&found[range]).zip(up) {
             let row = row_at(rows, a);
+            debug_assert_eq!(row.first().map(|&c| c as usize), Some(i), "centre first");
             piece[at..at + row.len()].copy_from_slice(row);
             at += row.len();
+            // The run of larger indices after the centre (`NeighborList::upper`): every
+            // larger index of the row is in it, so a count (vector code) finds its length.
+            *k = row.iter().filter(|&&j| j as usize > i).count() as u32;
         }
     });
 }
@@ -658,7 +670,11 @@ fn transpose_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Nei
                 *at += 1;
             }
         }
-        return NeighborList { offsets, indices };
+        return NeighborList {
+            offsets,
+            indices,
+            upper_len: Vec::new(),
+        };
     }
 
     // In parallel over `parts` ranges of `i`: each range fills its own piece of every row,
@@ -701,7 +717,11 @@ fn transpose_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> Nei
                 }
             }
         });
-    NeighborList { offsets, indices }
+    NeighborList {
+        offsets,
+        indices,
+        upper_len: Vec::new(),
+    }
 }
 
 /// The cell edge, as a fraction of the radius, that [`cell_list`] uses in `D` dimensions

@@ -25,7 +25,7 @@ pub fn kd_tree_list<T: Real, const D: usize>(
     if n == 0 {
         return Ok(NeighborList {
             offsets: vec![0],
-            indices: Vec::new(),
+            ..NeighborList::default()
         });
     }
     let r2 = radius * radius;
