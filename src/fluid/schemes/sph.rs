@@ -155,8 +155,9 @@ impl<T: Real, const D: usize> crate::wide::Task for SphChunk<'_, T, D> {
         let mut cand: Vec<Block<T, D>> = Vec::new();
         for i in lo..hi {
             // Each fluid pair once (j > i); ghosts (j ≥ n) only act on i. In the fluid's list
-            // (`cell_list_unsorted`) the larger indices follow the centre as one run
-            // (`NeighborList::upper`); any other list order works too, only more slowly.
+            // (`cell_list_unsorted`) the larger indices follow the centre as one run, whose
+            // length the list records (`NeighborList::upper`, no search); any other list
+            // order works too, only more slowly.
             let upper = nl.upper(i);
             let blocks = upper.len().div_ceil(LANES);
             if cand.len() < blocks {
