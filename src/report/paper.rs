@@ -514,7 +514,11 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             md,
             "\nThe per-step ratios are the stable figures: after the impact on the far wall a few \
              spray particles set the time step, and the step count is chaotic there (a change in \
-             the last bits moved `mls-corr`'s by about 10 %; see the README)."
+             the last bits moved `mls-corr`'s by about 10 %; see the README). But runs made one \
+             after another also carry the machine's drift, which the CPU steal does not show: \
+             on the shared 2-core machines the same `sph` binary took 57 to 149 s on one day. \
+             `examples/step_ratio` interleaves the three methods' steps one by one, so that \
+             they share the machine's state."
         );
         let _ = writeln!(md);
     }
