@@ -203,7 +203,7 @@ where
     for l in 0..LANES {
         let mut s = y[0][l] * y[0][l];
         for yk in &y[1..] {
-            s += yk[l] * yk[l];
+            s = yk[l].mul_add(yk[l], s);
         }
         q2[l] = if l < valid { s } else { T::infinity() };
         in_support += (q2[l] < c.q2max && js[l] as usize != c.i) as usize;
@@ -234,7 +234,7 @@ where
     for a in 0..N {
         for b in 0..=a {
             for l in 0..LANES {
-                acc[a][b][l] += wp[a][l] * p[b][l];
+                acc[a][b][l] = wp[a][l].mul_add(p[b][l], acc[a][b][l]);
             }
         }
     }
@@ -473,7 +473,7 @@ fn project_block<T: Real, const N: usize, const R: usize>(
     for r in 0..R {
         for a in 0..N {
             for l in 0..LANES {
-                s[r][l] += p[r][a] * wp[a][l];
+                s[r][l] = p[r][a].mul_add(wp[a][l], s[r][l]);
             }
         }
     }
@@ -490,7 +490,7 @@ fn mat_vec_rows<T: Real, const N: usize, const R: usize>(p: &[[T; N]; R], v: &[T
     for r in 0..R {
         let mut s = T::zero();
         for a in 0..N {
-            s += p[r][a] * v[a];
+            s = p[r][a].mul_add(v[a], s);
         }
         o[r] = s;
     }

@@ -2,8 +2,9 @@
 //!
 //! The MLS assembly (`mls::assemble`) is written as straight-line loops over blocks of 4
 //! neighbours, which the compiler turns into vector code. The portable x86-64 baseline (SSE2)
-//! holds 2 `f64` per register; [`run`] compiles the code a second time with AVX2 enabled (4
-//! `f64`, 8 `f32`) and takes that copy when the CPU reports AVX2. It is used per row by
+//! holds 2 `f64` per register; [`run`] compiles the code a second time with AVX2 and FMA
+//! enabled (4 `f64`, 8 `f32`; fused multiply-adds) and takes that copy when the CPU reports
+//! both (every x86-64 CPU with AVX2 since 2013 has FMA). It is used per row by
 //! [`crate::mls::MlsStencil::build`], by the convergence study, and per particle by the MLS
 //! fluid schemes. On the order-2 rows (`cargo bench --bench stencils -- order2_gradlap`,
 //! `ldlt_f64` against `wide_f64`, six interleaved one-thread pairs on a 2-core AMD EPYC) the
@@ -26,10 +27,20 @@
 //! give. Splitting the assembly into a weights pass and a sums pass changed nothing measurable
 //! either.
 //!
+//! **Fused multiply-adds.** The MLS assembly's products into `M`, the projection of the rows and
+//! the MLS schemes' sums over their rows are written as `a.mul_add(b, c)`: `a b + c` with one
+//! rounding. In the AVX2 copy that is one instruction (`vfmadd`) instead of a multiply and an
+//! add, and the interactions of `mls-corr` and `mls` got 4–6 % cheaper (the paper case after
+//! 300 steps, one thread, best of repeats of the two builds alternated: 5.69 → 5.44 ms and
+//! 6.51 → 6.28 ms; December 2026). Rust never fuses `a * b + c` on its own, so everything
+//! else keeps its separate roundings.
+//!
 //! **The results do not depend on the copy taken**: both execute the same IEEE operations in
-//! the same order (Rust never fuses `a * b + c` into an FMA on its own, and AVX2 adds no other
-//! rounding), so a run gives the same bits on any x86-64 CPU, with or without AVX2
-//! (`tests/mls.rs`, `wide_copy_gives_the_same_bits`, compares the two copies bit for bit).
+//! the same order (`mul_add` is the correctly rounded fused operation in either: the vector
+//! instruction here, the C library's `fma` in the baseline copy, slower but exact, and AVX2
+//! adds no other rounding), so a run gives the same bits on any x86-64 CPU, with or without
+//! AVX2 (`tests/mls.rs`, `wide_copy_gives_the_same_bits`, compares the two copies bit for
+//! bit).
 
 /// A piece of hot code for [`run`]. Implement [`call`](Task::call) with `#[inline(always)]`
 /// (and keep what it calls `#[inline(always)]`), so that it is compiled into each copy.
@@ -40,13 +51,14 @@ pub trait Task {
     fn call(self) -> Self::Output;
 }
 
-/// Runs `task`, compiled with AVX2 enabled when the CPU has it (x86-64), else as is.
+/// Runs `task`, compiled with AVX2 and FMA enabled when the CPU has them (x86-64), else as is.
 #[inline(always)]
 pub fn run<K: Task>(task: K) -> K::Output {
     #[cfg(target_arch = "x86_64")]
     {
-        if std::arch::is_x86_feature_detected!("avx2") {
-            // SAFETY: the CPU reports AVX2, the only feature this copy is compiled with.
+        if avx2() {
+            // SAFETY: the CPU reports AVX2 and FMA, the only features this copy is compiled
+            // with.
             return unsafe { run_avx2(task) };
         }
     }
@@ -54,16 +66,17 @@ pub fn run<K: Task>(task: K) -> K::Output {
 }
 
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
+#[target_feature(enable = "avx2,fma")]
 unsafe fn run_avx2<K: Task>(task: K) -> K::Output {
     task.call()
 }
 
-/// True when [`run`] takes the AVX2 copy on this CPU (for reports).
+/// True when [`run`] takes the AVX2 (and FMA) copy on this CPU (also for reports).
+#[inline(always)]
 pub fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2")
+        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {

@@ -72,9 +72,8 @@ where
     let mut anchor = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        if j == i {
-            continue;
-        }
+        // `nb` leaves the centre out (`mls_rows`).
+        debug_assert!(j != i);
         let grad: [T; D] = crate::real::arr(|k| row[k]);
         let alap = row[D];
         let x = diff(&xi, &pos[j]);
@@ -92,11 +91,11 @@ where
         }
         // u_ji = u_j − u_i = −v_ij.
         for k in 0..D {
-            lap[k] -= alap * v[k];
+            lap[k] = (-alap).mul_add(v[k], lap[k]);
         }
         let pj = press[j];
         for k in 0..D {
-            grad_p[k] += grad[k] * pj;
+            grad_p[k] = grad[k].mul_add(pj, grad_p[k]);
             anchor[k] += grad[k];
         }
         div -= dot(&grad, &v);

@@ -73,9 +73,8 @@ where
     let mut lap = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        if j == i {
-            continue;
-        }
+        // `nb` leaves the centre out (`mls_rows`).
+        debug_assert!(j != i);
         let grad: [T; D] = crate::real::arr(|k| row[k]);
         let alap = row[D];
         let x = diff(&xi, &pos[j]);
@@ -93,14 +92,14 @@ where
         }
         // u_ji = u_j − u_i = −v_ij.
         for k in 0..D {
-            lap[k] -= alap * v[k];
+            lap[k] = (-alap).mul_add(v[k], lap[k]);
         }
         // m_j ∇̃_i W_ij = m_j α_ij / V_j = ρ_j α_ij.
         let pc = -rj * (pri + prr[j] + pi_ij);
         for k in 0..D {
-            one.acc[k] += pc * grad[k];
+            one.acc[k] = pc.mul_add(grad[k], one.acc[k]);
         }
-        one.drho += rj * dot(&v, &grad);
+        one.drho = rj.mul_add(dot(&v, &grad), one.drho);
     }
     one.nu = fp.nu;
     for k in 0..D {

@@ -80,7 +80,11 @@
 //! four or five), the `2h` test that the rows' filter has already made is not repeated, and the
 //! largest `μ` is kept by a plain comparison: the same bits, and the interactions 6 % cheaper
 //! for `mls-corr` and 3 % for `mls` (medians of 300 alternated evaluations against the previous
-//! code in one process, at t = 0.03 and 0.53 s, 2 threads; December 2026).
+//! code in one process, at t = 0.03 and 0.53 s, 2 threads; December 2026). The products into
+//! `M`, the projection and the schemes' sums over the rows are fused multiply-adds
+//! ([`crate::wide`]), and the centre is left out of the rows (it adds a zero lane): 4–6 % off
+//! both schemes' interactions (other bits than before: one rounding instead of two in each
+//! fused product).
 //!
 //! # Why an MLS step costs several SPH steps: the operation count
 //!
@@ -88,7 +92,8 @@
 //! of the paper's case measured over `t` = 0.27–1.54 s: 43.5–45.2 list entries per particle
 //! (the list reaches `2h (1 + skin)`), 30.4–31.7 of them within `2h` (the centre included),
 //! 14.4–15.2 fluid pairs `j > i` and 0.4–0.6 ghost pairs within `2h`. An operation is one
-//! add, multiply, compare, square root or division:
+//! add, multiply, compare, square root or division (a fused multiply-add, one instruction,
+//! counts as two):
 //!
 //! | part | `sph` | `mls-corr` | `mls` |
 //! |---|---|---|---|
@@ -242,7 +247,10 @@ where
 
 /// The order-2 MLS gradient and Laplacian rows of fluid particle `i` over its neighbours
 /// within `2h` (the Verlet list reaches `2h (1 + skin)`; `2h` ≥ the MLS support `2 h_mls`):
-/// afterwards `sc.close` holds those neighbours and `sc.rows[..sc.close.len()]` their rows.
+/// afterwards `sc.close` holds those neighbours, `i` itself left out, and
+/// `sc.rows[..sc.close.len()]` their rows. The centre would add nothing but a lane to the
+/// assembly (its offset is 0, so its basis vector, its products in `M` and its row are all 0)
+/// and a test per neighbour to the schemes' loops.
 #[inline(always)]
 pub fn mls_rows<T: Real, const D: usize, S: SymSolver>(
     fp: &ForceParams<T>,
@@ -256,15 +264,15 @@ where
 {
     let r2max = FluidKernel::radius(fp.h) * FluidKernel::radius(fp.h);
     let xi = parts.pos[i];
-    // Keep the neighbours within 2h, without branches (the list's skin puts about a third of
-    // them outside: an unpredictable test).
+    // Keep the neighbours within 2h but the centre, without branches (the list's skin puts
+    // about a third of them outside: an unpredictable test).
     let row = nl.neighbors(i);
     sc.close.resize(row.len(), 0);
     let mut m = 0;
     for &j in row {
         let d = super::forces::diff(&parts.pos[j as usize], &xi);
         sc.close[m] = j;
-        m += (super::forces::dot(&d, &d) < r2max) as usize;
+        m += (super::forces::dot(&d, &d) < r2max && j as usize != i) as usize;
     }
     sc.close.truncate(m);
     let nb = &sc.close[..];
@@ -296,7 +304,8 @@ where
 pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
 
 /// The interactions of a per-particle MLS scheme: for every fluid particle `i`, its rows
-/// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`; a particle with fewer than
+/// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`, the neighbours being those
+/// within `2h` but `i` itself; a particle with fewer than
 /// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for a
 /// trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's density
 /// diffusion, if any, is added too, over the same neighbours within `2h`, and
@@ -377,7 +386,8 @@ where
         };
         // The density diffusion over the neighbours within 2h just selected (their data are
         // in the cache): the same terms in the same order as `evaluate`'s separate pass over
-        // the whole list, whose other entries add nothing, so the same bits.
+        // the whole list, whose other entries (the centre included) add nothing, so the same
+        // bits.
         if let Some(dd) = diffusion {
             one.drho += dd.of_particle(parts, i, &sc.close, &mut sc.terms);
         }
