@@ -30,6 +30,7 @@ fn report_on_a_tiny_study_is_complete() {
 
     // A coarse, short dam break for two methods, with one snapshot each.
     let mut steals = vec![];
+    let mut integration = vec![];
     for method in [Method::Sph, Method::MlsCorr] {
         let p = {
             let mut p = Params::default();
@@ -63,6 +64,10 @@ fn report_on_a_tiny_study_is_complete() {
         })
         .unwrap();
         assert!(r.error.is_none());
+        integration.push((
+            name,
+            1e3 * r.summary.timings_s.integrate / r.summary.steps.max(1) as f64,
+        ));
         // Where the machine's CPU counters can be read (Linux), the run records the share the
         // hypervisor took, a fraction; the counters tick every 10 ms per CPU, so a run of
         // 50 ms or more has moved them.
@@ -135,6 +140,22 @@ fn report_on_a_tiny_study_is_complete() {
         steals.iter().any(|&f| f > 0.02),
         "steals {steals:?}"
     );
+    // Claim 4 gauges the drift between the runs by their integration, the same work per step
+    // for both methods: each run's ms/step as its summary gives it, and the spread.
+    assert!(md.contains("**A gauge of the drift:**"));
+    for (m, v) in &integration {
+        let item = format!("{v:.3} ms/step for `{m}`");
+        assert!(md.contains(&item), "the drift gauge lacks '{item}'");
+    }
+    let (lo, hi) = (
+        integration
+            .iter()
+            .map(|p| p.1)
+            .fold(f64::INFINITY, f64::min),
+        integration.iter().map(|p| p.1).fold(0.0, f64::max),
+    );
+    let spread = format!("{:.0} % slower than the fastest", 100.0 * (hi / lo - 1.0));
+    assert!(md.contains(&spread), "the drift gauge lacks '{spread}'");
     // No missing or non-finite numbers.
     for token in md.split(|c: char| !c.is_alphanumeric()) {
         assert!(

@@ -520,6 +520,9 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
              `examples/step_ratio` interleaves the three methods' steps one by one, so that \
              they share the machine's state."
         );
+        if let Some(gauge) = drift_gauge(&runs) {
+            let _ = writeln!(md, "\n{gauge}");
+        }
         let _ = writeln!(md);
     }
     // The runs' own Figure 4 (time per iteration against simulated time), when they wrote one.
@@ -662,6 +665,44 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         .map_err(|e| format!("cannot write {}: {e}", readme.display()))?;
     rep.readme = readme;
     Ok(rep)
+}
+
+/// A sentence on the machine's drift between the runs, from their integration phase, which is
+/// the same work per step for every method (the same particles, the same integrator, the same
+/// backend): its cost per step in each run, and how much slower the slowest was than the
+/// fastest. `None` with fewer than two runs, runs on different backends, or no integration
+/// time. A gauge, not a correction: the integration is a streaming loop, and a machine's load
+/// need not slow it as much as the force loops.
+fn drift_gauge(runs: &[Summary]) -> Option<String> {
+    if runs.len() < 2 || runs.iter().any(|r| r.backend != runs[0].backend) {
+        return None;
+    }
+    let per: Vec<(&str, f64)> = runs
+        .iter()
+        .map(|r| {
+            (
+                r.method.as_str(),
+                1e3 * r.timings_s.integrate / r.steps.max(1) as f64,
+            )
+        })
+        .collect();
+    let lo = per.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let hi = per.iter().map(|p| p.1).fold(0.0, f64::max);
+    if !(lo > 0.0 && hi.is_finite()) {
+        return None;
+    }
+    let list: Vec<String> = per
+        .iter()
+        .map(|(m, v)| format!("{v:.3} ms/step for `{m}`"))
+        .collect();
+    Some(format!(
+        "**A gauge of the drift:** the integration is the same work per step for every method, \
+         and took {} in these runs: the machine ran the slowest of them {:.0} % slower than the \
+         fastest. (A gauge, not a correction: the integration is a streaming loop, which a \
+         machine's load need not slow as much as the force loops.)",
+        list.join(", "),
+        100.0 * (hi / lo - 1.0)
+    ))
 }
 
 /// The distinct values of `items`, in order of first appearance (the commits of a set of runs).
