@@ -30,9 +30,11 @@
 //! **Fused multiply-adds.** The MLS assembly's products into `M`, the projection of the rows and
 //! the MLS schemes' sums over their rows are written as `a.mul_add(b, c)`: `a b + c` with one
 //! rounding. In the AVX2 copy that is one instruction (`vfmadd`) instead of a multiply and an
-//! add, and the interactions of `mls-corr` and `mls` got 4–6 % cheaper (the paper case after
-//! 300 steps, one thread, best of repeats of the two builds alternated: 5.69 → 5.44 ms and
-//! 6.51 → 6.28 ms; December 2026). Rust never fuses `a * b + c` on its own, so everything
+//! add, and the interactions of `mls-corr` and `mls` got about 4 % cheaper (the paper case
+//! after 300 steps, one thread, best of repeats of the two builds alternated: 5.69 → 5.44 ms
+//! and 6.51 → 6.28 ms; December 2026). The gain is small because the CPUs measured (AMD Zen)
+//! have separate pipes for adds and for multiplies, so a multiply and an add were already
+//! issued side by side; the fused form saves instructions, not pipe cycles. Rust never fuses `a * b + c` on its own, so everything
 //! else keeps its separate roundings.
 //!
 //! **The results do not depend on the copy taken**: both execute the same IEEE operations in

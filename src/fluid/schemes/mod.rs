@@ -82,9 +82,12 @@
 //! for `mls-corr` and 3 % for `mls` (medians of 300 alternated evaluations against the previous
 //! code in one process, at t = 0.03 and 0.53 s, 2 threads; December 2026). The products into
 //! `M`, the projection and the schemes' sums over the rows are fused multiply-adds
-//! ([`crate::wide`]), and the centre is left out of the rows (it adds a zero lane): 4–6 % off
-//! both schemes' interactions (other bits than before: one rounding instead of two in each
-//! fused product).
+//! ([`crate::wide`]), and the centre is left out of the rows (it adds a zero lane): about 4 %
+//! off both schemes' interactions, and 2–3.5 % off their steps relative to `sph`'s
+//! (`examples/step_ratio`, three alternated pairs of the two builds at t = 0.06 s: medians
+//! 2.79–2.83 → 2.73–2.77 for `mls-corr`, 3.16–3.27 → 3.08–3.13 for `mls`). The bits differ
+//! from before: one rounding instead of two in each fused product, and the lanes of `M`'s sums
+//! hold other neighbours once the centre is gone.
 //!
 //! # Why an MLS step costs several SPH steps: the operation count
 //!
