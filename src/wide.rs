@@ -34,8 +34,8 @@
 //! after 300 steps, one thread, best of repeats of the two builds alternated: 5.69 → 5.44 ms
 //! and 6.51 → 6.28 ms; December 2026). The gain is small because the CPUs measured (AMD Zen)
 //! have separate pipes for adds and for multiplies, so a multiply and an add were already
-//! issued side by side; the fused form saves instructions, not pipe cycles. Rust never fuses `a * b + c` on its own, so everything
-//! else keeps its separate roundings.
+//! issued side by side; the fused form saves instructions, not pipe cycles. Rust never fuses
+//! `a * b + c` on its own, so everything else keeps its separate roundings.
 //!
 //! **The results do not depend on the copy taken**: both execute the same IEEE operations in
 //! the same order (`mul_add` is the correctly rounded fused operation in either: the vector
