@@ -3,7 +3,8 @@
 //! measured with the three simulations' steps interleaved one by one (`rounds` steps each,
 //! default 400, after `warm` steps each, default 300). `warm` may be a comma-separated list of
 //! increasing step counts (`300,6000,12000`): the same three simulations are then measured at
-//! each in turn, which shows how the ratio changes as the flow does.
+//! each in turn, which shows how the ratio changes as the flow does. A third argument sets the
+//! MLS support `h_mls_ratio` of the two MLS runs (default 1, the paper's).
 //!
 //! On a shared machine whose speed drifts by 10–30 % over minutes, the per-step ratio of three
 //! whole runs made one after the other mixes that drift into the ratio; here every method sees
@@ -26,6 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         None => vec![300],
     };
     let rounds: usize = args.next().map(|s| s.parse()).transpose()?.unwrap_or(400);
+    let h_mls_ratio: f64 = args.next().map(|s| s.parse()).transpose()?.unwrap_or(1.0);
     if rounds == 0 {
         return Err("rounds must be at least 1".into());
     }
@@ -37,12 +39,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for m in methods {
         let mut p = Params::default();
         p.numerics.method = m;
+        p.mls.h_mls_ratio = h_mls_ratio;
+        p.validate()?;
         let mut s = Simulation::<f64, 2>::new(p.clone(), water_column::<f64, 2>(&p))?;
         s.prepare()?;
         sims.push(s);
     }
     println!(
-        "{} threads; per mark, {rounds} interleaved steps each",
+        "{} threads; h_mls/h = {h_mls_ratio}; per mark, {rounds} interleaved steps each",
         rayon::current_num_threads()
     );
     println!(

@@ -265,6 +265,65 @@ fn pair_once_sph_equals_the_per_particle_loop() {
     assert!((a.max_acc - b.max_acc).abs() <= 1e-12 * b.max_acc);
 }
 
+/// With a smaller MLS support (`h_mls = 0.8 h`), the schemes' rows are formed over the
+/// neighbours within `2 h_mls` only: the others, out to `2h`, would have rows of zero weight.
+/// Checked on the jittered blob against the full stencil of the cloud (`MlsStencil`, over the
+/// whole Verlet list, zero rows included), with direct MLS's continuity equation
+/// `dρ_i/dt = −ρ_i Σ_j α_ij·(v_j − v_i)` (no density diffusion): to 1e-10 of the largest rate
+/// (the same rows, their sums taken over other lanes). The time step's `|μ|` is still the
+/// largest over the pairs within `2h`: the same bits as with `h_mls = h`.
+#[test]
+fn a_smaller_mls_support_leaves_out_only_zero_rows() {
+    use mlsph::basis::Quadratic;
+    use mlsph::fluid::forces::FluidKernel;
+    use mlsph::mls::MlsStencil;
+    use mlsph::solve::{Auto, Epsilon, SolverKind};
+    let (mut p, s) = blob(5);
+    p.numerics.method = Method::Mls;
+    p.numerics.density_diffusion = DensityDiffusion::None;
+    p.mls.solver = SolverKind::Auto;
+    p.mls.epsilon = Some(1e-2);
+    // Every particle through the MLS rows, however few its neighbours.
+    p.mls.min_mls_neighbors = 0;
+    p.mls.h_mls_ratio = 0.8;
+    let eval = |p: &Params| {
+        let mut sim = Simulation::new(p.clone(), s.clone()).unwrap();
+        sim.prepare().unwrap();
+        let d = sim.derivatives().unwrap();
+        (sim, d)
+    };
+    let (sim, d) = eval(&p);
+    assert_eq!(d.sph_fallbacks, 0);
+    let (pos, vol) = (&sim.parts.pos, &sim.parts.vol);
+    let st = MlsStencil::<f64, 2, 5, Quadratic>::build::<FluidKernel, Auto>(
+        pos,
+        vol,
+        &sim.nl,
+        p.h_mls(),
+        Epsilon::Value(1e-2),
+    )
+    .unwrap();
+    let n = sim.parts.n_fluid;
+    let want: Vec<f64> = (0..n)
+        .map(|i| -sim.parts.rho[i] * st.divergence(i, &sim.parts.vel))
+        .collect();
+    let scale = want.iter().fold(0.0f64, |m, w| m.max(w.abs()));
+    let worst = (0..n).fold(0.0f64, |m, i| m.max((d.drho[i] - want[i]).abs()));
+    eprintln!(
+        "h_mls = 0.8 h: dρ/dt against the full stencil {:.1e} of the largest {scale:.2e}",
+        worst / scale
+    );
+    assert!(
+        scale > 0.0 && worst <= 1e-10 * scale,
+        "{worst:e} of {scale:e}"
+    );
+    let mut q = p.clone();
+    q.mls.h_mls_ratio = 1.0;
+    let (_, e) = eval(&q);
+    assert!(d.max_mu > 0.0);
+    assert_eq!(d.max_mu, e.max_mu);
+}
+
 #[test]
 fn sph_conserves_momentum_and_mass() {
     let (p, s) = blob(3);

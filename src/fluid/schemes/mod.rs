@@ -228,8 +228,11 @@ where
     pub pw: Vec<<Dim<D> as MlsDim<D>>::Scratch<T>>,
     /// Per-neighbour `(α^∇_ij, α^Δ_ij)` (gradient at `0..D`, Laplacian at `D`).
     pub rows: Vec<<Dim<D> as MlsDim<D>>::Row<T>>,
-    /// The neighbours within `2h`.
+    /// The neighbours within `2h`: those within the MLS support `2 h_mls` first (`mls_rows`
+    /// returns their count), then, where `h_mls < h`, the rest.
     pub close: Vec<u32>,
+    /// Scratch of [`mls_rows`]: the neighbours between `2 h_mls` and `2h`.
+    pub far: Vec<u32>,
     /// The density-diffusion terms ([`Diffusion::of_particle`]).
     pub terms: Vec<T>,
 }
@@ -243,17 +246,23 @@ where
             pw: vec![<Dim<D> as MlsDim<D>>::zero_scratch(); 128],
             rows: vec![<Dim<D> as MlsDim<D>>::zero_row(); 128],
             close: Vec::with_capacity(128),
+            far: Vec::with_capacity(128),
             terms: Vec::with_capacity(128),
         }
     }
 }
 
 /// The order-2 MLS gradient and Laplacian rows of fluid particle `i` over its neighbours
-/// within `2h` (the Verlet list reaches `2h (1 + skin)`; `2h` ≥ the MLS support `2 h_mls`):
-/// afterwards `sc.close` holds those neighbours, `i` itself left out, and
-/// `sc.rows[..sc.close.len()]` their rows. The centre would add nothing but a lane to the
-/// assembly (its offset is 0, so its basis vector, its products in `M` and its row are all 0)
-/// and a test per neighbour to the schemes' loops.
+/// within the MLS support `2 h_mls` (the Verlet list reaches `2h (1 + skin)`, and
+/// `h_mls ≤ h`). Afterwards `sc.close` holds the neighbours within `2h`, `i` itself left out:
+/// first the `n` within `2 h_mls`, in list order, with their rows in `sc.rows[..n]`, then
+/// (only where `h_mls < h`) those between `2 h_mls` and `2h`, whose rows would be 0. Returns
+/// the rows' [`RowInfo`] and `n`.
+///
+/// The centre would add nothing but a lane to the assembly (its offset is 0, so its basis
+/// vector, its products in `M` and its row are all 0) and a test per neighbour to the
+/// schemes' loops. The neighbours beyond the support would add lanes of zero weight: left out
+/// of the assembly, a smaller support costs in proportion to its neighbours.
 #[inline(always)]
 pub fn mls_rows<T: Real, const D: usize, S: SymSolver>(
     fp: &ForceParams<T>,
@@ -261,7 +270,7 @@ pub fn mls_rows<T: Real, const D: usize, S: SymSolver>(
     nl: &NeighborList,
     i: usize,
     sc: &mut MlsScratch<T, D>,
-) -> Result<RowInfo, ForceError>
+) -> Result<(RowInfo, usize), ForceError>
 where
     Dim<D>: MlsDim<D>,
 {
@@ -272,19 +281,37 @@ where
     let row = nl.neighbors(i);
     sc.close.resize(row.len(), 0);
     let mut m = 0;
-    for &j in row {
-        let d = super::forces::diff(&parts.pos[j as usize], &xi);
-        sc.close[m] = j;
-        m += (super::forces::dot(&d, &d) < r2max && j as usize != i) as usize;
+    if fp.h_mls < fp.h {
+        // Two lists, also without branches: within the support, and between it and 2h.
+        let r2mls = FluidKernel::radius(fp.h_mls) * FluidKernel::radius(fp.h_mls);
+        sc.far.resize(row.len(), 0);
+        let mut f = 0;
+        for &j in row {
+            let d = super::forces::diff(&parts.pos[j as usize], &xi);
+            let r2 = super::forces::dot(&d, &d);
+            let other = j as usize != i;
+            sc.close[m] = j;
+            sc.far[f] = j;
+            m += (r2 < r2mls && other) as usize;
+            f += (r2 >= r2mls && r2 < r2max && other) as usize;
+        }
+        sc.close.truncate(m);
+        sc.close.extend_from_slice(&sc.far[..f]);
+    } else {
+        for &j in row {
+            let d = super::forces::diff(&parts.pos[j as usize], &xi);
+            sc.close[m] = j;
+            m += (super::forces::dot(&d, &d) < r2max && j as usize != i) as usize;
+        }
+        sc.close.truncate(m);
     }
-    sc.close.truncate(m);
-    let nb = &sc.close[..];
+    let nb = &sc.close[..m];
     if sc.pw.len() < nb.len() {
         sc.pw
             .resize(nb.len(), <Dim<D> as MlsDim<D>>::zero_scratch());
         sc.rows.resize(nb.len(), <Dim<D> as MlsDim<D>>::zero_row());
     }
-    <Dim<D> as MlsDim<D>>::grad_lap_rows::<T, FluidKernel, S>(
+    let info = <Dim<D> as MlsDim<D>>::grad_lap_rows::<T, FluidKernel, S>(
         i,
         nb,
         &parts.pos,
@@ -298,9 +325,43 @@ where
         particle: i,
         x: parts.pos[i][0].f64(),
         y: parts.pos[i].get(1).map_or(0.0, |y| y.f64()),
-        neighbors: nb.len() - 1,
+        neighbors: nb.len(),
         source,
-    })
+    })?;
+    Ok((info, m))
+}
+
+/// The largest `|μ_ij|` of the artificial viscosity (`μ_ij = h v_ij·x_ij/(r_ij² + η²)` for
+/// approaching pairs) over the neighbours `nb` of fluid particle `i`: the time step's
+/// criterion over the neighbours within `2h` that the MLS rows leave out where `h_mls < h`.
+#[inline(always)]
+fn largest_mu<T: Real, const D: usize>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T, D>,
+    i: usize,
+    nb: &[u32],
+) -> T {
+    let eta2 = T::c(crate::sph::MORRIS_EPS) * fp.h * fp.h;
+    let (xi, vi) = (parts.pos[i], parts.vel[i]);
+    let mut mu = T::zero();
+    for &j in nb {
+        let j = j as usize;
+        let x = super::forces::diff(&xi, &parts.pos[j]);
+        let v = super::forces::diff(&vi, &parts.vel[j]);
+        let inv_e = T::one() / (super::forces::dot(&x, &x) + eta2);
+        let m = super::forces::artificial_of(
+            fp,
+            T::zero(),
+            super::forces::dot(&v, &x),
+            inv_e,
+            T::zero(),
+        )
+        .1;
+        if m > mu {
+            mu = m;
+        }
+    }
+    mu
 }
 
 /// The row type of the MLS schemes in `D` dimensions.
@@ -378,14 +439,22 @@ where
             particle,
             ..
         } = self;
-        let info = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
+        let (info, n) = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
         let mut one = if info.in_support < fp.min_mls_neighbors {
             let mut one = sph_particle(fp, parts, nl, i);
             one.sph_fallback = true;
             one
         } else {
-            let n = sc.close.len();
-            particle(i, &sc.close, &sc.rows[..n], info)
+            let mut one = particle(i, &sc.close[..n], &sc.rows[..n], info);
+            // The pairs beyond the support (only where h_mls < h) have no terms, but they keep
+            // the time step's criterion that of the neighbours within 2h.
+            if n < sc.close.len() {
+                let far = largest_mu(fp, parts, i, &sc.close[n..]);
+                if far > one.mu {
+                    one.mu = far;
+                }
+            }
+            one
         };
         // The density diffusion over the neighbours within 2h just selected (their data are
         // in the cache): the same terms in the same order as `evaluate`'s separate pass over
