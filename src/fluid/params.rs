@@ -252,7 +252,9 @@ impl Default for NumericsParams {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MlsParams {
-    /// MLS support length as a multiple of `h` (`h_mls = h_mls_ratio · h`, ≤ 1).
+    /// MLS support length as a multiple of `h` (`h_mls = h_mls_ratio · h`, ≤ 1; the paper's
+    /// is 1). A smaller support is cheaper per step but not per run: see "Tried and not kept:
+    /// a smaller MLS support" in [`crate::fluid::schemes`].
     pub h_mls_ratio: f64,
     /// Solver of the MLS systems.
     pub solver: SolverKind,

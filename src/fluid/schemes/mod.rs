@@ -152,6 +152,34 @@
 //!   The default runs of this case have completed in every regeneration of the report.
 //!   An option that trades a fifth of the time for runs that may not finish was not kept.
 
+//!
+//! # Tried and not kept: a smaller MLS support
+//!
+//! The rows are formed over the neighbours within the MLS support `2 h_mls` only
+//! ([`mls_rows`]), so `h_mls_ratio < 1` costs in proportion to its neighbours (about
+//! `h_mls_ratio²` of the rows' work). At `h_mls = 0.8 h` (about 19 neighbours instead of 30)
+//! one step costs about a tenth less: `mls-corr` × `sph` 2.26–2.35 against 2.40–2.68 at
+//! `h_mls = h`, `mls` × `sph` 2.70–2.84 against 2.68–3.07 (`examples/step_ratio -- 300 300
+//! 0.8`, three runs each, alternated with `h_mls = h`, on a slow machine: `sph` at 4.2–6.2
+//! ms/step; December 2026). A whole run does not gain (the paper's case to t = 1.6 s, 2
+//! threads, commit `cace957`, against the report's runs at `h_mls = h`):
+//!
+//! | | `mls-corr`, `h_mls = h` | `mls-corr`, `0.8 h` | `mls`, `h_mls = h` | `mls`, `0.8 h` |
+//! |---|---|---|---|---|
+//! | steps | 19 914 | 38 404 | 22 172 | 26 918, then blew up at t = 1.585 s (a density < 0) |
+//! | smallest Δt (s) | 3.0·10⁻⁵ | 1.2·10⁻⁵ | 1.6·10⁻⁵ | 5.6·10⁻⁶ |
+//! | evaluations with the SPH fallback (< 10 in the support) | 0.47 % | 2.1 % | 1.15 % | 2.9 % |
+//! | density noise (rms) at t = 0.8 s | 9.8·10⁻⁴ | 2.8·10⁻³ | 2.0·10⁻⁴ | 8.4·10⁻⁴ |
+//!
+//! The times of Tables 1–2 (in `t √(2g/a)`) moved by up to 0.03 for `mls-corr`, and by up
+//! to 0.07 (the front) and 0.11 (the column at `H/H₀` = 0.61) for `mls`. With fewer
+//! neighbours, more particles near the surface fall back to SPH, the fits are noisier, and
+//! the time step is smaller: twice the steps for a tenth off each. In the coarse case
+//! (`--quick`) the trend is the same from `0.9 h` down: `mls-corr`'s SPH fallbacks 0.08 %,
+//! 0.27 %, 0.37 % and 4.6 % of the evaluations at `h_mls/h` = 1, 0.9, 0.8 and 0.7, its
+//! density noise at t = 0.4 s 8.5·10⁻⁴, 1.08·10⁻³, 1.17·10⁻³ and 2.14·10⁻³. The paper's
+//! `h_mls = h` stays the default.
+
 pub mod mls;
 pub mod mls_corr;
 pub mod sph;
