@@ -79,7 +79,14 @@ pub struct RowInfo {
 }
 
 /// Neighbours per block of the assembly: independent partial sums the compiler can keep in
-/// vector registers (2 lanes of f64 per SSE2 register, 4 with AVX2).
+/// vector registers (2 lanes of f64 per SSE2 register, 4 with AVX2). `f32` uses the same 4,
+/// half a register: blocks of 8 for `f32` (the same bytes per block) were measured slower, the
+/// order-2 2D stencil rows at 0.84–0.89 of `f64`'s time against 0.82–0.85 with 4 (one thread,
+/// AVX2, a 300 × 300 jittered cloud, four alternated runs of each build; December 2026). Nor
+/// did summing each repeated product of `M` once (12 of the 15 in 2D, 31 of 45 in 3D; the
+/// others are powers of 2 times them) measurably help: the same 2D stencil time (best of 8
+/// alternated runs within 1 %), and in 3D no faster (medians of 6, 5.3 against 5.0 µs per
+/// point, on a noisy machine). The products are not what bounds the assembly.
 const LANES: usize = 4;
 
 /// Assembles `M_i` for centre `i` and writes `w_ij p(y_ji)` (`y = x_ji / h`) into `pw`.
