@@ -324,6 +324,25 @@ fn a_smaller_mls_support_leaves_out_only_zero_rows() {
     assert_eq!(d.max_mu, e.max_mu);
 }
 
+/// A lone particle's MLS matrix is 0, so plain LDLᵀ stops the evaluation, naming the
+/// particle and its 0 neighbours within the support (the count was once one short, which
+/// wrapped around for a lone particle).
+#[test]
+fn a_lone_particle_under_ldlt_is_named_with_its_neighbour_count() {
+    let (mut p, mut s) = blob(11);
+    p.numerics.method = Method::Mls;
+    s.pos[0] = [0.2, 0.2];
+    let mut sim = Simulation::new(p, s).unwrap();
+    sim.prepare().unwrap();
+    let e = sim.derivatives().unwrap_err();
+    match &e {
+        mlsph::fluid::forces::ForceError::Singular { neighbors, .. } => {
+            assert_eq!(*neighbors, 0, "{e}")
+        }
+    }
+    assert!(e.to_string().contains("has 0 neighbours"), "{e}");
+}
+
 #[test]
 fn sph_conserves_momentum_and_mass() {
     let (p, s) = blob(3);

@@ -364,8 +364,8 @@ pub enum ForceError {
     /// The MLS matrix of a fluid particle is singular for LDLᵀ.
     #[error(
         "the MLS matrix of particle {particle} at ({x:.4}, {y:.4}) m is singular ({source}); it \
-         has {neighbors} neighbours within 2h: use --solver auto or jacobi, or a \
-         larger h"
+         has {neighbors} neighbours within the MLS support 2 h_mls: use --solver auto or \
+         jacobi, or a larger h"
     )]
     Singular {
         /// Index of the particle (in the current order; the simulation maps it to the id).
@@ -374,7 +374,7 @@ pub enum ForceError {
         x: f64,
         /// Its y position (m).
         y: f64,
-        /// Its neighbours (centre excluded).
+        /// Its neighbours within the MLS support `2 h_mls` (centre excluded).
         neighbors: usize,
         /// The solver's error.
         source: SolveError,
