@@ -397,10 +397,11 @@ pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
 
 /// The interactions of a per-particle MLS scheme: for every fluid particle `i`, its rows
 /// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`, the neighbours being those
-/// within `2h` but `i` itself; a particle with fewer than
-/// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for a
-/// trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's density
-/// diffusion, if any, is added too, over the same neighbours within `2h`, and
+/// within the MLS support `2 h_mls` (`2h` by default) but `i` itself; where `h_mls < h`, the
+/// time step's `|μ|` of the pairs out to `2h` is added too. A particle with fewer than
+/// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for
+/// a trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's
+/// density diffusion, if any, is added too, over the neighbours within `2h`, and
 /// `out.diffusion_added` says so.
 pub fn mls_interactions<T, const D: usize, S, F>(
     fp: &ForceParams<T>,
