@@ -133,11 +133,14 @@ fn raise_singular(ks: u32, r: MlsRows) {
 fn mls_particle(ks: u32) -> One {
     var one = One(vec2<f32>(0.0, 0.0), 0.0, 0.0, params.nu);
     let rows = mls_rows(ks);
-    if (rows.status >= MLS_SINGULAR) {
+    let sparse = rows.in_support < params.min_mls;
+    // A singular LDLᵀ of a particle too sparse for the MLS rows anyway is not an error: it
+    // takes plain SPH below, as the CPU does. A non-finite matrix always is.
+    if (rows.status == MLS_NONFINITE || (rows.status == MLS_SINGULAR && !sparse)) {
         raise_singular(ks, rows);
         return one;
     }
-    if (rows.in_support < params.min_mls) {
+    if (sparse) {
         // A splash or a thin sheet: too few neighbours for a trustworthy quadratic fit.
         atomicAdd(&wg_sph, 1u);
         return sph_particle(ks);

@@ -324,17 +324,25 @@ fn a_smaller_mls_support_leaves_out_only_zero_rows() {
     assert_eq!(d.max_mu, e.max_mu);
 }
 
-/// A lone particle's MLS matrix is 0, so plain LDLᵀ stops the evaluation, naming the
-/// particle and its 0 neighbours within the support (the count was once one short, which
-/// wrapped around for a lone particle).
+/// A lone particle's MLS matrix is 0, so plain LDLᵀ fails on it. With the default
+/// `min_mls_neighbors` the particle is too sparse for the MLS rows anyway and takes plain SPH,
+/// as any such particle does; with `min_mls_neighbors = 0` its rows are needed and the
+/// evaluation stops, naming the particle and its 0 neighbours within the support (the count
+/// was once one short, which wrapped around for a lone particle).
 #[test]
-fn a_lone_particle_under_ldlt_is_named_with_its_neighbour_count() {
+fn a_lone_particle_under_ldlt_falls_back_or_is_named_with_its_neighbour_count() {
     let (mut p, mut s) = blob(11);
     p.numerics.method = Method::Mls;
     s.pos[0] = [0.2, 0.2];
-    let mut sim = Simulation::new(p, s).unwrap();
-    sim.prepare().unwrap();
-    let e = sim.derivatives().unwrap_err();
+    let derivs = |p: &Params| {
+        let mut sim = Simulation::new(p.clone(), s.clone()).unwrap();
+        sim.prepare().unwrap();
+        sim.derivatives()
+    };
+    let d = derivs(&p).unwrap();
+    assert!(d.sph_fallbacks >= 1);
+    p.mls.min_mls_neighbors = 0;
+    let e = derivs(&p).unwrap_err();
     match &e {
         mlsph::fluid::forces::ForceError::Singular { neighbors, .. } => {
             assert_eq!(*neighbors, 0, "{e}")

@@ -209,11 +209,23 @@ fn a_lone_particle_falls_freely() {
         );
         assert_close_rows(&g, &cpu, 1e-6, m.name());
     }
-    // With plain LDLᵀ the lone particle's MLS matrix is singular: the same error as the CPU.
+    // With plain LDLᵀ the lone particle's MLS matrix is singular. Too sparse for the MLS rows
+    // (fewer than `min_mls_neighbors`), it takes plain SPH on both, as with `auto`; once its
+    // rows are needed (`min_mls_neighbors = 0`), the same error as the CPU.
     p.numerics.method = Method::Mls;
     p.mls.solver = SolverKind::Ldlt;
+    p.mls.min_mls_neighbors = Params::default().mls.min_mls_neighbors;
     let mut s = s.clone();
     s.pos[0] = [0.3, 0.25];
+    let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+    let (g, _) = gpu.derivatives().unwrap();
+    let (cpu, _) = cpu_derivatives(&p, &s);
+    assert!(
+        (g[0][1] + 9.81).abs() < 1e-5 && g[0][0].abs() < 1e-6,
+        "{g:?}"
+    );
+    assert_close_rows(&g, &cpu, 1e-6, "mls, ldlt");
+    p.mls.min_mls_neighbors = 0;
     let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
     match gpu.derivatives() {
         Err(GpuError::Fluid(e)) => assert!(e.to_string().contains("singular"), "{e}"),

@@ -361,7 +361,8 @@ pub struct Derivs<T, const D: usize = 2> {
 /// A force evaluation that could not be completed.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ForceError {
-    /// The MLS matrix of a fluid particle is singular for LDLᵀ.
+    /// The MLS matrix of a fluid particle with at least `min_mls_neighbors` neighbours in its
+    /// support is singular for LDLᵀ (a sparser particle takes plain SPH instead).
     #[error(
         "the MLS matrix of particle {particle} at ({x:.4}, {y:.4}) m is singular ({source}); it \
          has {neighbors} neighbours within the MLS support 2 h_mls: use --solver auto or \

@@ -468,7 +468,23 @@ where
             particle,
             ..
         } = self;
-        let (info, n) = mls_rows::<T, D, S>(fp, parts, nl, i, sc)?;
+        let (info, n) = match mls_rows::<T, D, S>(fp, parts, nl, i, sc) {
+            Ok(r) => r,
+            // LDLᵀ failed on a particle too sparse for the MLS rows anyway: it takes plain SPH
+            // below, as any such particle does, instead of stopping the run.
+            Err(ForceError::Singular {
+                neighbors,
+                source: crate::solve::SolveError::ZeroPivot { .. },
+                ..
+            }) if neighbors < fp.min_mls_neighbors => (
+                RowInfo {
+                    in_support: neighbors,
+                    fell_back: false,
+                },
+                0,
+            ),
+            Err(e) => return Err(e),
+        };
         let mut one = if info.in_support < fp.min_mls_neighbors {
             let mut one = sph_particle(fp, parts, nl, i);
             one.sph_fallback = true;
