@@ -146,7 +146,8 @@ shared_u32! {
         FALLBACK = 1;
         /// The pseudo-inverse (`jacobi`).
         JACOBI = 2;
-        /// Singular (`ldlt`): an error.
+        /// Singular (`ldlt`): an error, unless the particle has fewer than `min_mls`
+        /// neighbours in its support and takes plain SPH anyway.
         SINGULAR = 3;
         /// A non-finite matrix entry: an error.
         NONFINITE = 4;
