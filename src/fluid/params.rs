@@ -262,8 +262,8 @@ pub struct MlsParams {
     pub epsilon: Option<f64>,
     /// A particle with fewer neighbours than this inside the MLS support (a splash, a thin
     /// sheet) uses the plain SPH formulas instead of MLS (Müller et al. 2004 ask for at least 10
-    /// neighbours; the paper cites them), also where plain LDLᵀ finds its matrix singular.
-    /// 0 disables the fallback.
+    /// neighbours; the paper cites them). Its MLS matrix is then neither assembled nor solved,
+    /// so a singular one (plain LDLᵀ) cannot stop the run. 0 disables the fallback.
     pub min_mls_neighbors: usize,
     /// Direct MLS: the pressure-gradient form.
     pub mls_pressure: MlsPressure,

@@ -128,6 +128,14 @@
 //! rates, `mls-corr` would cost about 3.9 SPH steps per step. To cost 2, its forces would have
 //! to run at 2.1× SPH's operation rate: 9.0 ms per step, against 12.4 measured.
 //!
+//! Over whole runs to t = 1.6 s with the three methods advanced in turn in simulated time
+//! (`examples/run_ratio`, so that they share the machine's state; 2 threads, December 2026):
+//! `mls-corr` cost 2.45 and `mls` 2.62 `sph` steps per step, over 19 914, 22 172 and (`sph`)
+//! 20 816 steps. The machine was loaded for much of that run (`sph` took 2.5–11.5 ms per step
+//! from one 0.1 s interval to the next), and a loaded machine slows `sph`'s step more than the
+//! MLS steps; in the intervals where `sph` took under 3.2 ms per step the ratios were
+//! 2.56–2.88 and 2.78–3.21.
+//!
 //! # Tried and not kept: the rows once per step
 //!
 //! The rows are three quarters of the MLS work, and a step forms them twice: at `Xⁿ` for the
@@ -179,6 +187,33 @@
 //! 0.27 %, 0.37 % and 4.6 % of the evaluations at `h_mls/h` = 1, 0.9, 0.8 and 0.7, its
 //! density noise at t = 0.4 s 8.5·10⁻⁴, 1.08·10⁻³, 1.17·10⁻³ and 2.14·10⁻³. The paper's
 //! `h_mls = h` stays the default.
+//!
+//! # Tried and not kept: the pair terms in the assembly's vector lanes
+//!
+//! Two ways of moving `mls-corr`'s scalar pair loop into the assembly's blocks of 4
+//! neighbours (December 2026; in-process, the paper's case after 300 steps, 2 threads, 100
+//! evaluations alternated with the code below, quartiles of the per-evaluation time ratio):
+//!
+//! - **The moments form.** Since `α_ij = P M_i⁻¹ w_ij p(y_ji)`, every sum over the rows is
+//!   `Σ_j α_ij u(j) = P M_i⁻¹ Σ_j w_ij p(y_ji) u(j)`: one pass over the neighbours that sums
+//!   `M` and the moment vectors of the pair quantities side by side, then one solve, and no
+//!   rows stored. `mls-corr` needs one scalar and two vector quantities (`s_j`, `ρ_j v_ij`,
+//!   `v_j − v_i`), 25 lane sums on top of `M`'s 15. It agreed with the rows to 3.5·10⁻¹⁵ of
+//!   the largest `|dv/dt|`, but took 1.27–1.31× as long, and still 1.26–1.30× with the pair
+//!   quantities replaced by placeholders: 40 lane sums do not fit the 16 vector registers, and
+//!   the compiler kept the moment sums as scalar fused multiply-adds, each with a load and a
+//!   store.
+//! - **The pair quantities in the assembly's lanes, the rows kept.** The assembly's blocks
+//!   also formed `s_j = −ρ_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij)`, `ρ_j`, `v_ij` and `|μ_ij|` (the two
+//!   divisions as vector divisions) and stored them, leaving the pass over the rows 6 fused
+//!   multiply-adds per neighbour, with no gathers and no divisions. The same `dv/dt` bits
+//!   (`dρ/dt` within 4·10⁻¹⁶), and 1.02–1.06× as long as the scalar loop. So the scalar
+//!   loop's cost is not its arithmetic.
+//!
+//! Blocks of 8 `f64` lanes, with a third copy of the code compiled for AVX-512 (a 2-core AMD
+//! EPYC of the Zen 5 family, whose vector units are 512 bits wide), made both schemes'
+//! interactions take 1.9–2.0× as long (2.2–2.3× in the AVX2 copy); the particle closure of
+//! [`mls_interactions`] was then no longer inlined into the vector copy.
 
 pub mod mls;
 pub mod mls_corr;
@@ -280,25 +315,23 @@ where
     }
 }
 
-/// The order-2 MLS gradient and Laplacian rows of fluid particle `i` over its neighbours
-/// within the MLS support `2 h_mls` (the Verlet list reaches `2h (1 + skin)`, and
-/// `h_mls ≤ h`). Afterwards `sc.close` holds the neighbours within `2h`, `i` itself left out:
-/// first the `n` within `2 h_mls`, in list order, with their rows in `sc.rows[..n]`, then
-/// (only where `h_mls < h`) those between `2 h_mls` and `2h`, whose rows would be 0. Returns
-/// the rows' [`RowInfo`] and `n`.
+/// The neighbours within `2h` of fluid particle `i` into `sc.close`, `i` itself left out:
+/// first the `n` within the MLS support `2 h_mls`, in list order, then (only where
+/// `h_mls < h`) those between `2 h_mls` and `2h`, whose MLS weights would be 0. Returns `n`.
+/// (The Verlet list reaches `2h (1 + skin)`, and `h_mls ≤ h`.)
 ///
 /// The centre would add nothing but a lane to the assembly (its offset is 0, so its basis
 /// vector, its products in `M` and its row are all 0) and a test per neighbour to the
 /// schemes' loops. The neighbours beyond the support would add lanes of zero weight: left out
 /// of the assembly, a smaller support costs in proportion to its neighbours.
 #[inline(always)]
-pub fn mls_rows<T: Real, const D: usize, S: SymSolver>(
+pub fn close_neighbours<T: Real, const D: usize>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,
     nl: &NeighborList,
     i: usize,
     sc: &mut MlsScratch<T, D>,
-) -> Result<(RowInfo, usize), ForceError>
+) -> usize
 where
     Dim<D>: MlsDim<D>,
 {
@@ -333,13 +366,47 @@ where
         }
         sc.close.truncate(m);
     }
-    let nb = &sc.close[..m];
-    if sc.pw.len() < nb.len() {
-        sc.pw
-            .resize(nb.len(), <Dim<D> as MlsDim<D>>::zero_scratch());
-        sc.rows.resize(nb.len(), <Dim<D> as MlsDim<D>>::zero_row());
+    m
+}
+
+/// The order-2 MLS gradient and Laplacian rows of fluid particle `i` over its neighbours
+/// within the MLS support `2 h_mls`: afterwards `sc.close` holds the neighbours within `2h`
+/// ([`close_neighbours`]), the first `n` of them (those within `2 h_mls`) with their rows in
+/// `sc.rows[..n]`. Returns the rows' [`RowInfo`] and `n`.
+#[inline(always)]
+pub fn mls_rows<T: Real, const D: usize, S: SymSolver>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T, D>,
+    nl: &NeighborList,
+    i: usize,
+    sc: &mut MlsScratch<T, D>,
+) -> Result<(RowInfo, usize), ForceError>
+where
+    Dim<D>: MlsDim<D>,
+{
+    let n = close_neighbours(fp, parts, nl, i, sc);
+    Ok((rows_of::<T, D, S>(fp, parts, i, n, sc)?, n))
+}
+
+/// The rows of fluid particle `i` over the first `n` neighbours of `sc.close` into
+/// `sc.rows[..n]`.
+#[inline(always)]
+fn rows_of<T: Real, const D: usize, S: SymSolver>(
+    fp: &ForceParams<T>,
+    parts: &Particles<T, D>,
+    i: usize,
+    n: usize,
+    sc: &mut MlsScratch<T, D>,
+) -> Result<RowInfo, ForceError>
+where
+    Dim<D>: MlsDim<D>,
+{
+    let nb = &sc.close[..n];
+    if sc.pw.len() < n {
+        sc.pw.resize(n, <Dim<D> as MlsDim<D>>::zero_scratch());
+        sc.rows.resize(n, <Dim<D> as MlsDim<D>>::zero_row());
     }
-    let info = <Dim<D> as MlsDim<D>>::grad_lap_rows::<T, FluidKernel, S>(
+    <Dim<D> as MlsDim<D>>::grad_lap_rows::<T, FluidKernel, S>(
         i,
         nb,
         &parts.pos,
@@ -347,16 +414,15 @@ where
         fp.h_mls,
         fp.eps,
         &mut sc.pw,
-        &mut sc.rows[..nb.len()],
+        &mut sc.rows[..n],
     )
     .map_err(|source| ForceError::Singular {
         particle: i,
         x: parts.pos[i][0].f64(),
         y: parts.pos[i].get(1).map_or(0.0, |y| y.f64()),
-        neighbors: nb.len(),
+        neighbors: n,
         source,
-    })?;
-    Ok((info, m))
+    })
 }
 
 /// The largest `|μ_ij|` of the artificial viscosity (`μ_ij = h v_ij·x_ij/(r_ij² + η²)` for
@@ -403,6 +469,12 @@ pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
 /// a trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's
 /// density diffusion, if any, is added too, over the neighbours within `2h`, and
 /// `out.diffusion_added` says so.
+///
+/// The loop runs in the copy compiled for AVX2 where the CPU has it ([`crate::wide`]). Make
+/// `particle` a small closure that calls an `#[inline(always)]` function, as the built-in
+/// schemes do, so that it is compiled into that copy: a closure the compiler leaves out of
+/// line runs as baseline x86-64 code, whose `mul_add` is the C library's `fma` (the same
+/// bits, several times slower).
 pub fn mls_interactions<T, const D: usize, S, F>(
     fp: &ForceParams<T>,
     parts: &Particles<T, D>,
@@ -468,38 +540,37 @@ where
             particle,
             ..
         } = self;
-        let (info, n) = match mls_rows::<T, D, S>(fp, parts, nl, i, sc) {
-            Ok(r) => r,
-            // LDLᵀ failed on a particle too sparse for the MLS rows anyway: it takes plain SPH
-            // below, as any such particle does, instead of stopping the run.
-            Err(ForceError::Singular {
-                neighbors,
-                source: crate::solve::SolveError::ZeroPivot { .. },
-                ..
-            }) if neighbors < fp.min_mls_neighbors => (
-                RowInfo {
-                    in_support: neighbors,
-                    fell_back: false,
-                },
-                0,
-            ),
-            Err(e) => return Err(e),
-        };
-        let mut one = if info.in_support < fp.min_mls_neighbors {
-            let mut one = sph_particle(fp, parts, nl, i);
-            one.sph_fallback = true;
-            one
+        let n = close_neighbours(fp, parts, nl, i, sc);
+        // A particle with fewer than `min_mls_neighbors` neighbours in the support takes plain
+        // SPH. Tested before the rows, which it would not use: their assembly and solve (the
+        // pseudo-inverse's too, where LDLᵀ fails) are skipped, and a singular matrix cannot
+        // stop the run. The same particles as testing the rows' own count afterwards
+        // (`RowInfo::in_support`, the support test on the scaled offsets of these `n`), which
+        // is never larger than `n`: the same results.
+        let sparse = n < fp.min_mls_neighbors;
+        let info = if sparse {
+            None
         } else {
-            let mut one = particle(i, &sc.close[..n], &sc.rows[..n], info);
-            // The pairs beyond the support (only where h_mls < h) have no terms, but they keep
-            // the time step's criterion that of the neighbours within 2h.
-            if n < sc.close.len() {
-                let far = largest_mu(fp, parts, i, &sc.close[n..]);
-                if far > one.mu {
-                    one.mu = far;
+            Some(rows_of::<T, D, S>(fp, parts, i, n, sc)?)
+        };
+        let mut one = match info {
+            Some(info) if info.in_support >= fp.min_mls_neighbors => {
+                let mut one = particle(i, &sc.close[..n], &sc.rows[..n], info);
+                // The pairs beyond the support (only where h_mls < h) have no terms, but they
+                // keep the time step's criterion that of the neighbours within 2h.
+                if n < sc.close.len() {
+                    let far = largest_mu(fp, parts, i, &sc.close[n..]);
+                    if far > one.mu {
+                        one.mu = far;
+                    }
                 }
+                one
             }
-            one
+            _ => {
+                let mut one = sph_particle(fp, parts, nl, i);
+                one.sph_fallback = true;
+                one
+            }
         };
         // The density diffusion over the neighbours within 2h just selected (their data are
         // in the cache): the same terms in the same order as `evaluate`'s separate pass over
