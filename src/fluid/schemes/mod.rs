@@ -134,7 +134,7 @@
 //! 20 816 steps. The machine was loaded for much of that run (`sph` took 2.5–11.5 ms per step
 //! from one 0.1 s interval to the next), and a loaded machine slows `sph`'s step more than the
 //! MLS steps; in the intervals where `sph` took under 3.2 ms per step the ratios were
-//! 2.56–2.88 and 2.78–3.21.
+//! 2.56–2.88 (`mls-corr`) and 2.78–3.21 (`mls`).
 //!
 //! # Tried and not kept: the rows once per step
 //!
