@@ -211,9 +211,11 @@
 //!   loop's cost is not its arithmetic.
 //!
 //! Blocks of 8 `f64` lanes, with a third copy of the code compiled for AVX-512 (a 2-core AMD
-//! EPYC of the Zen 5 family, whose vector units are 512 bits wide), made both schemes'
-//! interactions take 1.9–2.0× as long (2.2–2.3× in the AVX2 copy); the particle closure of
-//! [`mls_interactions`] was then no longer inlined into the vector copy.
+//! EPYC of the Zen 5 family, whose vector units are 512 bits wide), made the interactions
+//! take 1.8–1.9× as long for `mls-corr` and 1.6–1.7× for `mls` (p10 and medians of 100
+//! evaluations, two runs alternated with the current build), and 1.8–2.3× with 8 lanes in the
+//! AVX2 copy; the particle closure of [`mls_interactions`] was then no longer inlined into the
+//! vector copy.
 
 pub mod mls;
 pub mod mls_corr;
