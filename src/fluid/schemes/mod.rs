@@ -201,8 +201,8 @@
 //!   `v_j − v_i`), 25 lane sums on top of `M`'s 15. It agreed with the rows to 3.5·10⁻¹⁵ of
 //!   the largest `|dv/dt|`, but took 1.27–1.31× as long, and still 1.26–1.30× with the pair
 //!   quantities replaced by placeholders: 40 lane sums do not fit the 16 vector registers, and
-//!   the compiler kept the moment sums as scalar fused multiply-adds, each with a load and a
-//!   store.
+//!   in that build the compiler kept the moment sums as scalar fused multiply-adds, each with a
+//!   load and a store.
 //! - **The pair quantities in the assembly's lanes, the rows kept.** The assembly's blocks
 //!   also formed `s_j = −ρ_j (P_i/ρ_i² + P_j/ρ_j² + Π_ij)`, `ρ_j`, `v_ij` and `|μ_ij|` (the two
 //!   divisions as vector divisions) and stored them, leaving the pass over the rows 6 fused
