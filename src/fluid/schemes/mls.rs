@@ -72,13 +72,13 @@ where
     let mut anchor = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        // `nb` leaves the centre out (`mls_rows`).
+        // `nb` leaves the centre out (`close_neighbours`).
         debug_assert!(j != i);
         let grad: [T; D] = crate::real::arr(|k| row[k]);
         let alap = row[D];
         let x = diff(&xi, &pos[j]);
         let r2 = dot(&x, &x);
-        // `nb` holds the neighbours within 2h only (`mls_rows`).
+        // `nb` holds the neighbours within 2h only (`close_neighbours`).
         debug_assert!(r2 < FluidKernel::radius(h) * FluidKernel::radius(h));
         let v = diff(&vi, &vel[j]);
         // |μ_ij| of the artificial viscosity, for the time step only (no Π_ij: its sound

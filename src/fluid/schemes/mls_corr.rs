@@ -73,13 +73,13 @@ where
     let mut lap = [T::zero(); D];
     for (&j, row) in nb.iter().zip(rows) {
         let j = j as usize;
-        // `nb` leaves the centre out (`mls_rows`).
+        // `nb` leaves the centre out (`close_neighbours`).
         debug_assert!(j != i);
         let grad: [T; D] = crate::real::arr(|k| row[k]);
         let alap = row[D];
         let x = diff(&xi, &pos[j]);
         let r2 = dot(&x, &x);
-        // `nb` holds the neighbours within 2h only (`mls_rows`), so every pair has Π_ij.
+        // `nb` holds the neighbours within 2h only (`close_neighbours`), so every pair has Π_ij.
         debug_assert!(r2 < FluidKernel::radius(h) * FluidKernel::radius(h));
         let v = diff(&vi, &vel[j]);
         let rj = rho[j];

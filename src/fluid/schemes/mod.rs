@@ -293,10 +293,10 @@ where
     pub pw: Vec<<Dim<D> as MlsDim<D>>::Scratch<T>>,
     /// Per-neighbour `(α^∇_ij, α^Δ_ij)` (gradient at `0..D`, Laplacian at `D`).
     pub rows: Vec<<Dim<D> as MlsDim<D>>::Row<T>>,
-    /// The neighbours within `2h`: those within the MLS support `2 h_mls` first (`mls_rows`
-    /// returns their count), then, where `h_mls < h`, the rest.
+    /// The neighbours within `2h`: those within the MLS support `2 h_mls` first
+    /// ([`close_neighbours`] returns their count), then, where `h_mls < h`, the rest.
     pub close: Vec<u32>,
-    /// Scratch of [`mls_rows`]: the neighbours between `2 h_mls` and `2h`.
+    /// Scratch of [`close_neighbours`]: the neighbours between `2 h_mls` and `2h`.
     pub far: Vec<u32>,
     /// The density-diffusion terms ([`Diffusion::of_particle`]).
     pub terms: Vec<T>,
