@@ -134,7 +134,10 @@
 //! 20 816 steps. The machine was loaded for much of that run (`sph` took 2.5–11.5 ms per step
 //! from one 0.1 s interval to the next), and a loaded machine slows `sph`'s step more than the
 //! MLS steps; in the intervals where `sph` took under 3.2 ms per step the ratios were
-//! 2.56–2.88 (`mls-corr`) and 2.78–3.21 (`mls`).
+//! 2.56–2.88 (`mls-corr`) and 2.78–3.21 (`mls`). A second run on a quiet machine (CPU steal
+//! 0 % before it; commit `9628121`) took 82.4, 206.5 and 261.5 s of solver time: **2.62** for
+//! `mls-corr` and **2.98** for `mls`, with 2.53–2.84 and 2.79–3.13 in its sixteen 0.1 s
+//! intervals, the same step counts, and `sph` at 2.7–5.2 ms per step.
 //!
 //! # Tried and not kept: the rows once per step
 //!
@@ -216,6 +219,35 @@
 //! evaluations, two runs alternated with the current build), and 1.8–2.3× with 8 lanes in the
 //! AVX2 copy; the particle closure of [`mls_interactions`] was then no longer inlined into the
 //! vector copy.
+//!
+//! # Tried and not kept: a faster neighbour filter, one record per particle
+//!
+//! A sampling profile of `mls-corr` and `mls` on the paper's case (`perf`, the first 0.05 s,
+//! 2 threads, December 2026) puts about 14 % of each run's samples in [`close_neighbours`]:
+//! about three times its 4–5 % of the operations (the table above). Timed alone over the 12 800
+//! particles (one thread, after 3000 steps: 45.1 list entries per particle, 30.8 kept), it
+//! took 1.46–1.62 ms per evaluation (p10 of 50), 2.5–2.6 ns per entry, against 9.7–12.3 ms
+//! for the interactions. Variants, each checked to keep the same neighbours in the same order
+//! (so the same bits), p10 of 50 passes each in one process:
+//!
+//! | filter | ns per entry |
+//! |---|---|
+//! | the loop here (one entry at a time, a branch-free conditional store) | 2.49–2.61 |
+//! | blocks of 4: the 4 distances first, then the 4 stores | 2.24–2.35 |
+//! | AVX2: 4 positions by two gathers, a 4-bit mask, the kept indices packed by a byte shuffle | 2.34–2.41 |
+//! | a bit mask per row, then only the kept indices stored | 3.18–3.68 |
+//! | (a bound) the count alone, nothing stored | 1.87–1.99 |
+//! | (a bound) the count alone, positions read in order instead of through the list | 2.09–2.25 |
+//!
+//! So the loads and the comparison set the cost, not the stores or the loop's form: the best
+//! variant saves about a tenth of the filter, about 1 % of the interactions, within the
+//! machine's noise, and is not kept.
+//!
+//! Nor is one 64-byte record per particle (`x`, `v`, `ρ`, `P/ρ²`, `c`, `V`: one cache line per
+//! neighbour instead of five arrays) for `mls-corr`'s pair loop: packed afresh per evaluation,
+//! it gave the same bits and took 1.02–1.04× as long (medians of 100 alternated evaluations,
+//! 2 threads, after 300 and 3000 steps). The particles are sorted by cell, so the five arrays'
+//! lines are shared by consecutive neighbours already.
 
 pub mod mls;
 pub mod mls_corr;
