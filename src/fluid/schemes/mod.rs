@@ -226,9 +226,9 @@
 //! 2 threads, December 2026) puts about 14 % of each run's samples in [`close_neighbours`]:
 //! about three times its 4–5 % of the operations (the table above). Timed alone over the 12 800
 //! particles (one thread, after 3000 steps: 45.1 list entries per particle, 30.8 kept), it
-//! took 1.46–1.62 ms per evaluation (p10 of 50), 2.5–2.6 ns per entry, against 9.7–12.3 ms
-//! for the interactions. Variants, each checked to keep the same neighbours in the same order
-//! (so the same bits), p10 of 50 passes each in one process:
+//! took 1.46–1.81 ms per evaluation (p10 of 50, six runs), 2.5–3.1 ns per entry, against
+//! 9.7–12.3 ms for the interactions. Variants, each checked to keep the same neighbours in the
+//! same order (so the same bits), p10 of 50 passes each, in two to five runs of one process:
 //!
 //! | filter | ns per entry |
 //! |---|---|
@@ -236,10 +236,11 @@
 //! | blocks of 4: the 4 distances first, then the 4 stores | 2.24–2.35 |
 //! | AVX2: 4 positions by two gathers, a 4-bit mask, the kept indices packed by a byte shuffle | 2.34–2.41 |
 //! | a bit mask per row, then only the kept indices stored | 3.18–3.68 |
-//! | (a bound) the count alone, nothing stored | 1.87–1.99 |
-//! | (a bound) the count alone, positions read in order instead of through the list | 2.09–2.25 |
+//! | (a bound) the count alone, nothing stored | 1.87–1.99 (2.96) |
+//! | (a bound) the count alone, positions read in order instead of through the list | 2.09–2.25 (2.90) |
 //!
-//! So the loads and the comparison set the cost, not the stores or the loop's form: the best
+//! (The figures in brackets: the last run, whose last variants met a slower machine.) So the
+//! loads and the comparison set the cost, not the stores or the loop's form: the best
 //! variant saves about a tenth of the filter, about 1 % of the interactions, within the
 //! machine's noise, and is not kept.
 //!
