@@ -531,7 +531,11 @@ fn distances<T: Real, const D: usize>(p: [T; D], cand: &[T], d2: &mut [T]) {
 /// Reorders the row of particle `i` (which holds `i` once) into the centre, then the indices
 /// larger than `i`, then the smaller ones, each group in its order in the row: one pass without
 /// branches (the comparisons are unpredictable), each index written to both scratch lists and
-/// kept by the one whose count it advances, then the two copied back.
+/// kept by the one whose count it advances, then the two copied back. (Writing each index
+/// straight to its place instead, after a count of the larger ones, with a spare slot for
+/// the write of the group it is not in, gave the same lists and no faster builds: medians
+/// 1.00–1.02× of 300–400 alternated builds of the paper's case, t = 0.27–1.09 s; December
+/// 2026. The copies are short, and the partition's own pass stays.)
 #[inline(always)]
 fn split_row(i: u32, row: &mut [u32], large: &mut Vec<u32>, small: &mut Vec<u32>) {
     large.resize(row.len() + 1, 0);
