@@ -249,6 +249,30 @@
 //! it gave the same bits and took 1.02–1.04× as long (medians of 100 alternated evaluations,
 //! 2 threads, after 300 and 3000 steps). The particles are sorted by cell, so the five arrays'
 //! lines are shared by consecutive neighbours already.
+//!
+//! The same filter timed again in the AVX2 copy that the schemes run (a scratch function
+//! compiled with `avx2,fma`, one thread, best of 50, after 300 and 3000 steps, two runs each;
+//! December 2026): 0.84–1.05 ms per evaluation, 1.47–1.82 ns per entry, about a tenth of a
+//! one-thread `mls-corr` evaluation (9.0–10.1 ms); the count alone 1.16–1.40 ns, and the pass
+//! over the list's indices without the positions 0.26–0.28 ns. The count's loop is 19
+//! instructions per entry with no chain between entries, so at the measured ~3 GHz it runs at
+//! about 4 instructions per cycle: the filter is bound by its instruction count, and what is
+//! left to save is the stores' quarter (the variants above).
+//!
+//! # Measured, not built: the solves of several particles in vector lanes
+//!
+//! Each particle's LDLᵀ and its three solves are a chain of five divisions and dependent
+//! products, which the next particle's assembly can overlap only once the processor has got
+//! past this particle's projection and pair loop. Factoring four particles' matrices side by
+//! side in vector lanes would give the same bits (the same IEEE operations per lane) and hide
+//! that latency. Its bound was measured first: with the factor taken of a fixed diagonal
+//! matrix instead of `M` (so that it depends on nothing; the rows are then meaningless, but
+//! every operation of the evaluation is still done, and no matrix falls back to the
+//! pseudo-inverse), the interactions took 0.95–0.97× as long for `mls-corr` and 0.95–0.96×
+//! for `mls` (medians of 60 alternated one-thread evaluations after 300 and 3000 steps). Of
+//! that, the 224–239 Jacobi fallbacks (about 1 µs each) are 2.5 %, so the latency of the solves
+//! costs at most 0.5–2.5 %: the lanes would save less than the machine's noise, and were not
+//! built.
 
 pub mod mls;
 pub mod mls_corr;
