@@ -2,7 +2,8 @@
 # Reproduces the paper's claims and regenerates paper/README.md with its figures:
 #   1. the convergence study (results/convergence),
 #   2. the dam break at the paper's resolution for sph, mls-corr and mls (results/dam_break),
-#      on the GPU when a hardware adapter is present, else on the CPU (it says which and why:
+#      on the GPU when a hardware adapter is present, else on the CPU, the three interleaved
+#      (dam_break --interleave; it says which and why:
 #      a software adapter such as llvmpipe, device type Cpu, counts as none),
 #   3. the report generator (paper/).
 # Usage: experiments/reproduce.sh [--quick] [--gpu-software]
@@ -43,6 +44,9 @@ else
   echo "reproduce: the $kind '$adapter' is present: the dam break runs on it (--gpu)"
   backend=(--gpu)
 fi
+# On the CPU the three methods advance in turn in simulated time (--interleave), so that the
+# machine's drift does not enter Claim 4's per-step ratios.
+if [[ ${#backend[@]} -eq 0 ]]; then backend=(--interleave); fi
 db_cmd="target/release/dam_break --method all ${quick[*]} ${backend[*]} --out results/dam_break"
 # A method that blows up still writes its outputs; the report says so.
 target/release/dam_break --method all "${quick[@]}" "${backend[@]}" --out results/dam_break --no-progress || true

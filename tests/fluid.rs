@@ -503,6 +503,8 @@ fn quiet(dir: &std::path::Path) -> RunOptions {
         vtk: false,
         snapshots: false,
         progress: false,
+        pace: None,
+        progress_group: None,
     }
 }
 
@@ -625,6 +627,8 @@ fn a_blow_up_is_reported_and_outputs_stay_valid() {
         vtk: true,
         snapshots: false,
         progress: false,
+        pace: None,
+        progress_group: None,
     };
     let r = run::<f64>(&p, &opts).unwrap();
     let err = r.error.expect("the run must fail");
@@ -746,4 +750,104 @@ fn hydrostatic_tank_3d_stays_at_rest() {
             method.name()
         );
     }
+}
+
+#[test]
+fn pace_gives_the_turn_to_the_run_furthest_behind() {
+    // Three runs with steps of 1, 0.7 and 0.3 to t = 10, and a fourth that ends before its
+    // first step (as a run whose setup fails): every step must start at the smallest time of
+    // the runs still going, so the log of start times is non-decreasing, no step is lost, and
+    // the fourth run keeps nobody waiting.
+    use mlsph::cases::dam_break::Pace;
+    let steps = [1.0, 0.7, 0.3];
+    let log = std::sync::Mutex::new(vec![]);
+    let paces = Pace::group(steps.len() + 1);
+    std::thread::scope(|s| {
+        for (id, pace) in paces.iter().enumerate() {
+            let log = &log;
+            s.spawn(move || {
+                let _done = pace.guard();
+                let Some(&dt) = steps.get(id) else {
+                    return;
+                };
+                let mut t = 0.0;
+                while t < 10.0 {
+                    pace.wait_turn(t);
+                    log.lock().unwrap().push((id, t));
+                    t += dt;
+                }
+            });
+        }
+    });
+    let log = log.into_inner().unwrap();
+    for w in log.windows(2) {
+        assert!(
+            w[1].1 >= w[0].1,
+            "{w:?}: a step started ahead of another run"
+        );
+    }
+    for (id, dt) in steps.iter().enumerate() {
+        let n = log.iter().filter(|e| e.0 == id).count();
+        assert_eq!(n, (10.0 / dt - 1e-9).ceil() as usize, "run {id}");
+    }
+}
+
+#[test]
+fn interleaved_runs_give_the_results_of_runs_made_alone() {
+    use mlsph::cases::dam_break::Pace;
+    let p_of = |method: Method| {
+        let mut p = Params::default();
+        p.numerics.method = method;
+        p.numerics.dp = 0.05;
+        p.numerics.h = 0.08;
+        p.case.t_end = 0.05;
+        p.output.snapshot_times = vec![];
+        p
+    };
+    let methods = [Method::Sph, Method::MlsCorr];
+    let alone = tempdir("alone");
+    for m in methods {
+        run::<f64>(&p_of(m), &quiet(&alone)).unwrap();
+    }
+    let paced = tempdir("paced");
+    let t0 = std::time::Instant::now();
+    std::thread::scope(|s| {
+        for (m, pace) in methods.iter().zip(Pace::group(methods.len())) {
+            let opts = RunOptions {
+                pace: Some(pace),
+                ..quiet(&paced)
+            };
+            let p = p_of(*m);
+            s.spawn(move || run::<f64>(&p, &opts).unwrap());
+        }
+    });
+    let elapsed = t0.elapsed().as_secs_f64();
+    let mut own = 0.0;
+    for m in methods {
+        let read = |dir: &std::path::Path| {
+            let d = dir.join(m.name());
+            let text = std::fs::read_to_string(d.join("summary.json")).unwrap();
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+            (v, std::fs::read_to_string(d.join("series.csv")).unwrap())
+        };
+        let (mut a, sa) = read(&alone);
+        let (mut b, sb) = read(&paced);
+        assert_eq!(a["interleaved"], false);
+        assert_eq!(b["interleaved"], true);
+        let wall = b["wall_s"].as_f64().unwrap();
+        assert!(wall > 0.0);
+        own += wall;
+        for v in [&mut a, &mut b] {
+            without_timings(v);
+            v.as_object_mut().unwrap().remove("interleaved");
+        }
+        assert_eq!(a, b, "{}", m.name());
+        assert_eq!(sa, sb, "{}", m.name());
+        assert!(b["steps"].as_u64().unwrap() > 10);
+    }
+    // One run works at a time and each wall time leaves out the waits: together they fit in
+    // the time the pair took (with the waits counted, they would add up to about twice it).
+    assert!(own <= elapsed, "own times {own} s within {elapsed} s");
+    let _ = std::fs::remove_dir_all(alone);
+    let _ = std::fs::remove_dir_all(paced);
 }

@@ -498,6 +498,8 @@ fn the_gpu_driver_writes_the_cpu_outputs_with_backend_gpu() {
         vtk: true,
         snapshots: true,
         progress: false,
+        pace: None,
+        progress_group: None,
     };
     let run = mlsph::gpu::dam_break::run(&ctx, &p, &opts, 8).unwrap();
     let s = &run.result.summary;

@@ -52,6 +52,8 @@ fn report_on_a_tiny_study_is_complete() {
             vtk: false,
             snapshots: true,
             progress: false,
+            pace: None,
+            progress_group: None,
         };
         // As `dam_break --method M` does: the run's own Figure 4 and timings.csv in its folder.
         let name = method.name();

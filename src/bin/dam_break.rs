@@ -2,8 +2,8 @@
 //! direct MLS. Defaults come from `experiments/dam_break.toml` (the paper's case).
 
 use clap::Parser;
-use mlsph::cases::dam_break::{RunOptions, methods_of, run_with, tables_markdown};
-use mlsph::fluid::{FluidError, Params};
+use mlsph::cases::dam_break::{Pace, RunOptions, RunResult, methods_of, run_with, tables_markdown};
+use mlsph::fluid::{FluidError, Method, Params};
 use mlsph::io::write_atomic;
 use mlsph::report::timing::{batches_from_samples, write_timings};
 use mlsph::solve::SolverKind;
@@ -59,6 +59,12 @@ struct Cli {
     /// No progress bar.
     #[arg(long)]
     no_progress: bool,
+    /// With several methods (`--method all`): advance them in turn in simulated time, each
+    /// stepping when it is the furthest behind, so that they share the machine's state and
+    /// their per-step figures carry no drift between runs (CPU only). Each run's wall_s counts
+    /// its own time, not its waits; the results are those of the runs made one by one.
+    #[arg(long)]
+    interleave: bool,
     /// Run on the GPU (wgpu, f32): the whole step on the device.
     #[arg(long)]
     gpu: bool,
@@ -87,6 +93,18 @@ fn check_combinations(cli: &Cli) -> Result<Vec<String>, String> {
         return Err(format!(
             "--gpu-batch must be 1 to 256 steps per submission, got {}",
             cli.batch()
+        ));
+    }
+    if cli.interleave && cli.gpu {
+        return Err(
+            "--interleave runs the methods side by side on the CPU: drop --interleave or --gpu"
+                .to_string(),
+        );
+    }
+    if cli.interleave && cli.method != "all" {
+        warnings.push(format!(
+            "--interleave has no effect with one method (--method {})",
+            cli.method
         ));
     }
     if !cli.gpu && cli.gpu_batch.is_some() {
@@ -162,6 +180,25 @@ fn params_of(cli: &Cli) -> Result<Params, String> {
     Ok(p)
 }
 
+/// One method's run on the CPU in `precision`, with the CPU's Figure 4 written into the run's
+/// folder before it is published (the GPU driver writes its own).
+fn run_cpu(precision: &str, p: &Params, opts: &RunOptions) -> Result<RunResult, FluidError> {
+    let dev = format!("CPU ({precision})");
+    let name = p.numerics.method.name();
+    let figure = |dir: &std::path::Path, r: &RunResult| {
+        write_timings(
+            dir,
+            &[(name, &batches_from_samples(&r.timing_samples, 50))],
+            &dev,
+        )
+    };
+    if precision == "f32" {
+        run_with::<f32>(p, opts, figure)
+    } else {
+        run_with::<f64>(p, opts, figure)
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     if cli.gpu_info {
@@ -215,6 +252,8 @@ fn main() -> ExitCode {
         vtk: cli.vtk,
         snapshots: true,
         progress: !cli.no_progress,
+        pace: None,
+        progress_group: None,
     };
     let gpu = if cli.gpu {
         match mlsph::gpu::GpuContext::new() {
@@ -231,12 +270,15 @@ fn main() -> ExitCode {
     let mut summaries = vec![];
     let mut failed = false;
     let mut interrupted = false;
-    for m in methods.iter().copied() {
+    let params_for = |m: Method| {
         let mut p = base.clone();
         p.numerics.method = m;
+        p
+    };
+    let announce = |p: &Params| {
         eprintln!(
             "{}: {} fluid particles ({}D), dp = {} m, h = {} m, to t = {} s ({})",
-            m.name(),
+            p.numerics.method.name(),
             (p.case.column_width / p.numerics.dp)
                 .round()
                 .powi(p.case.dim as i32 - 1)
@@ -249,8 +291,52 @@ fn main() -> ExitCode {
                 Some(c) => format!("f32 on the GPU '{}'", c.adapter_name),
                 None => format!("{} on the CPU", cli.precision()),
             }
-        );
-        let r = if let Some(ctx) = &gpu {
+        )
+    };
+    // `--interleave`: every method's run in its own thread, in turn in simulated time.
+    let mut interleaved: Option<Vec<Option<Result<RunResult, FluidError>>>> =
+        (cli.interleave && methods.len() > 1).then(|| {
+            for &m in &methods {
+                announce(&params_for(m));
+            }
+            eprintln!(
+                "interleaved: the {} runs advance in turn in simulated time",
+                methods.len()
+            );
+            let group = opts.progress.then(indicatif::MultiProgress::new);
+            let precision = cli.precision();
+            std::thread::scope(|sc| {
+                let handles: Vec<_> = methods
+                    .iter()
+                    .zip(Pace::group(methods.len()))
+                    .map(|(&m, pace)| {
+                        let p = params_for(m);
+                        let o = RunOptions {
+                            pace: Some(pace),
+                            progress_group: group.clone(),
+                            ..opts.clone()
+                        };
+                        sc.spawn(move || {
+                            let _done = o.pace.as_ref().map(Pace::guard);
+                            run_cpu(precision, &p, &o)
+                        })
+                    })
+                    .collect();
+                handles
+                    .into_iter()
+                    .map(|h| Some(h.join().unwrap_or_else(|e| std::panic::resume_unwind(e))))
+                    .collect()
+            })
+        });
+    for (k, m) in methods.iter().copied().enumerate() {
+        let p = params_for(m);
+        let pre = interleaved.as_mut().and_then(|rs| rs[k].take());
+        if pre.is_none() {
+            announce(&p);
+        }
+        let r = if let Some(r) = pre {
+            r
+        } else if let Some(ctx) = &gpu {
             match mlsph::gpu::dam_break::run(ctx, &p, &opts, cli.batch()) {
                 Ok(g) => {
                     gpu_timings.push((m.name(), g.batches));
@@ -263,22 +349,7 @@ fn main() -> ExitCode {
                 }
             }
         } else {
-            // The CPU's Figure 4, into the run's folder before it is published (the GPU driver
-            // writes its own).
-            let dev = format!("CPU ({})", cli.precision());
-            let name = m.name();
-            let figure = |dir: &std::path::Path, r: &mlsph::cases::dam_break::RunResult| {
-                write_timings(
-                    dir,
-                    &[(name, &batches_from_samples(&r.timing_samples, 50))],
-                    &dev,
-                )
-            };
-            if cli.precision() == "f32" {
-                run_with::<f32>(&p, &opts, figure)
-            } else {
-                run_with::<f64>(&p, &opts, figure)
-            }
+            run_cpu(cli.precision(), &p, &opts)
         };
         match r {
             Ok(r) => {
@@ -324,7 +395,8 @@ fn main() -> ExitCode {
                     eprintln!("note: {}: {n}", s.method);
                 }
                 summaries.push(r.summary);
-                if interrupted {
+                // Interleaved runs have all stopped at the signal, and published: report each.
+                if interrupted && interleaved.is_none() {
                     break;
                 }
             }

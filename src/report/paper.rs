@@ -510,16 +510,30 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
                 );
             }
         }
-        let _ = writeln!(
+        let _ = write!(
             md,
             "\nThe per-step ratios are the stable figures: after the impact on the far wall a few \
              spray particles set the time step, and the step count is chaotic there (a change in \
-             the last bits moved `mls-corr`'s by about 10 %; see the README). But runs made one \
-             after another also carry the machine's drift, which the CPU steal does not show: \
-             on the shared 2-core machines the same `sph` binary took 57 to 149 s on one day. \
-             `examples/step_ratio` interleaves the three methods' steps one by one, so that \
-             they share the machine's state."
+             the last bits moved `mls-corr`'s by about 10 %; see the README). "
         );
+        if runs.iter().all(|r| r.interleaved) {
+            let _ = writeln!(
+                md,
+                "These runs were interleaved (`dam_break --interleave`): they advanced in turn in \
+                 simulated time, each stepping when it was the furthest behind, so they shared the \
+                 machine's state minute by minute, and each wall time counts the run's own steps, \
+                 not its waits. Their ratios carry no drift between runs."
+            );
+        } else {
+            let _ = writeln!(
+                md,
+                "But runs made one after another also carry the machine's drift, which the CPU \
+                 steal does not show: on the shared 2-core machines the same `sph` binary took 57 \
+                 to 149 s on one day. `dam_break --interleave` (which `experiments/reproduce.sh` \
+                 uses on the CPU) and `examples/step_ratio` advance the methods in turn, so that \
+                 they share the machine's state."
+            );
+        }
         if let Some(gauge) = drift_gauge(&runs) {
             let _ = writeln!(md, "\n{gauge}");
         }

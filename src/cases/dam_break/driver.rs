@@ -31,6 +31,91 @@ pub struct RunOptions {
     pub snapshots: bool,
     /// Show a progress bar.
     pub progress: bool,
+    /// Advance this run in turn with others in simulated time ([`Pace`]); `None`: alone.
+    pub pace: Option<Pace>,
+    /// Draw the progress bar in this group (runs side by side, one line each); `None`: alone.
+    pub progress_group: Option<indicatif::MultiProgress>,
+}
+
+/// Runs advanced in turn in simulated time, each in its own thread (`dam_break --method all
+/// --interleave`): before each of its steps a run waits until its simulated time is the
+/// smallest of the runs still going (ties go to the lower index), so only one run works at a
+/// time and the runs stay within one step of each other. They then share the machine's state
+/// minute by minute, and their per-step costs can be compared without the drift between runs
+/// made one after the other (10–50 % on shared machines). The results are those of the runs
+/// made alone (nothing is shared but the turn); each run's `wall_s` counts its own time, not
+/// its waits.
+#[derive(Clone, Debug)]
+pub struct Pace {
+    shared: std::sync::Arc<PaceShared>,
+    id: usize,
+}
+
+#[derive(Debug)]
+struct PaceShared {
+    /// The simulated time of each run; `+∞` once a run has finished.
+    times: std::sync::Mutex<Vec<f64>>,
+    turn: std::sync::Condvar,
+}
+
+impl Pace {
+    /// One pace for each of `n` runs, sharing their turn.
+    pub fn group(n: usize) -> Vec<Pace> {
+        let shared = std::sync::Arc::new(PaceShared {
+            times: std::sync::Mutex::new(vec![0.0; n]),
+            turn: std::sync::Condvar::new(),
+        });
+        (0..n)
+            .map(|id| Pace {
+                shared: shared.clone(),
+                id,
+            })
+            .collect()
+    }
+
+    /// Records this run's simulated time `t` and blocks until it is this run's turn; returns
+    /// the seconds waited.
+    pub fn wait_turn(&self, t: f64) -> f64 {
+        let t0 = Instant::now();
+        let sh = &self.shared;
+        let mut times = sh.times.lock().unwrap_or_else(|e| e.into_inner());
+        times[self.id] = t;
+        sh.turn.notify_all();
+        let behind = |times: &[f64]| {
+            times
+                .iter()
+                .enumerate()
+                .any(|(k, &u)| k != self.id && (u < t || (u == t && k < self.id)))
+        };
+        while behind(&times) {
+            times = sh.turn.wait(times).unwrap_or_else(|e| e.into_inner());
+        }
+        t0.elapsed().as_secs_f64()
+    }
+
+    /// Marks this run as finished, so that the others no longer wait for it (idempotent).
+    pub fn finish(&self) {
+        let mut times = self.shared.times.lock().unwrap_or_else(|e| e.into_inner());
+        times[self.id] = f64::INFINITY;
+        self.shared.turn.notify_all();
+    }
+
+    /// A guard that calls [`finish`](Self::finish) when dropped: hold one for the whole of a
+    /// run's thread, so that a run that fails before its loop, returns early or panics cannot
+    /// keep the others waiting.
+    pub fn guard(&self) -> PaceGuard<'_> {
+        PaceGuard(self)
+    }
+}
+
+/// See [`Pace::guard`].
+#[derive(Debug)]
+pub struct PaceGuard<'a>(&'a Pace);
+
+impl Drop for PaceGuard<'_> {
+    fn drop(&mut self) {
+        self.0.finish();
+    }
 }
 
 /// What a run produced.
@@ -169,7 +254,21 @@ fn drive_into<B: Backend<D>, const D: usize>(
     let dir = dir.to_path_buf();
     let mass0 = backend.state().total_mass();
     let batched = backend.batch() > 1;
-    let bar = opts.progress.then(|| progress_bar(params, backend.name()));
+    let bar = opts.progress.then(|| {
+        let b = progress_bar(params, backend.name());
+        match &opts.progress_group {
+            Some(g) => g.add(b),
+            None => b,
+        }
+    });
+    let _paced = opts.pace.as_ref().map(Pace::guard);
+    // The seconds spent waiting for the turn (`opts.pace`), left out of the run's wall time.
+    let mut waited = 0.0;
+    let mut wait_turn = |t: f64| {
+        if let Some(p) = &opts.pace {
+            waited += p.wait_turn(t);
+        }
+    };
     let mut series: Vec<Sample> = vec![];
     let mut snaps: Vec<f64> = params
         .output
@@ -197,6 +296,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
     };
     let mut next_vtk = 0.0;
     let t_start = Instant::now();
+    wait_turn(backend.time());
     let cpu_start = crate::resources::cpu_times();
     let mut error = None;
     let mut timing_samples = vec![];
@@ -224,6 +324,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
     let end_tol = backend.tolerance(params.case.t_end);
     let mut min_dt = f64::INFINITY;
     while error.is_none() && backend.time() < params.case.t_end - end_tol {
+        wait_turn(backend.time());
         if crate::io::interrupt::requested() {
             error = Some(FluidError::Interrupted {
                 step: backend.steps(),
@@ -324,7 +425,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
     if let Some(b) = &bar {
         b.finish_and_clear();
     }
-    let wall = t_start.elapsed().as_secs_f64();
+    let wall = t_start.elapsed().as_secs_f64() - waited;
     if opts.vtk {
         if error.is_none() {
             frame(backend)?;
@@ -346,6 +447,7 @@ fn drive_into<B: Backend<D>, const D: usize>(
         min_dt: if min_dt.is_finite() { min_dt } else { 0.0 },
         diagnostics: diag_s.get(),
         counters_at: timing_samples.iter().map(|&(t, _, c)| (t, c)).collect(),
+        interleaved: opts.pace.is_some(),
         cpu_steal: cpu_start
             .zip(crate::resources::cpu_times())
             .and_then(|(a, b)| crate::resources::steal_fraction(a, b)),

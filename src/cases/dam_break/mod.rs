@@ -44,7 +44,9 @@ pub mod snapshots;
 pub mod summary;
 pub mod validation;
 
-pub use driver::{RunOptions, RunResult, drive, drive_with, methods_of, run, run_with};
+pub use driver::{
+    Pace, PaceGuard, RunOptions, RunResult, drive, drive_with, methods_of, run, run_with,
+};
 pub use gauges::{GAUGE_X_OVER_A, Sample, layer_thickness, measure, reference_speed, wall_profile};
 pub use geometry::{box_size, water_column};
 pub use snapshots::{

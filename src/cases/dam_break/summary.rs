@@ -194,6 +194,12 @@ pub struct Summary {
     /// with care, or not at all.
     #[serde(default)]
     pub cpu_steal: Option<f64>,
+    /// True when the run advanced in turn with others in simulated time
+    /// ([`crate::cases::dam_break::Pace`], `dam_break --interleave`): its `wall_s` counts its
+    /// own time, and its per-step costs compare with theirs free of the machine's drift
+    /// between runs. (False in older summaries.)
+    #[serde(default)]
+    pub interleaved: bool,
     /// The run's id (`<pid>-<unix ns>`), the same as in the folder's `manifest.json`.
     #[serde(default)]
     pub run_id: String,
@@ -237,6 +243,8 @@ pub struct RunRecord<'a> {
     pub counters_at: Vec<(f64, Counters)>,
     /// The share of the machine's CPU time stolen by the hypervisor during the run.
     pub cpu_steal: Option<f64>,
+    /// The run advanced in turn with others ([`crate::cases::dam_break::Pace`]).
+    pub interleaved: bool,
 }
 
 /// The bounds of [`trust_warnings`].
@@ -540,6 +548,7 @@ pub fn summary_of(
         warnings,
         notes,
         cpu_steal: rec.cpu_steal,
+        interleaved: rec.interleaved,
         run_id: String::new(),
         commit: String::new(),
         params: params.clone(),
