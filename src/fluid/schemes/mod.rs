@@ -137,7 +137,13 @@
 //! 2.56–2.88 (`mls-corr`) and 2.78–3.21 (`mls`). A second run on a quiet machine (CPU steal
 //! 0 % before it; commit `9628121`) took 82.4, 206.5 and 261.5 s of solver time: **2.62** for
 //! `mls-corr` and **2.98** for `mls`, with 2.53–2.84 and 2.79–3.13 in its sixteen 0.1 s
-//! intervals, the same step counts, and `sph` at 2.7–5.2 ms per step.
+//! intervals, the same step counts, and `sph` at 2.7–5.2 ms per step. On another day (CPU
+//! steal 0 % again; the same code) the same example gave **3.09** and **3.54** (`sph` 4.38 ms
+//! per step; 2.80–3.37 and 3.26–3.78 per interval), and `dam_break --method all --interleave`
+//! just before it 2.93 and 3.27 per step (3.15 and 3.52 without the driver's diagnostics,
+//! which cost every method the same 0.47–0.49 ms per step): the two agree with each other,
+//! but the ratio itself moves with the machine's state by a sixth, the MLS loops more than
+//! SPH's (`sph` 4.1 against 3.96 ms per step, `mls-corr` 12.9 against 10.4).
 //!
 //! # Tried and not kept: the rows once per step
 //!
