@@ -143,7 +143,7 @@
 //! just before it 2.93 and 3.27 per step (3.15 and 3.52 without the driver's diagnostics,
 //! which cost every method the same 0.47–0.49 ms per step): the two agree with each other,
 //! but the ratio itself moves with the machine's state by a sixth, the MLS loops more than
-//! SPH's (`sph` 4.1 against 3.96 ms per step, `mls-corr` 12.9 against 10.4).
+//! SPH's (`run_ratio`: `sph` 4.38 against 3.96 ms per step, `mls-corr` 13.5 against 10.4).
 //!
 //! # Tried and not kept: the rows once per step
 //!
