@@ -293,6 +293,16 @@ fn main() -> ExitCode {
             }
         )
     };
+    if cli.interleave && methods.len() > 1 {
+        let ps: Vec<Params> = methods.iter().map(|&m| params_for(m)).collect();
+        if let Err(e) = mlsph::cases::dam_break::resources::check_memory_together(
+            &ps,
+            mlsph::resources::available_memory_bytes(),
+        ) {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    }
     // `--interleave`: every method's run in its own thread, in turn in simulated time.
     let mut interleaved: Option<Vec<Option<Result<RunResult, FluidError>>>> =
         (cli.interleave && methods.len() > 1).then(|| {

@@ -98,9 +98,56 @@ pub fn check_memory(p: &Params) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// The runs of `dam_break --interleave`, held in memory at once: an error naming their total
+/// when their estimates together exceed `avail` bytes (`None`: unknown, no check). Each run
+/// alone is checked by [`check_memory`].
+pub fn check_memory_together(ps: &[Params], avail: Option<u64>) -> Result<(), ConfigError> {
+    let Some(avail) = avail else {
+        return Ok(());
+    };
+    // One program, and each run's particles and lists.
+    let total = BASE_BYTES
+        + ps.iter()
+            .map(|p| estimate(p).bytes - BASE_BYTES)
+            .sum::<f64>();
+    if ps.len() > 1 && total > avail as f64 {
+        return Err(bad(
+            "dp",
+            format!(
+                "the {} interleaved runs would hold about {} at once, but this machine has {} \
+                 available; drop --interleave to run them one at a time, or use a larger dp",
+                ps.len(),
+                format_bytes(total),
+                format_bytes(avail as f64)
+            ),
+        ));
+    }
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn interleaved_runs_are_checked_together() {
+        let p = Params::default();
+        let one = estimate(&p).bytes;
+        // Room for a bit more than two runs (one program and the runs' own parts).
+        let avail = (BASE_BYTES + 2.5 * (one - BASE_BYTES)) as u64;
+        let three = [p.clone(), p.clone(), p.clone()];
+        let msg = check_memory_together(&three, Some(avail))
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("3 interleaved runs") && msg.contains("--interleave"),
+            "{msg}"
+        );
+        assert!(check_memory_together(&three[..2], Some(avail)).is_ok());
+        assert!(check_memory_together(&three, None).is_ok());
+        // A single run is check_memory's to judge.
+        assert!(check_memory_together(&three[..1], Some(1)).is_ok());
+    }
 
     #[test]
     fn the_paper_case_is_estimated_within_a_few_times_its_measured_peak() {
