@@ -293,7 +293,8 @@ fn main() -> ExitCode {
             }
         )
     };
-    if cli.interleave && methods.len() > 1 {
+    let interleave = cli.interleave && methods.len() > 1;
+    if interleave {
         let ps: Vec<Params> = methods.iter().map(|&m| params_for(m)).collect();
         if let Err(e) = mlsph::cases::dam_break::resources::check_memory_together(
             &ps,
@@ -305,7 +306,7 @@ fn main() -> ExitCode {
     }
     // `--interleave`: every method's run in its own thread, in turn in simulated time.
     let mut interleaved: Option<Vec<Option<Result<RunResult, FluidError>>>> =
-        (cli.interleave && methods.len() > 1).then(|| {
+        interleave.then(|| {
             for &m in &methods {
                 announce(&params_for(m));
             }
@@ -326,10 +327,8 @@ fn main() -> ExitCode {
                             progress_group: group.clone(),
                             ..opts.clone()
                         };
-                        sc.spawn(move || {
-                            let _done = o.pace.as_ref().map(Pace::guard);
-                            run_cpu(precision, &p, &o)
-                        })
+                        // `run_with` releases the pace however the run ends.
+                        sc.spawn(move || run_cpu(precision, &p, &o))
                     })
                     .collect();
                 handles

@@ -100,9 +100,10 @@ impl Pace {
         self.shared.turn.notify_all();
     }
 
-    /// A guard that calls [`finish`](Self::finish) when dropped: hold one for the whole of a
-    /// run's thread, so that a run that fails before its loop, returns early or panics cannot
-    /// keep the others waiting.
+    /// A guard that calls [`finish`](Self::finish) when dropped, so that a run that fails
+    /// before its loop, returns early or panics cannot keep the others waiting. [`run_with`]
+    /// and [`drive`] hold one for the pace in their options; code that paces its own loops
+    /// holds one for each.
     pub fn guard(&self) -> PaceGuard<'_> {
         PaceGuard(self)
     }
@@ -162,6 +163,8 @@ pub fn run_in<T: Real, const D: usize>(
 where
     Dim<D>: MlsDim<D>,
 {
+    // A run refused before its loop must not keep the runs paced with it waiting.
+    let _paced = opts.pace.as_ref().map(Pace::guard);
     params.validate()?;
     super::resources::check_memory(params)?;
     let state = water_column::<T, D>(params);
