@@ -31,6 +31,8 @@ fn report_on_a_tiny_study_is_complete() {
     // A coarse, short dam break for two methods, with one snapshot each.
     let mut steals = vec![];
     let mut integration = vec![];
+    // Per run: (method, forces per step, whole step, whole run), seconds.
+    let mut per_step = vec![];
     for method in [Method::Sph, Method::MlsCorr] {
         let p = {
             let mut p = Params::default();
@@ -66,6 +68,13 @@ fn report_on_a_tiny_study_is_complete() {
         })
         .unwrap();
         assert!(r.error.is_none());
+        let steps = r.summary.steps.max(1) as f64;
+        per_step.push((
+            name,
+            r.summary.timings_s.forces / steps,
+            r.summary.wall_s / steps,
+            r.summary.wall_s,
+        ));
         integration.push((
             name,
             1e3 * r.summary.timings_s.integrate / r.summary.steps.max(1) as f64,
@@ -158,6 +167,32 @@ fn report_on_a_tiny_study_is_complete() {
     );
     let spread = format!("{:.0} % slower than the fastest", 100.0 * (hi / lo - 1.0));
     assert!(md.contains(&spread), "the drift gauge lacks '{spread}'");
+    // Claim 4 against the paper's Figure 4: the forces' ratio per step, the rest of the step's
+    // ratio, and SPH's forces share, each from the two summaries.
+    assert!(md.contains("**Against the paper's Figure 4.**"));
+    let (_, sf, ss, sw) = per_step[0];
+    let (m, mf, ms, mw) = per_step[1];
+    let item = format!(
+        "`{m}` {:.2}× (the rest of its step {:.2}× SPH's)",
+        mf / sf,
+        (ms - mf) / (ss - sf)
+    );
+    assert!(md.contains(&item), "Claim 4 lacks '{item}'");
+    let share = format!(
+        "the forces are {:.0} % of an SPH step ({:.2} of {:.2} ms)",
+        100.0 * sf / ss,
+        1e3 * sf,
+        1e3 * ss
+    );
+    assert!(md.contains(&share), "Claim 4 lacks '{share}'");
+    // Both runs reached t_end, so the verdict compares their whole runs with the paper's 1.6×.
+    let verdict = format!(
+        "**Claim 4 for our runs:** the whole run cost {:.2}× (`{m}`) SPH's",
+        mw / sw
+    );
+    assert!(md.contains(&verdict), "Claim 4 lacks '{verdict}'");
+    // The paper's own figures: 1 + f (4 − 1) = 158/98 at equal iteration counts.
+    assert!(md.contains("needs `f` = 0.20"));
     // No missing or non-finite numbers.
     for token in md.split(|c: char| !c.is_alphanumeric()) {
         assert!(

@@ -537,6 +537,9 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
         if let Some(gauge) = drift_gauge(&runs) {
             let _ = writeln!(md, "\n{gauge}");
         }
+        if let Some(cmp) = against_figure4(&runs) {
+            let _ = writeln!(md, "\n{cmp}");
+        }
         let _ = writeln!(md);
     }
     // The runs' own Figure 4 (time per iteration against simulated time), when they wrote one.
@@ -716,6 +719,106 @@ fn drift_gauge(runs: &[Summary]) -> Option<String> {
          machine's load need not slow as much as the force loops.)",
         list.join(", "),
         100.0 * (hi / lo - 1.0)
+    ))
+}
+
+/// The paper's MLS forces per iteration against SPH's (Section 5.1: "about 4 times greater").
+const PAPER_FORCES_RATIO: f64 = 4.0;
+/// The paper's whole-run time of MLS against SPH's (Section 5.1: 158 s against 98 s).
+const PAPER_RUN_RATIO: f64 = 158.0 / 98.0;
+
+/// Claim 4 against the paper's Figure 4: each MLS method's forces per step beside the paper's
+/// "about 4 times" SPH's, the rest of its step against SPH's (the paper: "essentially the
+/// same"), and what the forces' share `f` of SPH's step makes of a forces ratio `r`: with the
+/// rest equal, a step costs `1 + f (r − 1)` SPH steps. The paper gives no split; at equal
+/// iteration counts its whole-run 1.6× and forces at 4× would need `f = 0.6/3 = 0.2`, and
+/// its fewer MLS iterations allow a larger `f`.
+fn against_figure4(runs: &[Summary]) -> Option<String> {
+    let sph = runs.iter().find(|r| r.method == "sph")?;
+    let per = |r: &Summary, x: f64| x / r.steps.max(1) as f64;
+    let (sph_step, sph_forces) = (per(sph, sph.wall_s), per(sph, sph.timings_s.forces));
+    if !(sph_step > sph_forces && sph_forces > 0.0) {
+        return None;
+    }
+    let share = sph_forces / sph_step;
+    let mut items = vec![];
+    let mut whole = vec![];
+    let mut close = true;
+    for r in runs
+        .iter()
+        .filter(|r| r.method != "sph" && r.backend == sph.backend)
+    {
+        if (r.t_reached - sph.t_reached).abs() < 1e-9 && sph.wall_s > 0.0 {
+            whole.push((r.method.as_str(), r.wall_s / sph.wall_s));
+        }
+        let forces = per(r, r.timings_s.forces) / sph_forces;
+        let rest = (per(r, r.wall_s) - per(r, r.timings_s.forces)) / (sph_step - sph_forces);
+        close &= (0.75..=1.25).contains(&(forces / PAPER_FORCES_RATIO));
+        items.push(format!(
+            "`{}` {forces:.2}× (the rest of its step {rest:.2}× SPH's)",
+            r.method
+        ));
+    }
+    if items.is_empty() {
+        return None;
+    }
+    let implied = (PAPER_RUN_RATIO - 1.0) / (PAPER_FORCES_RATIO - 1.0);
+    // The verdict on the whole runs, where they reached the same time: the claim holds where
+    // a run costs at most a quarter more than the paper's ratio.
+    let verdict = if whole.is_empty() {
+        String::new()
+    } else {
+        let holds = whole
+            .iter()
+            .filter(|w| w.1 <= 1.25 * PAPER_RUN_RATIO)
+            .count();
+        format!(
+            "**Claim 4 for our runs:** the whole run cost {} SPH's, against the paper's {:.1}×: \
+             {} (we count a ratio within a quarter of the paper's, ≤ {:.2}, as agreeing).\n\n",
+            whole
+                .iter()
+                .map(|(m, w)| format!("{w:.2}× (`{m}`)"))
+                .collect::<Vec<_>>()
+                .join(" and "),
+            PAPER_RUN_RATIO,
+            match holds {
+                0 => "not reproduced",
+                n if n == whole.len() => "reproduced",
+                _ => "reproduced for only some of the methods",
+            },
+            1.25 * PAPER_RUN_RATIO
+        )
+    };
+    Some(format!(
+        "{verdict}**Against the paper's Figure 4.** The paper's forces cost about {:.0}× SPH's per \
+         iteration, with the neighbour list and the integration the same; ours cost {} per step. \
+         {} A step's ratio follows from the forces' ratio `r` and their share `f` of SPH's step: \
+         with the rest of the step equal, `1 + f (r − 1)`. Here the forces are {:.0} % of an \
+         SPH step ({:.2} of {:.2} ms), so forces at {:.0}× would make a step cost {:.2}× SPH's. \
+         The paper gives no split, but its whole run cost {:.1}× SPH's (158 against 98 s): at \
+         equal iteration counts that needs `f` = {:.2}, and its fewer MLS iterations allow a \
+         larger `f`.{} The `fluid::schemes` \
+         module docs count the operations per particle behind the forces' ratio.",
+        PAPER_FORCES_RATIO,
+        items.join(", "),
+        if close {
+            "All within a quarter of the paper's."
+        } else {
+            "Not all within a quarter of the paper's."
+        },
+        100.0 * share,
+        1e3 * sph_forces,
+        1e3 * sph_step,
+        PAPER_FORCES_RATIO,
+        1.0 + share * (PAPER_FORCES_RATIO - 1.0),
+        PAPER_RUN_RATIO,
+        implied,
+        if close {
+            " So the forces' ratio agrees with the paper's, and the larger step and run ratios \
+             here come from how much of a step the forces are."
+        } else {
+            ""
+        },
     ))
 }
 
