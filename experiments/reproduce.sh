@@ -23,7 +23,7 @@ for a in "$@"; do
 done
 
 cargo build --release --bins
-conv_cmd="target/release/convergence ${conv_args[*]} --out results/convergence"
+conv_cmd="target/release/convergence ${conv_args[*]:+${conv_args[*]} }--out results/convergence"
 target/release/convergence "${conv_args[@]}" --out results/convergence
 
 # The adapter (dam_break --gpu-info: name, device type, software yes/no), then a tiny run on it.
@@ -47,7 +47,7 @@ fi
 # On the CPU the three methods advance in turn in simulated time (--interleave), so that the
 # machine's drift does not enter Claim 4's per-step ratios.
 if [[ ${#backend[@]} -eq 0 ]]; then backend=(--interleave); fi
-db_cmd="target/release/dam_break --method all ${quick[*]} ${backend[*]} --out results/dam_break"
+db_cmd="target/release/dam_break --method all ${quick[*]:+${quick[*]} }${backend[*]} --out results/dam_break"
 # A method that blows up still writes its outputs; the report says so.
 target/release/dam_break --method all "${quick[@]}" "${backend[@]}" --out results/dam_break --no-progress || true
 

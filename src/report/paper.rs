@@ -749,7 +749,11 @@ fn against_figure4(runs: &[Summary]) -> Option<String> {
         .filter(|r| r.method != "sph" && r.backend == sph.backend)
     {
         if (r.t_reached - sph.t_reached).abs() < 1e-9 && sph.wall_s > 0.0 {
-            whole.push((r.method.as_str(), r.wall_s / sph.wall_s));
+            whole.push((
+                r.method.as_str(),
+                r.wall_s / sph.wall_s,
+                r.steps as f64 / sph.steps.max(1) as f64,
+            ));
         }
         let forces = per(r, r.timings_s.forces) / sph_forces;
         let rest = (per(r, r.wall_s) - per(r, r.timings_s.forces)) / (sph_step - sph_forces);
@@ -777,7 +781,7 @@ fn against_figure4(runs: &[Summary]) -> Option<String> {
              {} (we count a ratio within a quarter of the paper's, ≤ {:.2}, as agreeing).\n\n",
             whole
                 .iter()
-                .map(|(m, w)| format!("{w:.2}× (`{m}`)"))
+                .map(|(m, w, _)| format!("{w:.2}× (`{m}`)"))
                 .collect::<Vec<_>>()
                 .join(" and "),
             PAPER_RUN_RATIO,
@@ -813,11 +817,21 @@ fn against_figure4(runs: &[Summary]) -> Option<String> {
         1.0 + share * (PAPER_FORCES_RATIO - 1.0),
         PAPER_RUN_RATIO,
         implied,
-        if close {
-            " So the forces' ratio agrees with the paper's, and the larger step and run ratios \
-             here come from how much of a step the forces are."
-        } else {
-            ""
+        match (close, whole.is_empty()) {
+            (true, false) => format!(
+                " So the forces' ratio agrees with the paper's, and the larger step and run ratios \
+                 here come from how much of a step the forces are, and for the whole run from the \
+                 iteration counts too: {} SPH's.",
+                whole
+                    .iter()
+                    .map(|(m, _, n)| format!("{n:.2}× (`{m}`)"))
+                    .collect::<Vec<_>>()
+                    .join(" and ")
+            ),
+            (true, true) => " So the forces' ratio agrees with the paper's, and the larger step \
+                 ratios here come from how much of a step the forces are."
+                .to_string(),
+            (false, _) => String::new(),
         },
     ))
 }
