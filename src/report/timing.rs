@@ -273,16 +273,31 @@ pub fn timings_png(
                 .map_err(|e| e.to_string())?;
         }
         let panels = body.split_evenly((2, cols));
-        for (c, (name, batches)) in runs.iter().enumerate() {
-            let bins = binned(batches, 40);
-            let t_max = batches.last().map(|b| b.t).unwrap_or(1.0).max(1e-9);
-            let y_max = bins
-                .iter()
-                .map(|b| b.2.max(b.3).max(b.4))
-                .fold(0.0f64, f64::max)
-                .max(1e-9)
-                * 1e3
-                * 1.15;
+        // One scale for every method's panels, so that the methods' costs and iteration counts
+        // compare at a glance.
+        let all_bins: Vec<_> = runs.iter().map(|(_, b)| binned(b, 40)).collect();
+        let y_max = all_bins
+            .iter()
+            .flatten()
+            .map(|b| b.2.max(b.3).max(b.4))
+            .fold(0.0f64, f64::max)
+            .max(1e-9)
+            * 1e3
+            * 1.15;
+        let iter_max = all_bins
+            .iter()
+            .map(|bins| bins.last().map(|b| b.1).unwrap_or(0))
+            .max()
+            .unwrap_or(0)
+            .max(1) as f64
+            * 1.1;
+        // And one time axis: a run that stopped early ends short of the others.
+        let t_max = runs
+            .iter()
+            .filter_map(|(_, b)| b.last().map(|b| b.t))
+            .fold(0.0f64, f64::max)
+            .max(1e-9);
+        for (c, ((name, batches), bins)) in runs.iter().zip(&all_bins).enumerate() {
             let mut ch = ChartBuilder::on(&panels[c])
                 .caption(format!("{name}: time per iteration"), ("sans-serif", 18))
                 .margin(10)
@@ -317,17 +332,17 @@ pub fn timings_png(
                 .border_style(BLACK)
                 .draw()
                 .map_err(|e| e.to_string())?;
-            let total = bins.last().map(|b| b.1).unwrap_or(0).max(1) as f64;
             let mut ch = ChartBuilder::on(&panels[cols + c])
                 .caption(format!("{name}: iterations"), ("sans-serif", 18))
                 .margin(10)
                 .x_label_area_size(35)
-                .y_label_area_size(55)
-                .build_cartesian_2d(0.0..t_max, 0.0..total * 1.1)
+                .y_label_area_size(70)
+                .build_cartesian_2d(0.0..t_max, 0.0..iter_max)
                 .map_err(|e| e.to_string())?;
             ch.configure_mesh()
                 .x_desc("t (s)")
                 .y_desc("iterations")
+                .y_label_formatter(&|v| format!("{v:.0}"))
                 .draw()
                 .map_err(|e| e.to_string())?;
             let mut pts = vec![(0.0, 0.0)];
