@@ -128,6 +128,13 @@
 //! rates, `mls-corr` would cost about 3.9 SPH steps per step. To cost 2, its forces would have
 //! to run at 2.1× SPH's operation rate: 9.0 ms per step, against 12.4 measured.
 //!
+//! The report regenerated from interleaved runs (commit `841900b`, on a day when the machine
+//! ran twice as fast: `sph` at 2.31 ms per step, 5.5·10⁶ particle-steps/s) gives the same
+//! picture: forces of 1.68 ms per step for `sph`, 5.42 for `mls-corr` (3.22×) and 6.02 for
+//! `mls` (3.59×), i.e. about 14, 21 and 22 G operations/s (the same 1.5× ratio of rates), and
+//! the rest of a step 0.63, 0.74 and 0.76 ms. For `mls-corr` to cost 2 SPH steps, its forces
+//! would have to take 3.9 ms per step, 2.1× SPH's operation rate again.
+//!
 //! Over whole runs to t = 1.6 s with the three methods advanced in turn in simulated time
 //! (`examples/run_ratio`, so that they share the machine's state; 2 threads, December 2026):
 //! `mls-corr` cost 2.45 and `mls` 2.62 `sph` steps per step, over 19 914, 22 172 and (`sph`)
