@@ -13,7 +13,7 @@
 #                            hydrostatically consistent density diffusion
 #   paper-free-slip          (with --full) direct MLS at the paper's resolution, free-slip, to 1.6 s
 # Each run's configuration is written beside it as config.toml. About 8 minutes on 2 cores
-# (--full: add about 40).
+# (--full: add 10 to 40, with the machine's speed: 15 minutes in all on a fast day).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --bin dam_break
