@@ -85,11 +85,15 @@ pub struct NoisePoint {
 /// Phase timings in `summary.json`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct TimingsJson {
-    /// Ghosts, sorting, neighbour lists (s).
+    /// Ghosts, sorting, neighbour lists (s). On the CPU ([`crate::fluid::sim::Timings`]): the
+    /// builds, and at each step the start-of-step particles (the state copied in with its
+    /// derived quantities, in one pass with the skin test) and both sets of ghost images; on
+    /// the GPU ([`crate::gpu::GpuTimings`]): the cell sorts.
     pub neighbors: f64,
-    /// Force evaluations (s).
+    /// Force evaluations, two per step (s).
     pub forces: f64,
-    /// Integration and checks (s).
+    /// Integration and checks (s): on the CPU the predictor's pass (with its particles'
+    /// derived quantities and skin test), the corrector and the state's checks.
     pub integrate: f64,
     /// The diagnostic samples of `series.csv` (front, gauges, main body, density noise),
     /// taken by the driver between steps (s); 0 in summaries older than this field.
