@@ -817,21 +817,27 @@ fn against_figure4(runs: &[Summary]) -> Option<String> {
         1.0 + share * (PAPER_FORCES_RATIO - 1.0),
         PAPER_RUN_RATIO,
         implied,
-        match (close, whole.is_empty()) {
-            (true, false) => format!(
-                " So the forces' ratio agrees with the paper's, and the larger step and run ratios \
-                 here come from how much of a step the forces are, and for the whole run from the \
-                 iteration counts too: {} SPH's.",
-                whole
-                    .iter()
-                    .map(|(m, _, n)| format!("{n:.2}× (`{m}`)"))
-                    .collect::<Vec<_>>()
-                    .join(" and ")
-            ),
-            (true, true) => " So the forces' ratio agrees with the paper's, and the larger step \
-                 ratios here come from how much of a step the forces are."
-                .to_string(),
-            (false, _) => String::new(),
+        if close {
+            // The whole runs' iteration counts, where they reached the same time.
+            let iterations = if whole.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    ", and for the whole run from the iteration counts too: {} SPH's",
+                    whole
+                        .iter()
+                        .map(|(m, _, n)| format!("{n:.2}× (`{m}`)"))
+                        .collect::<Vec<_>>()
+                        .join(" and ")
+                )
+            };
+            format!(
+                " So the forces' ratio agrees with the paper's, and the larger step {}ratios here \
+                 come from how much of a step the forces are{iterations}.",
+                if whole.is_empty() { "" } else { "and run " }
+            )
+        } else {
+            String::new()
         },
     ))
 }
