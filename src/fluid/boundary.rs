@@ -30,6 +30,23 @@ pub trait Boundary<T: Real, const D: usize>: Send + Sync {
     /// The position and velocity of ghost `g`, from its source's position `x` and velocity
     /// `v` (it takes the source's mass and density).
     fn ghost_state(&self, g: &Ghost<D>, x: &[T; D], v: &[T; D]) -> ([T; D], [T; D]);
+    /// [`ghost_state`](Self::ghost_state) of every ghost of `ghosts`, from its source's entry
+    /// of `pos` and `vel`, into the same entry of `out_pos` and `out_vel` (as long as
+    /// `ghosts`): one dynamic call for all of them, the per-ghost state inlined (the step
+    /// refreshes the ghosts twice per step this way).
+    fn ghost_states(
+        &self,
+        ghosts: &[Ghost<D>],
+        pos: &[[T; D]],
+        vel: &[[T; D]],
+        out_pos: &mut [[T; D]],
+        out_vel: &mut [[T; D]],
+    ) {
+        for ((g, xo), vo) in ghosts.iter().zip(out_pos).zip(out_vel) {
+            let k = g.source as usize;
+            (*xo, *vo) = self.ghost_state(g, &pos[k], &vel[k]);
+        }
+    }
     /// True when `x` is inside the domain (a particle outside stops the run).
     fn contains(&self, x: &[T; D]) -> bool;
     /// The index of the first of `pos` outside the domain ([`contains`](Self::contains)

@@ -327,12 +327,7 @@ where
     /// included, are in place (and nothing after them): each with the state of its source.
     fn add_images(model: &Model<T, D>, ghosts: &[Ghost<D>], out: &mut Particles<T, D>) {
         if let Some(b) = &model.boundary {
-            for g in ghosts {
-                let k = g.source as usize;
-                let (xk, vk) = (out.pos[k], out.vel[k]);
-                let (x, v) = b.ghost_state(g, &xk, &vk);
-                out.push_image(k, x, v);
-            }
+            out.push_images(ghosts, b.as_ref());
         }
     }
 
