@@ -851,3 +851,83 @@ fn interleaved_runs_give_the_results_of_runs_made_alone() {
     let _ = std::fs::remove_dir_all(alone);
     let _ = std::fs::remove_dir_all(paced);
 }
+
+/// `Particles::push_images` (the step's ghost refresh, a whole ghost set at once) gives exactly
+/// what `push_image` ghost by ghost gives: the same arrays bit for bit, for both wall-slip rules,
+/// in 2D and 3D, and also when it replaces an older, longer ghost set. Exact equality: both
+/// copy the same values and call the same `ghost_state`.
+#[test]
+fn ghost_images_at_once_match_one_by_one() {
+    use mlsph::fluid::WallSlip;
+    use mlsph::fluid::boundary::{Boundary, Ghost};
+    use mlsph::fluid::forces::Particles;
+    use mlsph::fluid::walls::{BoxWalls, LennardJones, MirrorBox};
+
+    fn check<const D: usize>(slip: WallSlip, seed: u64) {
+        let size = [1.0f64; D];
+        let walls = BoxWalls::new(size);
+        let b = MirrorBox {
+            walls,
+            slip,
+            lj: LennardJones {
+                walls,
+                strength: 1.0,
+                r0: 0.01,
+            },
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let n = 400;
+        let mut p = Particles::<f64, D> {
+            n_fluid: n,
+            ..Default::default()
+        };
+        for _ in 0..n {
+            p.pos
+                .push(std::array::from_fn(|_| rng.random_range(0.0..1.0)));
+            p.vel
+                .push(std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
+            for a in [
+                &mut p.rho,
+                &mut p.mass,
+                &mut p.press,
+                &mut p.p_rho2,
+                &mut p.sound,
+                &mut p.vol,
+            ] {
+                a.push(rng.random_range(0.5..2.0));
+            }
+        }
+        let mut ghosts: Vec<Ghost<D>> = Vec::new();
+        b.ghosts(&p.pos[..n], 0.2, &mut ghosts);
+        assert!(ghosts.len() > 50, "{} ghosts", ghosts.len());
+        let mut one = p.clone();
+        for g in &ghosts {
+            let k = g.source as usize;
+            let (x, v) = b.ghost_state(g, &one.pos[k], &one.vel[k]);
+            one.push_image(k, x, v);
+        }
+        // Starting from a longer, stale ghost set: push_images drops what followed the fluid.
+        let mut all = one.clone();
+        for v in all.pos[n..].iter_mut().chain(all.vel[n..].iter_mut()) {
+            *v = [f64::NAN; D];
+        }
+        all.rho[n..].fill(f64::NAN);
+        all.push_images(&ghosts[..ghosts.len() / 2], &b);
+        all.push_images(&ghosts, &b);
+        assert_eq!(all.pos, one.pos);
+        assert_eq!(all.vel, one.vel);
+        assert_eq!(all.rho, one.rho);
+        assert_eq!(all.mass, one.mass);
+        assert_eq!(all.press, one.press);
+        assert_eq!(all.p_rho2, one.p_rho2);
+        assert_eq!(all.sound, one.sound);
+        assert_eq!(all.vol, one.vol);
+    }
+    for (i, slip) in [WallSlip::NoSlip, WallSlip::FreeSlip]
+        .into_iter()
+        .enumerate()
+    {
+        check::<2>(slip, 7 + i as u64);
+        check::<3>(slip, 11 + i as u64);
+    }
+}
