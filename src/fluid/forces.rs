@@ -167,6 +167,18 @@ impl<T: Real, const D: usize> Particles<T, D> {
         self.sound.push(self.sound[k]);
         self.vol.push(self.vol[k]);
     }
+    /// The six per-particle scalars, in the order of the fields: density, mass, pressure,
+    /// `P/ρ²`, sound speed, volume.
+    fn scalars_mut(&mut self) -> [&mut Vec<T>; 6] {
+        [
+            &mut self.rho,
+            &mut self.mass,
+            &mut self.press,
+            &mut self.p_rho2,
+            &mut self.sound,
+            &mut self.vol,
+        ]
+    }
     /// Appends the images of `ghosts` (each ghost's state from `boundary`'s
     /// [`ghost_state`](Boundary::ghost_state) of its source, and its source's density, mass and
     /// derived quantities) after the [`n_fluid`](Self::n_fluid) fluid particles, dropping
@@ -186,15 +198,7 @@ impl<T: Real, const D: usize> Particles<T, D> {
         let (fv, gv) = self.vel.split_at_mut(n);
         boundary.ghost_states(ghosts, fx, fv, gx, gv);
         // The six scalars in one pass over the ghosts (one source index, six loads from it).
-        let mut scalars = [
-            &mut self.rho,
-            &mut self.mass,
-            &mut self.press,
-            &mut self.p_rho2,
-            &mut self.sound,
-            &mut self.vol,
-        ]
-        .map(|a| {
+        let mut scalars = self.scalars_mut().map(|a| {
             a.truncate(n);
             a.resize(m, T::zero());
             a.split_at_mut(n)
@@ -236,14 +240,7 @@ impl<T: Real, const D: usize> Particles<T, D> {
             a.truncate(n);
             a.resize(n, [T::zero(); D]);
         }
-        for a in [
-            &mut self.rho,
-            &mut self.mass,
-            &mut self.press,
-            &mut self.p_rho2,
-            &mut self.sound,
-            &mut self.vol,
-        ] {
+        for a in self.scalars_mut() {
             a.truncate(n);
             a.resize(n, T::zero());
         }
