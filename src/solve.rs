@@ -382,11 +382,11 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
                     }
                     let akp = a[k][p];
                     let akq = a[k][q];
-                    let (kp, kq) = (c * akp - s * akq, s * akp + c * akq);
-                    a[k][p] = kp;
-                    a[p][k] = kp;
-                    a[k][q] = kq;
-                    a[q][k] = kq;
+                    let (np_, nq_) = (c * akp - s * akq, s * akp + c * akq);
+                    a[k][p] = np_;
+                    a[p][k] = np_;
+                    a[k][q] = nq_;
+                    a[q][k] = nq_;
                 }
                 a[p][p] -= t * apq;
                 a[q][q] += t * apq;
