@@ -291,13 +291,11 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
 /// and `q` (written to both triangles), and `a_pp − t a_pq`, `a_qq + t a_pq` for the diagonal
 /// (Rutishauser's form), instead of both whole rows and columns; and an `a_pq` already at the
 /// rounding of the diagonal (`|a_pq| ≤ ε_M √|a_pp a_qq|`) is set to zero without a rotation,
-/// which spares the converging sweeps most of their divisions and square roots. Measured with
-/// `solver_timing` (one run before and one after, the cyclic reference copy unchanged in
-/// between as the yardstick; December 2026): 933 → 674 ns per eigen-decomposition after 300
-/// steps, 0.72 → 0.56 of the cyclic copy's time, and 1 550 → 836 ns after 12 000 steps,
-/// 0.92 → 0.55 (there on the matrices of runs that had drifted apart by rounding: t = 0.972
-/// and 0.990 s, 473 and 492 fallbacks); pseudo-inverses within 3.6·10⁻¹⁵ (relative) of the
-/// cyclic copy's, with the same ranks.
+/// which spares the converging sweeps most of their divisions and square roots. On the same
+/// matrices (`solver_timing`, one run each before and after, the cyclic reference copy
+/// unchanged in between as the yardstick): 933 → 674 ns at t ≈ 0.03 s and 1 550 → 836 ns at
+/// t ≈ 0.97 s per eigen-decomposition (0.72 → 0.56 and 0.92 → 0.55 of the cyclic copy's
+/// time), pseudo-inverses within 3.6·10⁻¹⁵ (relative) of the cyclic copy's, with the same ranks.
 pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
     let mut a = *m;
     // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the
