@@ -286,16 +286,6 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
 /// to 4·10⁻¹⁵ (relative) and the same ranks (`cargo run --release --example solver_timing`,
 /// December 2026). Both orderings converge quadratically (Forsythe & Henrici 1960; Brent &
 /// Luk 1985 for the parallel one).
-///
-/// A rotation updates only what it changes: the off-diagonal entries of rows and columns `p`
-/// and `q` (written to both triangles), and `a_pp − t a_pq`, `a_qq + t a_pq` for the diagonal
-/// (Rutishauser's form), instead of both whole rows and columns; and an `a_pq` already at the
-/// rounding of the diagonal (`|a_pq| ≤ ε_M √|a_pp a_qq|`) is set to zero without a rotation,
-/// which spares the converging sweeps most of their divisions and square roots. On the same
-/// matrices (`solver_timing`, one run each before and after, the cyclic reference copy
-/// unchanged in between as the yardstick): 933 → 674 ns at t ≈ 0.03 s and 1 550 → 836 ns at
-/// t ≈ 0.97 s per eigen-decomposition (0.72 → 0.56 and 0.92 → 0.55 of the cyclic copy's
-/// time), pseudo-inverses within 3.6·10⁻¹⁵ (relative) of the cyclic copy's, with the same ranks.
 pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
     let mut a = *m;
     // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the
@@ -325,9 +315,9 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
             break;
         }
         for round in 0..np.saturating_sub(1) {
-            // The round's rotations `(p, q, c, s, t)`: player np − 1 meets `round`, the others
+            // The round's rotations `(p, q, c, s)`: player np − 1 meets `round`, the others
             // pair off symmetrically about it on the circle of the remaining np − 1.
-            let mut rot = [(0usize, 0usize, T::zero(), T::zero(), T::zero()); N];
+            let mut rot = [(0usize, 0usize, T::zero(), T::zero()); N];
             let mut n_rot = 0;
             for k in 0..np / 2 {
                 let (x, y) = if k == 0 {
@@ -336,18 +326,10 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
                     ((round + k) % (np - 1), (round + np - 1 - k) % (np - 1))
                 };
                 let (p, q) = (x.min(y), x.max(y));
-                if q >= N {
+                if q >= N || a[p][q] == T::zero() {
                     continue;
                 }
                 let apq = a[p][q];
-                // No rotation for an a_pq already at the rounding of the diagonal
-                // (`|a_pq| ≤ ε_M √|a_pp a_qq|`, the classic threshold): it is set to zero, a
-                // change of M within its rounding (of its eigenvalues by at most |a_pq|).
-                if apq * apq <= tiny * (a[p][p] * a[q][q]).abs() {
-                    a[p][q] = T::zero();
-                    a[q][p] = T::zero();
-                    continue;
-                }
                 // Rutishauser's stable rotation: t = tan θ with |θ| ≤ π/4.
                 let theta = (a[q][q] - a[p][p]) / (T::c(2.0) * apq);
                 let t = if theta.is_infinite() {
@@ -366,28 +348,23 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
                     continue;
                 }
                 let c = T::one() / (t * t + T::one()).sqrt();
-                rot[n_rot] = (p, q, c, t * c, t);
+                rot[n_rot] = (p, q, c, t * c);
                 n_rot += 1;
             }
-            for &(p, q, c, s, t) in &rot[..n_rot] {
-                // A ← Jᵀ A J with J the rotation in the (p, q) plane, on the entries it
-                // changes: rows and columns p and q off the diagonal (kept symmetric), and
-                // a_pp, a_qq from the angle (Rutishauser: a_pp − t a_pq, a_qq + t a_pq).
-                let apq = a[p][q];
+            for &(p, q, c, s) in &rot[..n_rot] {
+                // A ← Jᵀ A J with J the rotation in the (p, q) plane.
                 for k in 0..N {
-                    if k == p || k == q {
-                        continue;
-                    }
                     let akp = a[k][p];
                     let akq = a[k][q];
-                    let (np_, nq_) = (c * akp - s * akq, s * akp + c * akq);
-                    a[k][p] = np_;
-                    a[p][k] = np_;
-                    a[k][q] = nq_;
-                    a[q][k] = nq_;
+                    a[k][p] = c * akp - s * akq;
+                    a[k][q] = s * akp + c * akq;
                 }
-                a[p][p] -= t * apq;
-                a[q][q] += t * apq;
+                for k in 0..N {
+                    let apk = a[p][k];
+                    let aqk = a[q][k];
+                    a[p][k] = c * apk - s * aqk;
+                    a[q][k] = s * apk + c * aqk;
+                }
                 a[p][q] = T::zero();
                 a[q][p] = T::zero();
                 for row in v.iter_mut() {
