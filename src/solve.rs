@@ -286,6 +286,17 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
 /// to 4·10⁻¹⁵ (relative) and the same ranks (`cargo run --release --example solver_timing`,
 /// December 2026). Both orderings converge quadratically (Forsythe & Henrici 1960; Brent &
 /// Luk 1985 for the parallel one).
+///
+/// Tried and not kept (December 2026): each rotation updating only the entries it changes
+/// (the off-diagonal entries of rows and columns `p`, `q`, written to both triangles, and
+/// `a_pp − t a_pq`, `a_qq + t a_pq`), and an `a_pq` with `|a_pq| ≤ ε_M √|a_pp a_qq|` zeroed
+/// without a rotation. It cut the eigen-decomposition from 933 to 674 ns after 300 steps and
+/// from 1 550 to 836 ns after 12 000 (`solver_timing`, against the cyclic copy's unchanged
+/// time), with pseudo-inverses within 3.6·10⁻¹⁵ of the cyclic copy's and the same ranks, and
+/// `mls-corr --solver jacobi` forces by 13–17 % per step. But the default `mls` run of the
+/// paper's case, whose fallbacks go through it, then blew up at t = 1.592 s (step 21 968, a
+/// density gone negative), where the run with this code completes: rounding-level changes
+/// that a long run amplifies were enough. Not kept until that run is understood.
 pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
     let mut a = *m;
     // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the
