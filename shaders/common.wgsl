@@ -41,7 +41,7 @@ struct SimParams {
     min_mls: u32,
     diffusion: u32,    // density diffusion: DIFFUSION_*
     delta: f32,        // its coefficient δ
-    pad1: u32,
+    min_offset2: f32,  // min_mls_offset² (offsets in units of h_mls)
     pad2: u32,
     pad3: u32,
 }

@@ -133,7 +133,8 @@ fn raise_singular(ks: u32, r: MlsRows) {
 fn mls_particle(ks: u32) -> One {
     var one = One(vec2<f32>(0.0, 0.0), 0.0, 0.0, params.nu);
     let rows = mls_rows(ks);
-    let sparse = rows.in_support < params.min_mls;
+    // Neighbours collapsed onto the centre (closer than min_mls_offset · h_mls) do not count.
+    let sparse = rows.spread < params.min_mls;
     // A singular LDLᵀ of a particle too sparse for the MLS rows anyway is not an error: it
     // takes plain SPH below, as the CPU does. A non-finite matrix always is.
     if (rows.status == MLS_NONFINITE || (rows.status == MLS_SINGULAR && !sparse)) {

@@ -14,6 +14,8 @@ struct MlsRows {
     pivot: u32,
     pivot_value: f32,
     in_support: u32,
+    // Of those, the neighbours at least min_mls_offset · h_mls from the centre.
+    spread: u32,
 }
 
 fn basis2(y: vec2<f32>) -> array<f32, 5> {
@@ -127,6 +129,7 @@ fn mls_rows(ks: u32) -> MlsRows {
     out.pivot = 0u;
     out.pivot_value = 0.0;
     out.in_support = 0u;
+    out.spread = 0u;
     let xi = sorted[ks].pos;
     let inv_h = 1.0 / params.h_mls;
     let norm = SIGMA2 * (inv_h * inv_h);
@@ -156,7 +159,10 @@ fn mls_rows(ks: u32) -> MlsRows {
                         let wpa = w * p[a];
                         for (var b = 0u; b <= a; b++) { m[a][b] += wpa * p[b]; }
                     }
-                    if (!(img == 0u && k == ks)) { out.in_support += 1u; }
+                    if (!(img == 0u && k == ks)) {
+                        out.in_support += 1u;
+                        if (q2 >= params.min_offset2) { out.spread += 1u; }
+                    }
                 }
             }
         }

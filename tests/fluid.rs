@@ -351,6 +351,68 @@ fn a_lone_particle_under_ldlt_falls_back_or_is_named_with_its_neighbour_count() 
     assert!(e.to_string().contains("has 0 neighbours"), "{e}");
 }
 
+/// A splash fragment collapsed onto itself (12 particles within 0.15 h of one point, far from
+/// the rest) has 11 neighbours each, over `min_mls_neighbors`, but no spread: with the default
+/// `min_mls_offset` (0.25) its neighbours do not count and it takes plain SPH, for both MLS
+/// schemes. Exact comparisons (the same code on the same data gives the same bits): the clump's
+/// `dv/dt` and `dρ/dt` equal those of a run with every particle on SPH
+/// (`min_mls_neighbors = usize::MAX`); every other particle's equal those with
+/// `min_mls_offset = 0` (the rule before the key), whose jittered lattice has no pair closer than
+/// 0.6 Δp ≈ 0.37 h; and with `min_mls_offset = 0` exactly the clump's 12 fewer particles take SPH.
+#[test]
+fn a_collapsed_clump_takes_plain_sph() {
+    let (mut p, mut s) = blob(13);
+    p.mls.solver = mlsph::solve::SolverKind::Auto;
+    p.mls.epsilon = Some(1e-2);
+    let h = p.numerics.h;
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let (n0, clump) = (s.len(), 12);
+    for _ in 0..clump {
+        let (a, r) = (
+            rng.random_range(0.0..std::f64::consts::TAU),
+            rng.random_range(0.0..0.075),
+        );
+        s.pos.push([2.5 + r * h * a.cos(), 2.5 + r * h * a.sin()]);
+        s.vel
+            .push([rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0)]);
+        s.rho.push(800.0 + rng.random_range(0.0..50.0));
+        s.mass.push(s.mass[0]);
+        s.id.push(s.id.len() as u32);
+    }
+    for method in [Method::Mls, Method::MlsCorr] {
+        p.numerics.method = method;
+        // (dv/dt, dρ/dt) by original index, and the count of SPH evaluations.
+        let eval = |p: &Params| {
+            let mut sim = Simulation::new(p.clone(), s.clone()).unwrap();
+            sim.prepare().unwrap();
+            let d = sim.derivatives().unwrap();
+            let mut by_id = vec![([0.0; 2], 0.0); sim.state.len()];
+            for (k, &id) in sim.state.id.iter().enumerate() {
+                by_id[id as usize] = (d.acc[k], d.drho[k]);
+            }
+            (by_id, d.sph_fallbacks)
+        };
+        assert_eq!(Params::default().mls.min_mls_offset, 0.25);
+        let (new, sph_new) = eval(&p);
+        let mut q = p.clone();
+        q.mls.min_mls_offset = 0.0;
+        let (old, sph_old) = eval(&q);
+        let mut q = p.clone();
+        q.mls.min_mls_neighbors = usize::MAX;
+        let (all_sph, _) = eval(&q);
+        assert_eq!(sph_new, sph_old + clump, "{method:?}");
+        assert!(new[..n0] == old[..n0], "{method:?}: the blob changed");
+        assert!(
+            new[n0..] == all_sph[n0..],
+            "{method:?}: the clump is not plain SPH"
+        );
+        assert!(
+            new[n0..] != old[n0..],
+            "{method:?}: the clump's MLS terms are SPH's too"
+        );
+    }
+}
+
 #[test]
 fn sph_conserves_momentum_and_mass() {
     let (p, s) = blob(3);

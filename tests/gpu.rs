@@ -191,6 +191,71 @@ fn forces_match_the_cpu_for_each_method() {
     }
 }
 
+/// A splash fragment collapsed onto itself (12 particles within 0.1 h of one point, nothing
+/// else within 2h) beside a jittered block: with the default `min_mls_offset` its neighbours do
+/// not count towards `min_mls_neighbors = 10`, and it takes plain SPH on the GPU as on the CPU
+/// (within this file's tolerance). The test is sensitive to the rule: on the CPU, counting every
+/// neighbour (`min_mls_offset = 0`) changes the clump's rows by far more than the tolerance.
+#[test]
+fn a_collapsed_clump_takes_plain_sph_like_the_cpu() {
+    let Some(ctx) = test_context() else { return };
+    let (mut p, _) = random_case(1, 3, false);
+    p.mls.solver = SolverKind::Auto;
+    p.mls.epsilon = Some(1e-2);
+    p.mls.min_mls_neighbors = 10;
+    let (dp, h) = (p.numerics.dp as f32, p.numerics.h as f32);
+    let mut rng = ChaCha8Rng::seed_from_u64(21);
+    let mut s = State::<f32>::default();
+    let push = move |s: &mut State<f32>, x: [f32; 2], v: [f32; 2], rho: f32| {
+        s.id.push(s.pos.len() as u32);
+        s.pos.push(x);
+        s.vel.push(v);
+        s.rho.push(rho);
+        s.mass.push(1000.0 * dp * dp);
+    };
+    for i in 0..12 {
+        for j in 0..12 {
+            let x = [
+                0.08 + dp * (i as f32 + rng.random_range(-0.2..0.2)),
+                0.08 + dp * (j as f32 + rng.random_range(-0.2..0.2)),
+            ];
+            let v = [rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5)];
+            push(&mut s, x, v, 1000.0 + rng.random_range(-5.0..5.0));
+        }
+    }
+    let n0 = s.len();
+    for _ in 0..12 {
+        let (a, r) = (
+            rng.random_range(0.0..std::f32::consts::TAU),
+            rng.random_range(0.0..0.05f32),
+        );
+        let x = [0.48 + r * h * a.cos(), 0.4 + r * h * a.sin()];
+        let v = [rng.random_range(-3.0..3.0), rng.random_range(-3.0..3.0)];
+        push(&mut s, x, v, 850.0 + rng.random_range(0.0..50.0));
+    }
+    for m in [Method::Mls, Method::MlsCorr] {
+        p.numerics.method = m;
+        let (cpu, _) = cpu_derivatives(&p, &s);
+        let mut gpu = GpuSimulation::new(&ctx, &p, &s).unwrap();
+        let (g, _) = gpu.derivatives().unwrap();
+        assert_close_rows(&g, &cpu, 1e-4, &format!("{} with a clump", m.name()));
+        let mut q = p.clone();
+        q.mls.min_mls_offset = 0.0;
+        let (old, _) = cpu_derivatives(&q, &s);
+        let mut moved = 0.0f32;
+        for k in n0..s.len() {
+            for c in 0..3 {
+                moved = moved.max((old[k][c] - cpu[k][c]).abs() / (cpu[k][c].abs() + 1.0));
+            }
+        }
+        assert!(
+            moved > 1e-2,
+            "{}: the clump's rows barely depend on the rule ({moved:.1e})",
+            m.name()
+        );
+    }
+}
+
 #[test]
 fn a_lone_particle_falls_freely() {
     let Some(ctx) = test_context() else { return };

@@ -68,6 +68,9 @@ pub struct ForceParams<T> {
     pub eps: T,
     /// Fewer MLS neighbours than this: plain SPH for that particle.
     pub min_mls_neighbors: usize,
+    /// `(min_mls_offset · h_mls)²`: neighbours closer than this do not count towards
+    /// `min_mls_neighbors`.
+    pub min_mls_offset2: T,
     /// Direct MLS: the free-surface ramp `(lo, hi)` of the indicator `h |Σ_j α_ij|`; `None`:
     /// the difference form everywhere.
     pub surface: Option<(T, T)>,
@@ -109,6 +112,7 @@ impl<T: Real> ForceParams<T> {
             solver: p.mls.solver,
             eps,
             min_mls_neighbors: p.mls.min_mls_neighbors,
+            min_mls_offset2: T::c((p.mls.min_mls_offset * p.h_mls()).powi(2)),
             surface: match p.mls.mls_pressure {
                 MlsPressure::SurfaceSwitch => {
                     Some((T::c(p.mls.surface_lo), T::c(p.mls.surface_hi)))

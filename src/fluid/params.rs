@@ -265,6 +265,15 @@ pub struct MlsParams {
     /// neighbours; the paper cites them). Its MLS matrix is then neither assembled nor solved,
     /// so a singular one (plain LDLᵀ) cannot stop the run. 0 disables the fallback.
     pub min_mls_neighbors: usize,
+    /// Neighbours closer than `min_mls_offset · h_mls` to the particle do not count towards
+    /// `min_mls_neighbors`. A splash fragment whose particles have collapsed onto one another
+    /// (a clump of a dozen particles within a fifth of `h`, seen at the end of the paper's
+    /// direct-MLS run) has enough neighbours but no spread: its MLS matrix is nearly
+    /// singular at the scale `h_mls`, the pseudo-inverse's rows are large, and such a clump
+    /// once drove a density negative. With this rule it takes plain SPH, whose artificial
+    /// viscosity damps it. 0 counts every neighbour (the rule before this key). See
+    /// "Collapsed neighbourhoods" in [`crate::fluid::schemes`].
+    pub min_mls_offset: f64,
     /// Direct MLS: the pressure-gradient form.
     pub mls_pressure: MlsPressure,
     /// Direct MLS: the free-surface indicator `h |Σ_j α_ij|` below which a particle is interior
@@ -285,6 +294,7 @@ impl Default for MlsParams {
             solver: SolverKind::Auto,
             epsilon: Some(1e-2),
             min_mls_neighbors: 10,
+            min_mls_offset: 0.25,
             mls_pressure: MlsPressure::SurfaceSwitch,
             surface_lo: 0.05,
             surface_hi: 0.2,
@@ -366,6 +376,7 @@ pub const KEY_TABLES: &[(&str, &str)] = &[
     ("solver", "mls"),
     ("epsilon", "mls"),
     ("min_mls_neighbors", "mls"),
+    ("min_mls_offset", "mls"),
     ("mls_pressure", "mls"),
     ("surface_lo", "mls"),
     ("surface_hi", "mls"),
@@ -601,6 +612,16 @@ impl Params {
             nonneg("epsilon", e)?;
         }
         nonneg("surface_lo", self.mls.surface_lo)?;
+        if !(self.mls.min_mls_offset >= 0.0 && self.mls.min_mls_offset < 1.0) {
+            return Err(bad(
+                "min_mls_offset",
+                format!(
+                    "must be in [0, 1) (a fraction of h_mls; the lattice's nearest neighbours \
+                     are at dp ≈ 0.6 h), got {}",
+                    self.mls.min_mls_offset
+                ),
+            ));
+        }
         nonneg("mls_visc_factor", self.mls.mls_visc_factor)?;
         nonneg("diffusion_delta", self.numerics.diffusion_delta)?;
         if self.numerics.diffusion_delta > 1.0 {

@@ -81,9 +81,10 @@ pub struct SimParams {
     pub diffusion: u32,
     /// The density-diffusion coefficient `δ`.
     pub delta: f32,
+    /// MLS methods: `min_mls_offset²`, the squared offset (in units of `h_mls`) below which
+    /// a neighbour does not count towards `min_mls`.
+    pub min_offset2: f32,
     /// Padding (the struct is 160 bytes, a multiple of 16).
-    pub pad1: u32,
-    /// Padding.
     pub pad2: u32,
     /// Padding.
     pub pad3: u32,
@@ -211,7 +212,7 @@ pub fn host_layouts() -> Vec<StructLayout> {
                 ("min_mls", offset_of!(SimParams, min_mls)),
                 ("diffusion", offset_of!(SimParams, diffusion)),
                 ("delta", offset_of!(SimParams, delta)),
-                ("pad1", offset_of!(SimParams, pad1)),
+                ("min_offset2", offset_of!(SimParams, min_offset2)),
                 ("pad2", offset_of!(SimParams, pad2)),
                 ("pad3", offset_of!(SimParams, pad3)),
             ],

@@ -98,7 +98,7 @@ pub fn sim_params(p: &Params, state: &State<f32>) -> Result<SimParams, GpuError>
         min_mls: fp.min_mls_neighbors.min(u32::MAX as usize) as u32,
         diffusion: shared::diffusion_code(p),
         delta: fp.diffusion_delta,
-        pad1: 0,
+        min_offset2: (p.mls.min_mls_offset * p.mls.min_mls_offset) as f32,
         pad2: 0,
         pad3: 0,
     })

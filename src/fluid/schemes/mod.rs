@@ -370,6 +370,9 @@ where
     pub far: Vec<u32>,
     /// The density-diffusion terms ([`Diffusion::of_particle`]).
     pub terms: Vec<T>,
+    /// How many of the neighbours in the MLS support are at least `min_mls_offset · h_mls`
+    /// from the particle (set by [`close_neighbours`]).
+    pub spread: usize,
 }
 
 impl<T: Real, const D: usize> Default for MlsScratch<T, D>
@@ -383,13 +386,15 @@ where
             close: Vec::with_capacity(128),
             far: Vec::with_capacity(128),
             terms: Vec::with_capacity(128),
+            spread: 0,
         }
     }
 }
 
 /// The neighbours within `2h` of fluid particle `i` into `sc.close`, `i` itself left out:
 /// first the `n` within the MLS support `2 h_mls`, in list order, then (only where
-/// `h_mls < h`) those between `2 h_mls` and `2h`, whose MLS weights would be 0. Returns `n`.
+/// `h_mls < h`) those between `2 h_mls` and `2h`, whose MLS weights would be 0. Returns `n`;
+/// `sc.spread` is set to how many of the `n` are at least `min_mls_offset · h_mls` from `i`.
 /// (The Verlet list reaches `2h (1 + skin)`, and `h_mls ≤ h`.)
 ///
 /// The centre would add nothing but a lane to the assembly (its offset is 0, so its basis
@@ -414,6 +419,9 @@ where
     let row = nl.neighbors(i);
     sc.close.resize(row.len(), 0);
     let mut m = 0;
+    // The neighbours in the support not collapsed onto `i` (`min_mls_offset`).
+    let r2off = fp.min_mls_offset2;
+    let mut spread = 0;
     if fp.h_mls < fp.h {
         // Two lists, also without branches: within the support, and between it and 2h.
         let r2mls = FluidKernel::radius(fp.h_mls) * FluidKernel::radius(fp.h_mls);
@@ -422,22 +430,27 @@ where
         for &j in row {
             let d = super::forces::diff(&parts.pos[j as usize], &xi);
             let r2 = super::forces::dot(&d, &d);
-            let other = j as usize != i;
+            let inside = r2 < r2mls && j as usize != i;
             sc.close[m] = j;
             sc.far[f] = j;
-            m += (r2 < r2mls && other) as usize;
-            f += (r2 >= r2mls && r2 < r2max && other) as usize;
+            m += inside as usize;
+            spread += (inside && r2 >= r2off) as usize;
+            f += (r2 >= r2mls && r2 < r2max && j as usize != i) as usize;
         }
         sc.close.truncate(m);
         sc.close.extend_from_slice(&sc.far[..f]);
     } else {
         for &j in row {
             let d = super::forces::diff(&parts.pos[j as usize], &xi);
+            let r2 = super::forces::dot(&d, &d);
+            let inside = r2 < r2max && j as usize != i;
             sc.close[m] = j;
-            m += (super::forces::dot(&d, &d) < r2max && j as usize != i) as usize;
+            m += inside as usize;
+            spread += (inside && r2 >= r2off) as usize;
         }
         sc.close.truncate(m);
     }
+    sc.spread = spread;
     m
 }
 
@@ -613,13 +626,13 @@ where
             ..
         } = self;
         let n = close_neighbours(fp, parts, nl, i, sc);
-        // A particle with fewer than `min_mls_neighbors` neighbours in the support takes plain
-        // SPH. Tested before the rows, which it would not use: their assembly and solve (the
-        // pseudo-inverse's too, where LDLᵀ fails) are skipped, and a singular matrix cannot
-        // stop the run. The same particles as testing the rows' own count afterwards
-        // (`RowInfo::in_support`, the support test on the scaled offsets of these `n`), which
-        // is never larger than `n`: the same results.
-        let sparse = n < fp.min_mls_neighbors;
+        // A particle with fewer than `min_mls_neighbors` neighbours in the support, not
+        // counting those within `min_mls_offset · h_mls` of it, takes plain SPH. Tested before
+        // the rows, which it would not use: their assembly and solve (the pseudo-inverse's too,
+        // where LDLᵀ fails) are skipped, and a singular matrix cannot stop the run. The rows'
+        // own count (`RowInfo::in_support`, the support test on the scaled offsets of these
+        // `n`) is tested afterwards too.
+        let sparse = sc.spread < fp.min_mls_neighbors;
         let info = if sparse {
             None
         } else {
