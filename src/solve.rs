@@ -296,7 +296,11 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
 /// `mls-corr --solver jacobi` forces by 13–17 % per step. But the default `mls` run of the
 /// paper's case, whose fallbacks go through it, then blew up at t = 1.592 s (step 21 968, a
 /// density gone negative), where the run with this code completes: rounding-level changes
-/// that a long run amplifies were enough. Not kept until that run is understood.
+/// that a long run amplifies were enough. The blow-up turned out to be a splash droplet
+/// collapsed onto itself, which the MLS schemes now send to plain SPH (`min_mls_offset`, see
+/// "Collapsed neighbourhoods" in [`crate::fluid::schemes`]); with that rule the run with this
+/// sweep completes (21 460 steps). The sweep was not re-landed: the report's runs were made
+/// with the cyclic one.
 pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
     let mut a = *m;
     // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the

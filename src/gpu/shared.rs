@@ -53,7 +53,8 @@ shared_u32! {
         NEIGHBORS = 8;
         /// Counter: MLS rows solved by the pseudo-inverse after an LDLᵀ failure (`auto`).
         FALLBACKS = 9;
-        /// Counter: particle evaluations that used plain SPH (fewer than `min_mls` neighbours).
+        /// Counter: particle evaluations that used plain SPH (fewer than `min_mls` neighbours
+        /// at `min_mls_offset · h_mls` or more).
         SPH = 10;
         /// Slots in the buffer (the WGSL array length).
         SLOTS = 16;

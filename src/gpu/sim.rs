@@ -78,7 +78,8 @@ pub struct GpuSimulation {
     pub batches: Vec<GpuTimings>,
     /// MLS rows solved by the pseudo-inverse after an LDLᵀ failure.
     pub fallbacks: usize,
-    /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours).
+    /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours at
+    /// `min_mls_offset · h_mls` or more).
     pub sph_fallbacks: usize,
     /// Cell sorts so far (two per step).
     pub builds: usize,

@@ -162,7 +162,8 @@ pub struct Summary {
     /// Extra builds within a step for the predictor's positions (CPU).
     #[serde(default)]
     pub predictor_builds: usize,
-    /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours).
+    /// Particle evaluations that used plain SPH (fewer than `min_mls_neighbors` neighbours at
+    /// `min_mls_offset · h_mls` or more).
     #[serde(default)]
     pub sph_fallbacks: usize,
     /// Particle evaluations of the forces (the denominator of the fallback fractions).

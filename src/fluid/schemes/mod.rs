@@ -65,6 +65,48 @@
 //! kernel; ghosts take part as neighbours. Only the gradient and Laplacian rows are formed
 //! ([`crate::mls::MlsDim::grad_lap_rows`]), inside the particle loop, so nothing per pair is stored.
 //!
+//! # Collapsed neighbourhoods (`min_mls_offset`)
+//!
+//! A particle takes plain SPH when fewer than `min_mls_neighbors` (10) of its neighbours in the
+//! MLS support lie at least `min_mls_offset · h_mls` (0.25 h_mls) from it. Counting every
+//! neighbour (`min_mls_offset = 0`, the rule before December 2026) kept MLS for a splash
+//! fragment whose particles had collapsed onto one another, and such a fragment once ended a
+//! run. The paper's direct-MLS run with a Jacobi sweep changed at rounding level (tried and
+//! reverted, see [`crate::solve::jacobi_eigen`]) blew up at t = 1.592 s (step 21 968): a
+//! droplet of 12 particles against the left wall (x ≈ 0.055 m, y ≈ 0.71 m), all within 0.18 h
+//! of one another and nothing else within 2h, so 11 neighbours each, over the old bound. For
+//! the 400 steps before, it had drifted 9 cm towards the wall with its particles moving at
+//! 20–40 m/s relative to one another, its densities swinging between 450 and 1 200 kg/m³ and
+//! `|dρ/dt|/ρ` up to 2·10⁴ s⁻¹, until one step drove a density to −2.8·10⁵. Offsets of at most
+//! 0.18 h_mls leave the MLS matrix nearly singular at the scale `h_mls` (LDLᵀ fails; the
+//! pseudo-inverse keeps modes whose rows grow as the offsets shrink), and `ν_i` is plain `ν`
+//! wherever `∇·v > 0`, so nothing damped the droplet. Under the new rule it takes plain SPH,
+//! whose artificial viscosity does; a neighbourhood with enough spread neighbours is unchanged,
+//! whatever its close pairs (SPH and MLS runs alike keep a few hundred pairs closer than
+//! 0.3 Δp after t ≈ 1 s, some coincident: harmless where the rest of the support is filled).
+//!
+//! The paper's case to t = 1.6 s (2 threads, `dam_break --method M`; the default settings but
+//! where named; commit `323a5e0` against the report's runs before it):
+//!
+//! | run | before | with the rule |
+//! |---|---|---|
+//! | `mls` | 22 172 steps | 22 277 steps; SPH fallbacks 1.26 % of the evaluations (1.2 % before) |
+//! | `mls`, the faster Jacobi sweep | blew up at t = 1.592 s | 21 460 steps |
+//! | `mls`, `h_mls = 0.8 h` | blew up at t = 1.585 s (26 918 steps) | 23 673 steps, smallest Δt 1.3·10⁻⁵ s (5.6·10⁻⁶ before) |
+//! | `mls-corr` | 19 914 steps | 20 224 steps; SPH fallbacks 0.44 % (0.47 % before) |
+//!
+//! Tables 1–2 of the `mls` and `mls-corr` runs moved by at most 0.02 in `T` (`mls`, the column
+//! at `H/H₀` = 0.61: 1.69 against 1.67), what rounding alone moves them by over a run. The
+//! column's two wall-side readings moved more: the gauge at 2h by up to 0.11 (`mls`, 1.67
+//! against 1.78 at `H/H₀` = 0.67), and the highest particle of the film that clings to the wall
+//! by up to 0.93 (`mls`, 1.70 against 2.63 at 0.67; 0.40 at 0.89), because that film is where
+//! collapsed neighbourhoods first appear: with the old rule, the `mls` run's first one is at
+//! t = 0.22 s, at the top of the wall film (x = 0.007 m, y = 1.93 m), then from t ≈ 0.38 s
+//! some in 144 of the 221 samples (one every 100 steps), up to 22 particles at a time (t =
+//! 1.45 s), mostly near the two walls (a scratch monitor counting, on the old rule's run,
+//! the particles with 10 or more neighbours within 2h but fewer than 10 at 0.25 h or more). The largest `ρ/ρ₀` of the
+//! `mls` run rose from 1.32 to 1.53. `min_mls_offset = 0` restores the old rule bit for bit.
+//!
 //! # Where the MLS schemes' time goes
 //!
 //! Measured on the paper's case after 300 steps (12 800 fluid particles, one thread, in-process,
@@ -190,7 +232,7 @@
 //!
 //! | | `mls-corr`, `h_mls = h` | `mls-corr`, `0.8 h` | `mls`, `h_mls = h` | `mls`, `0.8 h` |
 //! |---|---|---|---|---|
-//! | steps | 19 914 | 38 404 | 22 172 | 26 918, then blew up at t = 1.585 s (a density < 0) |
+//! | steps | 19 914 | 38 404 | 22 172 | 26 918, then blew up at t = 1.585 s (a density < 0; with `min_mls_offset`, see above, it completes in 23 673) |
 //! | smallest Δt (s) | 3.0·10⁻⁵ | 1.2·10⁻⁵ | 1.6·10⁻⁵ | 5.6·10⁻⁶ |
 //! | evaluations with the SPH fallback (< 10 in the support) | 0.47 % | 2.1 % | 1.15 % | 2.9 % |
 //! | density noise (rms) at t = 0.8 s | 9.8·10⁻⁴ | 2.8·10⁻³ | 2.0·10⁻⁴ | 8.4·10⁻⁴ |
@@ -550,8 +592,9 @@ pub type MlsRow<T, const D: usize> = <Dim<D> as MlsDim<D>>::Row<T>;
 /// ([`mls_rows`]) and then `particle(i, neighbours, rows, info)`, the neighbours being those
 /// within the MLS support `2 h_mls` (`2h` by default) but `i` itself; where `h_mls < h`, the
 /// time step's `|μ|` of the pairs out to `2h` is added too. A particle with fewer than
-/// `min_mls_neighbors` neighbours in the MLS support (a splash, a thin sheet: too few for
-/// a trustworthy quadratic fit) gets plain SPH instead, flagged as a fallback. The run's
+/// `min_mls_neighbors` neighbours in the MLS support at `min_mls_offset · h_mls` or more from
+/// it (a splash, a thin sheet, a droplet collapsed onto itself: too few for a trustworthy
+/// quadratic fit) gets plain SPH instead, flagged as a fallback. The run's
 /// density diffusion, if any, is added too, over the neighbours within `2h`, and
 /// `out.diffusion_added` says so.
 ///
