@@ -636,6 +636,13 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          it vanishes for a fluid at rest; plain Molteni–Colagrossi diffusion drains a tank's bottom pressure by \
          about 5 % in 1 s (tests/fluid.rs). `sph` and `mls-corr` run without it, as the paper ran them; the \
          sensitivity runs toggle it for every method. This is our addition, not the paper's.\n\
+         - **Sparse and collapsed neighbourhoods.** The paper cites Müller et al.'s minimum of 10 neighbours for \
+         an MLS fit but does not say what it did below it. Here a particle takes plain SPH when fewer than \
+         `min_mls_neighbors` of its neighbours in the MLS support are at least `min_mls_offset · h_mls` from it{}. \
+         The offset matters in splashes: counting every neighbour let a droplet collapsed onto itself (12 \
+         particles within 0.18 h of one another, 11 neighbours each) keep direct MLS, whose nearly singular matrices \
+         and undamped relative motion once drove a density negative at t = 1.59 s (the docs of `mlsph::fluid::schemes`, \
+         \"Collapsed neighbourhoods\"). This is our addition, not the paper's.\n\
          - **The column gauge.** The paper does not say how it measured `H`. The old measure, the highest particle \
          within Δp of the left wall, reads the film that the no-slip wall holds up (the paper's \"small peak \
          adherent to the left boundary\"); Table 2 now uses a free-surface gauge at x = 0.2 a (the placement of \
@@ -673,6 +680,13 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
                 " (the run above: k = {}, {:.3} m²/s)",
                 p.mls.mls_visc_factor,
                 p.mls.mls_visc_factor * p.numerics.alpha * p.sound_speed() * p.numerics.h
+            ))
+            .unwrap_or_default(),
+        runs.iter()
+            .find(|r| r.method != "sph")
+            .map(|r| format!(
+                " (the runs above: {} and {})",
+                r.params.mls.min_mls_neighbors, r.params.mls.min_mls_offset
             ))
             .unwrap_or_default()
     );
