@@ -106,6 +106,10 @@
 //! 1.45 s), mostly near the two walls (a scratch monitor counting, on the old rule's run,
 //! the particles with 10 or more neighbours within 2h but fewer than 10 at 0.25 h or more). The largest `ρ/ρ₀` of the
 //! `mls` run rose from 1.32 to 1.53. `min_mls_offset = 0` restores the old rule bit for bit.
+//! The rule costs one comparison per neighbour in [`close_neighbours`]: the forces per step
+//! moved within the machine's noise (`dam_break --method M --t-end 0.05`, three pairs
+//! alternated with the code before it: `mls-corr` 9.4–10.3 against 9.7–10.7 ms, `mls`
+//! 10.7–11.1 against 9.8–10.7 ms).
 //!
 //! # Where the MLS schemes' time goes
 //!
