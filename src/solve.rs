@@ -287,20 +287,24 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
 /// December 2026). Both orderings converge quadratically (Forsythe & Henrici 1960; Brent &
 /// Luk 1985 for the parallel one).
 ///
-/// Tried and not kept (December 2026): each rotation updating only the entries it changes
-/// (the off-diagonal entries of rows and columns `p`, `q`, written to both triangles, and
-/// `a_pp − t a_pq`, `a_qq + t a_pq`), and an `a_pq` with `|a_pq| ≤ ε_M √|a_pp a_qq|` zeroed
-/// without a rotation. It cut the eigen-decomposition from 933 to 674 ns after 300 steps and
-/// from 1 550 to 836 ns after 12 000 (`solver_timing`, against the cyclic copy's unchanged
-/// time), with pseudo-inverses within 3.6·10⁻¹⁵ of the cyclic copy's and the same ranks, and
-/// `mls-corr --solver jacobi` forces by 13–17 % per step. But the default `mls` run of the
-/// paper's case, whose fallbacks go through it, then blew up at t = 1.592 s (step 21 968, a
-/// density gone negative), where the run with this code completes: rounding-level changes
-/// that a long run amplifies were enough. The blow-up turned out to be a splash droplet
-/// collapsed onto itself, which the MLS schemes now send to plain SPH (`min_mls_offset`, see
-/// "Collapsed neighbourhoods" in [`crate::fluid::schemes`]); with that rule the run with this
-/// sweep completes (21 460 steps). The sweep was not re-landed: the report's runs were made
-/// with the cyclic one.
+/// A rotation updates only what it changes: the off-diagonal entries of rows and columns `p`
+/// and `q` (written to both triangles), and `a_pp − t a_pq`, `a_qq + t a_pq` for the diagonal
+/// (Rutishauser's form), instead of both whole rows and columns; and an `a_pq` already at the
+/// rounding of the diagonal (`|a_pq| ≤ ε_M √|a_pp a_qq|`) is set to zero without a rotation,
+/// which spares the converging sweeps most of their divisions and square roots. Measured with
+/// `solver_timing` (one run before and one after, the cyclic reference copy unchanged in
+/// between as the yardstick; December 2026): 933 → 674 ns per eigen-decomposition after 300
+/// steps, 0.72 → 0.56 of the cyclic copy's time, and 1 550 → 836 ns after 12 000 steps,
+/// 0.92 → 0.55 (there on the matrices of runs that had drifted apart by rounding: t = 0.972
+/// and 0.990 s, 473 and 492 fallbacks); pseudo-inverses within 3.6·10⁻¹⁵ (relative) of the
+/// cyclic copy's, with the same ranks.
+///
+/// This sweep was first landed, then reverted (December 2026), because the default `mls` run
+/// of the paper's case, whose fallbacks go through it, blew up at t = 1.592 s (step 21 968, a
+/// density gone negative) where the run with the full-row update completed. The blow-up was a
+/// splash droplet collapsed onto itself, which the MLS schemes now send to plain SPH
+/// (`min_mls_offset`, see "Collapsed neighbourhoods" in [`crate::fluid::schemes`]); with that
+/// rule the run with this sweep completes (21 460 steps), and the sweep was re-landed.
 pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
     let mut a = *m;
     // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the
@@ -330,9 +334,9 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
             break;
         }
         for round in 0..np.saturating_sub(1) {
-            // The round's rotations `(p, q, c, s)`: player np − 1 meets `round`, the others
+            // The round's rotations `(p, q, c, s, t)`: player np − 1 meets `round`, the others
             // pair off symmetrically about it on the circle of the remaining np − 1.
-            let mut rot = [(0usize, 0usize, T::zero(), T::zero()); N];
+            let mut rot = [(0usize, 0usize, T::zero(), T::zero(), T::zero()); N];
             let mut n_rot = 0;
             for k in 0..np / 2 {
                 let (x, y) = if k == 0 {
@@ -341,10 +345,18 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
                     ((round + k) % (np - 1), (round + np - 1 - k) % (np - 1))
                 };
                 let (p, q) = (x.min(y), x.max(y));
-                if q >= N || a[p][q] == T::zero() {
+                if q >= N {
                     continue;
                 }
                 let apq = a[p][q];
+                // No rotation for an a_pq already at the rounding of the diagonal
+                // (`|a_pq| ≤ ε_M √|a_pp a_qq|`, the classic threshold): it is set to zero, a
+                // change of M within its rounding (of its eigenvalues by at most |a_pq|).
+                if apq * apq <= tiny * (a[p][p] * a[q][q]).abs() {
+                    a[p][q] = T::zero();
+                    a[q][p] = T::zero();
+                    continue;
+                }
                 // Rutishauser's stable rotation: t = tan θ with |θ| ≤ π/4.
                 let theta = (a[q][q] - a[p][p]) / (T::c(2.0) * apq);
                 let t = if theta.is_infinite() {
@@ -363,23 +375,28 @@ pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N
                     continue;
                 }
                 let c = T::one() / (t * t + T::one()).sqrt();
-                rot[n_rot] = (p, q, c, t * c);
+                rot[n_rot] = (p, q, c, t * c, t);
                 n_rot += 1;
             }
-            for &(p, q, c, s) in &rot[..n_rot] {
-                // A ← Jᵀ A J with J the rotation in the (p, q) plane.
+            for &(p, q, c, s, t) in &rot[..n_rot] {
+                // A ← Jᵀ A J with J the rotation in the (p, q) plane, on the entries it
+                // changes: rows and columns p and q off the diagonal (kept symmetric), and
+                // a_pp, a_qq from the angle (Rutishauser: a_pp − t a_pq, a_qq + t a_pq).
+                let apq = a[p][q];
                 for k in 0..N {
+                    if k == p || k == q {
+                        continue;
+                    }
                     let akp = a[k][p];
                     let akq = a[k][q];
-                    a[k][p] = c * akp - s * akq;
-                    a[k][q] = s * akp + c * akq;
+                    let (kp, kq) = (c * akp - s * akq, s * akp + c * akq);
+                    a[k][p] = kp;
+                    a[p][k] = kp;
+                    a[k][q] = kq;
+                    a[q][k] = kq;
                 }
-                for k in 0..N {
-                    let apk = a[p][k];
-                    let aqk = a[q][k];
-                    a[p][k] = c * apk - s * aqk;
-                    a[q][k] = s * apk + c * aqk;
-                }
+                a[p][p] -= t * apq;
+                a[q][q] += t * apq;
                 a[p][q] = T::zero();
                 a[q][p] = T::zero();
                 for row in v.iter_mut() {
