@@ -67,23 +67,23 @@
 //!
 //! # Collapsed neighbourhoods (`min_mls_offset`)
 //!
-//! A particle takes plain SPH when fewer than `min_mls_neighbors` (10) of its neighbours in the
-//! MLS support lie at least `min_mls_offset · h_mls` (0.25 h_mls) from it. Counting every
-//! neighbour (`min_mls_offset = 0`, the rule before December 2026) kept MLS for a splash
-//! fragment whose particles had collapsed onto one another, and such a fragment once ended a
-//! run. The paper's direct-MLS run with a Jacobi sweep changed at rounding level (tried and
-//! reverted, see [`crate::solve::jacobi_eigen`]) blew up at t = 1.592 s (step 21 968): a
-//! droplet of 12 particles against the left wall (x ≈ 0.055 m, y ≈ 0.71 m), all within 0.18 h
-//! of one another and nothing else within 2h, so 11 neighbours each, over the old bound. For
-//! the 400 steps before, it had drifted 9 cm towards the wall with its particles moving at
-//! 20–40 m/s relative to one another, its densities swinging between 450 and 1 200 kg/m³ and
-//! `|dρ/dt|/ρ` up to 2·10⁴ s⁻¹, until one step drove a density to −2.8·10⁵. Offsets of at most
-//! 0.18 h_mls leave the MLS matrix nearly singular at the scale `h_mls` (LDLᵀ fails; the
-//! pseudo-inverse keeps modes whose rows grow as the offsets shrink), and `ν_i` is plain `ν`
-//! wherever `∇·v > 0`, so nothing damped the droplet. Under the new rule it takes plain SPH,
-//! whose artificial viscosity does; a neighbourhood with enough spread neighbours is unchanged,
-//! whatever its close pairs (SPH and MLS runs alike keep a few hundred pairs closer than
-//! 0.3 Δp after t ≈ 1 s, some coincident: harmless where the rest of the support is filled).
+//! A particle takes plain SPH when fewer than `min_mls_neighbors` (10) of its neighbours in the MLS
+//! support lie at least `min_mls_offset · h_mls` (0.25 h_mls) from it. Counting every neighbour
+//! (`min_mls_offset = 0`, the rule before December 2026) kept MLS for a splash fragment whose
+//! particles had collapsed onto one another, and such a fragment once ended a run. The paper's
+//! direct-MLS run with a Jacobi sweep changed at rounding level (reverted, then re-landed with this
+//! rule, see [`crate::solve::jacobi_eigen`]) blew up at t = 1.592 s (step 21 968): a droplet of 12
+//! particles against the left wall (x ≈ 0.055 m, y ≈ 0.71 m), all within 0.18 h of one another and
+//! nothing else within 2h, so 11 neighbours each, over the old bound. For the 400 steps before, it
+//! had drifted 9 cm towards the wall with its particles moving at 20–40 m/s relative to one
+//! another, its densities swinging between 450 and 1 200 kg/m³ and `|dρ/dt|/ρ` up to 2·10⁴ s⁻¹,
+//! until one step drove a density to −2.8·10⁵. Offsets of at most 0.18 h_mls leave the MLS matrix
+//! nearly singular at the scale `h_mls` (LDLᵀ fails; the pseudo-inverse keeps modes whose rows grow
+//! as the offsets shrink), and `ν_i` is plain `ν` wherever `∇·v > 0`, so nothing damped the
+//! droplet. Under the new rule it takes plain SPH, whose artificial viscosity does; a neighbourhood
+//! with enough spread neighbours is unchanged, whatever its close pairs (SPH and MLS runs alike
+//! keep a few hundred pairs closer than 0.3 Δp after t ≈ 1 s, some coincident: harmless where the
+//! rest of the support is filled).
 //!
 //! The paper's case to t = 1.6 s (2 threads, `dam_break --method M`; the default settings but
 //! where named; commit `323a5e0` against the report's runs before it):
