@@ -305,6 +305,12 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
 /// splash droplet collapsed onto itself, which the MLS schemes now send to plain SPH
 /// (`min_mls_offset`, see "Collapsed neighbourhoods" in [`crate::fluid::schemes`]); with that
 /// rule the run with this sweep completes (21 460 steps), and the sweep was re-landed.
+/// Measured again then, alternated with the build before it (commit `82759ed`, 2 threads):
+/// `mls-corr --solver jacobi` forces 17.4–19.5 → 13.5–14.8 ms per step (`dam_break --t-end
+/// 0.05`, three pairs); the convergence study's order-2 Jacobi stencils at the finest level
+/// (`convergence --levels 640`, four pairs) 695–782 → 557–662 ns per point in `f64` and
+/// 506–567 → 393–455 in `f32`, LDLᵀ's unchanged; the default `mls` forces, whose 1.9 % of
+/// matrices go through it, within the noise (7.9–9.3 against 8.3–9.9 ms per step).
 pub fn jacobi_eigen<T: Real, const N: usize>(m: &[[T; N]; N]) -> ([T; N], [[T; N]; N]) {
     let mut a = *m;
     // Work on the symmetric part (lower triangle mirrored) so that asymmetric rounding in the
