@@ -280,9 +280,18 @@ pub mod bounds {
     /// 1 %; the paper's runs stay near 0.3 % (the hydrostatic column), with peaks in the wall
     /// impacts.
     pub const MEAN_DENSITY_DEV: f64 = 0.05;
-    /// Largest `ρ/ρ_0` anywhere: 2. The paper-resolution runs peak at 1.29 (SPH, MLS-corrected)
-    /// and 1.52 (direct MLS) in single particles at the wall impacts; a fluid compressed to
-    /// twice its density is no longer weakly compressible.
+    /// Largest `ρ/ρ_0` anywhere: 2. The paper-resolution runs peak at 1.25–1.37 (1.53 in one
+    /// direct-MLS run, 1.28 in the next after a rounding-level change) in single particles at
+    /// the wall impacts; a fluid compressed to twice its density is no longer weakly
+    /// compressible. Traced in the SPH run (December 2026; SPH's trajectory is deterministic):
+    /// its peak, 1.250 at t = 0.733 s, is one particle in the root of the jet that runs up the
+    /// far wall, at its floor corner (x = 3.99 m, y = 0.10–0.12 m), moving up at 18–28 m/s, a
+    /// Mach number of 0.3–0.45 against `c_s` = 62.6 m/s, ten times `√(2 g H₀)` = 6.3 m/s. It had
+    /// 13–14 neighbours within 2h (4–5 of them ghosts), whose median density stayed at
+    /// 1.00–1.02 ρ₀; its own stayed above 1.2 ρ₀ for 19 steps (0.75 ms). A second particle
+    /// 3 cm above it peaked at 1.239 with its nearest neighbour closing to 0.05 h. So
+    /// the peaks are the weakly compressible model's compressibility where the impact's
+    /// jet outruns the speed the sound speed was sized for, not an instability.
     pub const DENSITY_RATIO: f64 = 2.0;
     /// The smallest step, as a fraction of the acoustic step `k h / c_s`: 1 %. The
     /// paper-resolution runs go down to about 9–17 % of it in the wall impacts (direct MLS
