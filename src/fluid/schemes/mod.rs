@@ -104,8 +104,11 @@
 //! t = 0.22 s, at the top of the wall film (x = 0.007 m, y = 1.93 m), then from t ≈ 0.38 s
 //! some in 144 of the 221 samples (one every 100 steps), up to 22 particles at a time (t =
 //! 1.45 s), mostly near the two walls (a scratch monitor counting, on the old rule's run,
-//! the particles with 10 or more neighbours within 2h but fewer than 10 at 0.25 h or more). The largest `ρ/ρ₀` of the
-//! `mls` run rose from 1.32 to 1.53. `min_mls_offset = 0` restores the old rule bit for bit.
+//! the particles with 10 or more neighbours within 2h but fewer than 10 at 0.25 h or more).
+//! The largest `ρ/ρ₀` of the `mls` run rose from 1.32 to 1.53, a single sample at t = 1.42 s:
+//! the run with the re-landed Jacobi sweep, changed from it at rounding level, peaks at 1.28
+//! (where such peaks come from: `bounds::DENSITY_RATIO` in `cases::dam_break::summary`).
+//! `min_mls_offset = 0` restores the old rule bit for bit.
 //! The rule costs one comparison per neighbour in [`close_neighbours`]: the forces per step
 //! moved within the machine's noise (`dam_break --method M --t-end 0.05`, three pairs
 //! alternated with the code before it: `mls-corr` 9.4–10.3 against 9.7–10.7 ms, `mls`
