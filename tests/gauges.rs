@@ -214,3 +214,58 @@ fn main_body_and_noise_in_one_pass_equals_the_two_measures() {
         assert_eq!(noise1.to_bits(), noise.to_bits());
     }
 }
+
+/// `measure`'s largest speed is the largest `|v|` of any particle, exactly (a 3-4-5 velocity
+/// against smaller ones: one square root of a sum of squares, no rounding in between).
+#[test]
+fn measure_reports_the_largest_speed() {
+    let (p, mut s) = column();
+    for (k, v) in s.vel.iter_mut().enumerate() {
+        *v = [0.001 * (k % 7) as f64, -0.002];
+    }
+    s.vel[1234] = [3.0, -4.0];
+    let nl = cell_list(&s.pos, 2.0 * p.numerics.h).unwrap();
+    assert_eq!(measure(&s, &nl, &p).max_speed, 5.0);
+}
+
+/// `summary.json`'s peaks: the largest density ratio and Mach number `|v|/c_s` over the
+/// samples, each with the time of the first sample that holds it (exact: a division and
+/// comparisons of the given numbers).
+#[test]
+fn the_summary_gives_the_peaks_and_their_times() {
+    use mlsph::cases::dam_break::{RunRecord, Sample, summary_of};
+    let p = Params::default();
+    let sample = |t: f64, rho: f64, v: f64| Sample {
+        t,
+        max_density_ratio: rho,
+        max_speed: v,
+        ..Sample::default()
+    };
+    let series = [
+        sample(0.0, 1.0, 0.0),
+        sample(0.1, 1.3, 10.0),
+        sample(0.2, 1.1, 25.0),
+        sample(0.3, 1.3, 25.0),
+    ];
+    let rec = RunRecord {
+        backend: "cpu",
+        adapter: None,
+        precision: "f64",
+        n_fluid: 1,
+        time: 0.3,
+        steps: 3,
+        counters: Default::default(),
+        mass: 1.0,
+        mass0: 1.0,
+        wall: 1.0,
+        min_dt: 1e-4,
+        diagnostics: 0.0,
+        counters_at: vec![],
+        cpu_steal: None,
+        interleaved: false,
+    };
+    let s = summary_of(&p, rec, &series, None);
+    assert_eq!((s.max_density_ratio, s.max_density_t), (1.3, 0.1));
+    assert_eq!(s.max_mach, 25.0 / p.sound_speed());
+    assert_eq!(s.max_mach_t, 0.2);
+}

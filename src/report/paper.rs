@@ -321,17 +321,20 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
                 r.error.clone().unwrap_or_default()
             )
         };
+        // Where the largest density and speed were (summaries older than these fields have
+        // max_mach = 0 and give the density alone).
+        let peaks = if r.max_mach > 0.0 {
+            format!(
+                "largest ρ/ρ₀ {:.4} (t = {:.3} s), fastest particle at Mach {:.2} (t = {:.3} s)",
+                r.max_density_ratio, r.max_density_t, r.max_mach, r.max_mach_t
+            )
+        } else {
+            format!("largest ρ/ρ₀ {:.4}", r.max_density_ratio)
+        };
         let _ = writeln!(
             md,
-            "- `{}`: {} particles, Δp = {} m, h = {} m, {}; mass drift {:.1e}, largest ρ/ρ₀ {:.4}, MLS fallbacks {}.",
-            r.method,
-            r.n_fluid,
-            r.dp,
-            r.h,
-            status,
-            r.mass_drift,
-            r.max_density_ratio,
-            r.mls_fallbacks
+            "- `{}`: {} particles, Δp = {} m, h = {} m, {}; mass drift {:.1e}, {peaks}, MLS fallbacks {}.",
+            r.method, r.n_fluid, r.dp, r.h, status, r.mass_drift, r.mls_fallbacks
         );
         if r.run_id.is_empty() {
             let _ = writeln!(

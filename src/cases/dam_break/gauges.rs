@@ -48,6 +48,8 @@ pub struct Sample {
     pub kinetic_energy: f64,
     /// `max ρ / ρ_0`.
     pub max_density_ratio: f64,
+    /// The largest speed `|v|` of a fluid particle (m/s).
+    pub max_speed: f64,
     /// RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body.
     pub density_noise: f64,
     /// Mean of `|ρ_i/ρ_0 − 1|` over every fluid particle (the compressibility the run allows;
@@ -71,7 +73,7 @@ impl Sample {
 pub const GAUGE_X_OVER_A: f64 = 0.2;
 
 /// Everything of a [`Sample`] at one instant but its time stamp (zero; see [`Sample::at`]):
-/// front, the three column measures, energy, largest density and density noise. `nl` lists, for the fluid particles (its first `state.len()`
+/// front, the three column measures, energy, largest density and speed, density noise. `nl` lists, for the fluid particles (its first `state.len()`
 /// rows), every fluid neighbour within `2h` at least; ghosts after the fluid are ignored.
 pub fn measure<T: Real, const D: usize>(
     state: &State<T, D>,
@@ -89,6 +91,9 @@ pub fn measure<T: Real, const D: usize>(
     );
     let (front, wall) = front_and_wall(state, &body, dp);
     let max_rho = state.rho.iter().fold(0.0f64, |m, r| m.max(r.f64()));
+    let max_v2 = state.vel.iter().fold(0.0f64, |m, v| {
+        m.max(v.iter().map(|c| c.f64() * c.f64()).sum::<f64>())
+    });
     let rho0 = p.physics.rho0;
     let mean_dev = state
         .rho
@@ -103,6 +108,7 @@ pub fn measure<T: Real, const D: usize>(
         column_wall: wall / h0,
         kinetic_energy: state.kinetic_energy(),
         max_density_ratio: max_rho / p.physics.rho0,
+        max_speed: max_v2.sqrt(),
         density_noise: noise,
         mean_density_dev: mean_dev,
         ..Sample::default()

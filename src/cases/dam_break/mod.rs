@@ -11,7 +11,8 @@
 //!
 //! A run writes, under `<out>/<method>/`:
 //! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
-//!   times, mass drift, largest density ratio, `status` (`"completed"`, `"failed"` with the
+//!   times, mass drift, the largest density ratio and the largest Mach number `|v|/c_s` with
+//!   their times (`max_density_t`, `max_mach`, `max_mach_t`), `status` (`"completed"`, `"failed"` with the
 //!   error, or `"interrupted"`), `warnings` and `trusted` (see [`trust_warnings`] and its
 //!   [`bounds`]), `notes` (what the checks noticed short of a warning, [`fallback_note`]), the
 //!   run's id and commit;

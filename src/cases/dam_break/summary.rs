@@ -153,6 +153,18 @@ pub struct Summary {
     pub mass_drift: f64,
     /// Largest `ρ/ρ_0` seen at any diagnostic sample.
     pub max_density_ratio: f64,
+    /// The time of the sample with the largest `ρ/ρ_0` (s; 0 in older summaries).
+    #[serde(default)]
+    pub max_density_t: f64,
+    /// The largest Mach number `|v|/c_s` of a fluid particle at any diagnostic sample (0 in
+    /// older summaries). Weak compressibility makes density errors of order `M²`: `c_s` is
+    /// sized for `M ≈ 0.1` at the flow's expected speed, and jets and spray that outrun it
+    /// are where the largest densities appear (see [`bounds::DENSITY_RATIO`]).
+    #[serde(default)]
+    pub max_mach: f64,
+    /// The time of the sample with the largest Mach number (s).
+    #[serde(default)]
+    pub max_mach_t: f64,
     /// MLS solver.
     pub solver: String,
     /// Rows solved by the pseudo-inverse after an LDLᵀ failure.
@@ -492,9 +504,15 @@ pub fn summary_of(
         integrate,
     } = rec.counters.timings;
     let (n, steps, wall) = (rec.n_fluid, rec.steps, rec.wall);
-    let max_density_ratio = series
-        .iter()
-        .fold(0.0f64, |m, s| m.max(s.max_density_ratio));
+    // The first sample holding each largest value, and the value.
+    let peak = |f: fn(&Sample) -> f64| {
+        series.iter().fold((0.0f64, 0.0f64), |(m, t), s| {
+            if f(s) > m { (f(s), s.t) } else { (m, t) }
+        })
+    };
+    let (max_density_ratio, max_density_t) = peak(|s| s.max_density_ratio);
+    let (max_speed, max_mach_t) = peak(|s| s.max_speed);
+    let max_mach = max_speed / params.sound_speed();
     let max_mean_density_dev = series.iter().fold(0.0f64, |m, s| m.max(s.mean_density_dev));
     let (front, column) = (
         crossings(true, &front_series),
@@ -548,6 +566,9 @@ pub fn summary_of(
         wall_layer: vec![],
         mass_drift: (rec.mass - rec.mass0) / rec.mass0,
         max_density_ratio,
+        max_density_t,
+        max_mach,
+        max_mach_t,
         solver: params.mls.solver.name().into(),
         mls_fallbacks: rec.counters.mls_fallbacks,
         sph_fallbacks: rec.counters.sph_fallbacks,
