@@ -12,8 +12,8 @@
 //! A run writes, under `<out>/<method>/`:
 //! - `summary.json`: method, backend, precision, sizes, steps, timings, the Table 1–2 crossing
 //!   times, mass drift, the largest density ratio and the largest Mach number `|v|/c_s` with
-//!   their times (`max_density_t`, `max_mach`, `max_mach_t`), `status` (`"completed"`, `"failed"` with the
-//!   error, or `"interrupted"`), `warnings` and `trusted` (see [`trust_warnings`] and its
+//!   their times (`max_density_t`, `max_mach`, `max_mach_t`), `status` (`"completed"`,
+//!   `"failed"` with the error, or `"interrupted"`), `warnings` and `trusted` (see [`trust_warnings`] and its
 //!   [`bounds`]), `notes` (what the checks noticed short of a warning, [`fallback_note`]), the
 //!   run's id and commit;
 //! - `series.csv`: `t,step,dt,front_z,column_h,kinetic_energy,max_density_ratio,column_near,`
