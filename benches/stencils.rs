@@ -1,7 +1,9 @@
 //! Stencil construction per point: order 1 and 2, D = 2 and 3, LDLᵀ vs Jacobi, f32 vs f64.
 //!
-//! `cargo bench --bench stencils`. One core (the per-row function, no rayon), about 32
-//! neighbours in 2D (jittered lattice, h/Δp = 1.6) and about 137 in 3D.
+//! `cargo bench --bench stencils`. One core (the per-row functions `stencil_row` and
+//! `stencil_row_projected`, no rayon; each row in the copy compiled for AVX2 and FMA where the
+//! CPU has them, as `MlsStencil::build` runs it), about 32 neighbours in 2D (jittered lattice,
+//! h/Δp = 1.6) and about 137 in 3D.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
 use mlsph::Real;
@@ -75,23 +77,17 @@ fn bench_one<T: Real, const D: usize, const N: usize, B: Basis<D, N>, S: SymSolv
     g.finish();
 }
 
-/// The fluid's case: only the gradient and the Laplacian rows (2D, order 2, R = 3).
-/// The order-2 gradient-and-Laplacian rows of every centre: as written (the portable copy) or
-/// through `mlsph::wide::run` (the AVX2 copy where the CPU has it).
-struct GradLapRows<'a, T: Real, S> {
-    cs: &'a Case<T, 2>,
-    proj: &'a [[T; 5]; 3],
-    eps: T,
-    _s: std::marker::PhantomData<S>,
-}
-
-impl<T: Real, S: SymSolver> mlsph::wide::Task for GradLapRows<'_, T, S> {
-    type Output = ();
-    #[inline(always)]
-    fn call(self) {
-        let mut scratch = [[T::zero(); 5]; 512];
-        let mut out = [[T::zero(); 3]; 512];
-        let cs = self.cs;
+/// The fluid's case: only the gradient and the Laplacian rows (2D, order 2, R = 3), every
+/// centre through `stencil_row_projected` (the AVX2 copy where the CPU has it), and again with
+/// `mlsph::wide::set_baseline_only(true)` (`order2_gradlap_baseline_*`: the portable copy).
+fn bench_grad_lap<T: Real, S: SymSolver>(c: &mut Criterion, cs: &Case<T, 2>) {
+    let mut g = c.benchmark_group("stencil_2d");
+    g.throughput(Throughput::Elements(cs.centres.len() as u64));
+    let proj = grad_lap_projection::<T, 2, 5, 3, Quadratic>();
+    let eps = paper_epsilon::<T>(5);
+    let mut scratch = [[T::zero(); 5]; 512];
+    let mut out = [[T::zero(); 3]; 512];
+    let mut rows = || {
         for &i in &cs.centres {
             let nb = cs.nl.neighbors(i);
             stencil_row_projected::<T, 2, 5, 3, Quadratic, WendlandC2, S>(
@@ -100,37 +96,25 @@ impl<T: Real, S: SymSolver> mlsph::wide::Task for GradLapRows<'_, T, S> {
                 &cs.points,
                 &cs.volumes,
                 cs.h,
-                self.eps,
-                self.proj,
+                eps,
+                &proj,
                 &mut scratch,
                 &mut out[..nb.len()],
             )
             .unwrap();
             black_box(&out);
         }
-    }
-}
-
-fn bench_grad_lap<T: Real, S: SymSolver>(c: &mut Criterion, cs: &Case<T, 2>) {
-    use mlsph::wide::Task;
-    let mut g = c.benchmark_group("stencil_2d");
-    g.throughput(Throughput::Elements(cs.centres.len() as u64));
-    let proj = grad_lap_projection::<T, 2, 5, 3, Quadratic>();
-    let eps = paper_epsilon::<T>(5);
-    let rows = || GradLapRows::<T, S> {
-        cs,
-        proj: &proj,
-        eps,
-        _s: std::marker::PhantomData,
     };
     g.bench_function(
         BenchmarkId::from_parameter(format!("order2_gradlap_{}_{}", S::NAME, T::NAME)),
-        |b| b.iter(|| rows().call()),
+        |b| b.iter(&mut rows),
     );
+    mlsph::wide::set_baseline_only(true);
     g.bench_function(
-        BenchmarkId::from_parameter(format!("order2_gradlap_wide_{}", T::NAME)),
-        |b| b.iter(|| mlsph::wide::run(rows())),
+        BenchmarkId::from_parameter(format!("order2_gradlap_baseline_{}", T::NAME)),
+        |b| b.iter(&mut rows),
     );
+    mlsph::wide::set_baseline_only(false);
     g.finish();
 }
 

@@ -309,10 +309,42 @@ fn projected_inverse<T: Real, const D: usize, const N: usize, const R: usize, B:
 /// Computes the stencil row `α_ij` of centre `i` over its neighbours `nbrs` into `out`
 /// (`out.len() == nbrs.len()`), in physical units (`c_i[k] = Σ_j out[j][k] u_ji`).
 ///
-/// This is the building block that [`MlsStencil::build`] runs for every particle.
+/// This is the building block that [`MlsStencil::build`] runs for every particle. It runs in
+/// the copy compiled for AVX2 and FMA where the CPU has them ([`crate::wide::run`]; the same
+/// bits as the portable copy).
+#[allow(clippy::too_many_arguments)]
+pub fn stencil_row<T, const D: usize, const N: usize, B, K, S>(
+    i: usize,
+    nbrs: &[u32],
+    points: &[[T; D]],
+    volumes: &[T],
+    h: T,
+    eps: T,
+    out: &mut [[T; N]],
+) -> Result<RowInfo, SolveError>
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+    S: SymSolver,
+{
+    crate::wide::run(StencilRow::<T, D, N, B, K, S> {
+        i,
+        nb: nbrs,
+        points,
+        volumes,
+        h,
+        eps,
+        row: out,
+        _m: PhantomData,
+    })
+}
+
+/// [`stencil_row`] inlined into its caller, for code that already runs in a [`crate::wide`]
+/// copy.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn stencil_row<T, const D: usize, const N: usize, B, K, S>(
+pub(crate) fn stencil_row_inline<T, const D: usize, const N: usize, B, K, S>(
     i: usize,
     nbrs: &[u32],
     points: &[[T; D]],
@@ -410,7 +442,7 @@ where
     type Output = Result<RowInfo, SolveError>;
     #[inline(always)]
     fn call(self) -> Self::Output {
-        stencil_row::<T, D, N, B, K, S>(
+        stencil_row_inline::<T, D, N, B, K, S>(
             self.i,
             self.nb,
             self.points,
@@ -425,10 +457,93 @@ where
 /// Like [`stencil_row`], but only the `R` combinations `proj · c_i` of the solution components
 /// (for instance the gradient and the Laplacian, see [`grad_lap_projection`]): `out[j] =
 /// proj · α_ij`. `scratch` needs `nbrs.len()` entries. Cheaper than the full stencil when
-/// `R < N`; the fluid uses it inside its own particle loop.
+/// `R < N`; the fluid schemes run the same code inside their own particle loop
+/// ([`MlsDim::grad_lap_rows`]). Like [`stencil_row`], it runs in the AVX2 copy where the CPU
+/// has it.
+#[allow(clippy::too_many_arguments)]
+pub fn stencil_row_projected<T, const D: usize, const N: usize, const R: usize, B, K, S>(
+    i: usize,
+    nbrs: &[u32],
+    points: &[[T; D]],
+    volumes: &[T],
+    h: T,
+    eps: T,
+    proj: &[[T; N]; R],
+    scratch: &mut [[T; N]],
+    out: &mut [[T; R]],
+) -> Result<RowInfo, SolveError>
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+    S: SymSolver,
+{
+    crate::wide::run(ProjectedRow::<T, D, N, R, B, K, S> {
+        i,
+        nb: nbrs,
+        points,
+        volumes,
+        h,
+        eps,
+        proj,
+        scratch,
+        out,
+        _m: PhantomData,
+    })
+}
+
+/// [`stencil_row_projected`] as a [`crate::wide::Task`].
+struct ProjectedRow<'a, T, const D: usize, const N: usize, const R: usize, B, K, S> {
+    i: usize,
+    nb: &'a [u32],
+    points: &'a [[T; D]],
+    volumes: &'a [T],
+    h: T,
+    eps: T,
+    proj: &'a [[T; N]; R],
+    scratch: &'a mut [[T; N]],
+    out: &'a mut [[T; R]],
+    _m: PhantomData<(B, K, S)>,
+}
+
+impl<T, const D: usize, const N: usize, const R: usize, B, K, S> crate::wide::Task
+    for ProjectedRow<'_, T, D, N, R, B, K, S>
+where
+    T: Real,
+    B: Basis<D, N>,
+    K: Kernel,
+    S: SymSolver,
+{
+    type Output = Result<RowInfo, SolveError>;
+    #[inline(always)]
+    fn call(self) -> Self::Output {
+        stencil_row_projected_inline::<T, D, N, R, B, K, S>(
+            self.i,
+            self.nb,
+            self.points,
+            self.volumes,
+            self.h,
+            self.eps,
+            self.proj,
+            self.scratch,
+            self.out,
+        )
+    }
+}
+
+/// [`stencil_row_projected`] inlined into its caller, for code that already runs in a
+/// [`crate::wide`] copy.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub fn stencil_row_projected<T, const D: usize, const N: usize, const R: usize, B, K, S>(
+pub(crate) fn stencil_row_projected_inline<
+    T,
+    const D: usize,
+    const N: usize,
+    const R: usize,
+    B,
+    K,
+    S,
+>(
     i: usize,
     nbrs: &[u32],
     points: &[[T; D]],
@@ -825,7 +940,10 @@ pub trait MlsDim<const D: usize>: Send + Sync + 'static {
     /// The order-2 MLS gradient and Laplacian rows of centre `i`: [`stencil_row_projected`]
     /// with [`grad_lap_projection`] and the [`Quadratic`](crate::basis::Quadratic) basis, so
     /// `out[j] = (α^∇_ij, α^Δ_ij)` for each neighbour `j` of `nbrs`. `scratch` needs
-    /// `nbrs.len()` entries.
+    /// `nbrs.len()` entries. Inlined into its caller, for a particle loop that runs in a
+    /// [`crate::wide`] copy (the fluid schemes do); called elsewhere it runs in the portable
+    /// copy, whose fused multiply-adds are library calls without FMA, several times slower.
+    /// [`stencil_row_projected`] picks the copy itself.
     #[allow(clippy::too_many_arguments)]
     fn grad_lap_rows<T: Real, K: Kernel, S: SymSolver>(
         i: usize,
@@ -866,7 +984,7 @@ macro_rules! mls_dim {
                 out: &mut [[T; $d + 1]],
             ) -> Result<RowInfo, SolveError> {
                 let proj = grad_lap_projection::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic>();
-                stencil_row_projected::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic, K, S>(
+                stencil_row_projected_inline::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic, K, S>(
                     i, nbrs, points, volumes, h, eps, &proj, scratch, out,
                 )
             }

@@ -6,8 +6,9 @@
 //! enabled (4 `f64`, 8 `f32`; fused multiply-adds) and takes that copy when the CPU reports
 //! both (every x86-64 CPU with AVX2 since 2013 has FMA). It is used per row by
 //! [`crate::mls::MlsStencil::build`], by the convergence study, and per particle by the MLS
-//! fluid schemes. On the order-2 rows (`cargo bench --bench stencils -- order2_gradlap`,
-//! `ldlt_f64` against `wide_f64`, six interleaved one-thread pairs on a 2-core AMD EPYC) the
+//! fluid schemes. On the order-2 rows (`cargo bench --bench stencils -- order2_gradlap`, then
+//! `ldlt_f64`, the portable copy, against `wide_f64`, six interleaved one-thread pairs on a
+//! 2-core AMD EPYC, before the fused multiply-adds below) the
 //! AVX2 copy was faster in five pairs (1.17–1.82×) and slower in one (0.83×); an `mls-corr`
 //! force evaluation gained about 15 %. The SPH pair loop computes its pair terms in blocks of 4
 //! pairs in the AVX2 copy: on its own that gained nothing measurable (an in-process best-of-30
@@ -73,12 +74,28 @@ unsafe fn run_avx2<K: Task>(task: K) -> K::Output {
     task.call()
 }
 
-/// True when [`run`] takes the AVX2 (and FMA) copy on this CPU (also for reports).
+/// Set by [`set_baseline_only`].
+static BASELINE_ONLY: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// With `true`, [`run`] takes the portable baseline copy from now on, in every thread, even
+/// where the CPU has AVX2 and FMA; `false` (the default) restores the choice by the CPU. For
+/// checking that a result does not depend on the copy (`tests/mls.rs` compares the stencil rows
+/// of the two bit for bit) and for timing the baseline (`benches/stencils.rs`). Results do not
+/// change, only speed: the baseline's fused multiply-adds are calls of the library's `fma`,
+/// not one instruction, and its loops are not vectorised with them.
+pub fn set_baseline_only(on: bool) {
+    BASELINE_ONLY.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// True when [`run`] takes the AVX2 (and FMA) copy on this CPU (also for reports): the CPU has
+/// both, and [`set_baseline_only`] is not in force.
 #[inline(always)]
 pub fn avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        !BASELINE_ONLY.load(std::sync::atomic::Ordering::Relaxed)
+            && std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma")
     }
     #[cfg(not(target_arch = "x86_64"))]
     {

@@ -524,13 +524,30 @@ fn f32_agrees_with_f64() {
 }
 
 /// `MlsStencil::build` runs each row through `mlsph::wide::run`, which takes a copy compiled for
-/// AVX2 where the CPU has it; this test calls `stencil_row` directly, compiled for the portable
-/// baseline. The claim of `mlsph::wide` is that both give the same bits (no fused
-/// multiply-adds, the same operations in the same order): the rows must be equal exactly, not
-/// to a tolerance. On a CPU without AVX2 both sides take the baseline and the test is trivial.
+/// AVX2 and FMA where the CPU has them; this test then calls `stencil_row` with
+/// `mlsph::wide::set_baseline_only(true)`, so that it runs the portable baseline copy. The
+/// claim of `mlsph::wide` is that both give the same bits (the same operations in the same
+/// order, each fused multiply-add correctly rounded in both): the rows must be equal exactly,
+/// not to a tolerance. On a CPU without AVX2 both sides take the baseline and the test is
+/// trivial.
 #[test]
 fn wide_copy_gives_the_same_bits() {
     use mlsph::mls::stencil_row;
+    /// The baseline copy while alive (reset on drop, so a failed assertion leaves the other
+    /// tests of this binary on the CPU's choice).
+    struct Baseline;
+    impl Baseline {
+        fn on() -> Self {
+            mlsph::wide::set_baseline_only(true);
+            Baseline
+        }
+    }
+    impl Drop for Baseline {
+        fn drop(&mut self) {
+            mlsph::wide::set_baseline_only(false);
+        }
+    }
+    let wide = mlsph::wide::avx2();
     fn check<S: SymSolver>() {
         for random in [false, true] {
             let c = cloud::<2>(11, random);
@@ -545,6 +562,8 @@ fn wide_copy_gives_the_same_bits() {
             )
             .unwrap();
             let eps = Epsilon::Paper.value::<f64>(5);
+            let _baseline = Baseline::on();
+            assert!(!mlsph::wide::avx2(), "the baseline copy is forced");
             for i in 0..c.points.len() {
                 let nb = nl.neighbors(i);
                 let mut row = vec![[0.0; 5]; nb.len()];
@@ -563,5 +582,5 @@ fn wide_copy_gives_the_same_bits() {
     }
     check::<Ldlt>();
     check::<Jacobi>();
-    println!("AVX2 copy taken: {}", mlsph::wide::avx2());
+    println!("AVX2 copy taken by MlsStencil::build: {wide}");
 }
