@@ -44,6 +44,17 @@
 //! adds no other rounding), so a run gives the same bits on any x86-64 CPU, with or without
 //! AVX2 (`tests/mls.rs`, `wide_copy_gives_the_same_bits`, compares the two copies bit for
 //! bit).
+//!
+//! **The price of the same bits** is paid on a CPU without AVX2 and FMA (or one whose
+//! hypervisor hides them): there every fused multiply-add is a call, and the loops around them
+//! are not vectorised. The order-2 2D gradient-and-Laplacian rows took 3.2 ms in the baseline
+//! copy against 0.30–0.34 ms in the AVX2 copy (`cargo bench --bench stencils`,
+//! `order2_gradlap_baseline_f64` against `order2_gradlap_ldlt_f64`, two rounds; December 2026),
+//! and 0.49–0.54 ms in the baseline copy before the fused multiply-adds came in. Separate
+//! roundings in the baseline copy would win that back, but a run would then depend on the CPU.
+//! Code outside [`run`] takes the baseline copy too, which is why the public per-row
+//! functions ([`crate::mls::stencil_row`], [`crate::mls::stencil_row_projected`]) call [`run`]
+//! themselves.
 
 /// A piece of hot code for [`run`]. Implement [`call`](Task::call) with `#[inline(always)]`
 /// (and keep what it calls `#[inline(always)]`), so that it is compiled into each copy.
