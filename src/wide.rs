@@ -50,7 +50,8 @@
 //! are not vectorised. The order-2 2D gradient-and-Laplacian rows took 3.2 ms in the baseline
 //! copy against 0.30–0.34 ms in the AVX2 copy (`cargo bench --bench stencils`,
 //! `order2_gradlap_baseline_f64` against `order2_gradlap_ldlt_f64`, two rounds; December 2026),
-//! and 0.49–0.54 ms in the baseline copy before the fused multiply-adds came in. Separate
+//! and 0.49–0.54 ms at commit `8143ccc` (the portable code then, without fused multiply-adds
+//! and without the assembly's later changes; the same bench, alternated). Separate
 //! roundings in the baseline copy would win that back, but a run would then depend on the CPU.
 //! Code outside [`run`] takes the baseline copy too, which is why the public per-row
 //! functions ([`crate::mls::stencil_row`], [`crate::mls::stencil_row_projected`]) call [`run`]
