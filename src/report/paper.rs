@@ -517,7 +517,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
             md,
             "\nThe per-step ratios are the stable figures: after the impact on the far wall a few \
              spray particles set the time step, and the step count is chaotic there (a change in \
-             the last bits moved `mls-corr`'s by about 10 %; see the README). "
+             the last bits moved `mls-corr`'s by about 10 %; see PERFORMANCE.md). "
         );
         if runs.iter().all(|r| r.interleaved) {
             let _ = writeln!(
