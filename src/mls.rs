@@ -340,49 +340,8 @@ where
     })
 }
 
-/// [`stencil_row`] inlined into its caller, for code that already runs in a [`crate::wide`]
-/// copy.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub(crate) fn stencil_row_inline<T, const D: usize, const N: usize, B, K, S>(
-    i: usize,
-    nbrs: &[u32],
-    points: &[[T; D]],
-    volumes: &[T],
-    h: T,
-    eps: T,
-    out: &mut [[T; N]],
-) -> Result<RowInfo, SolveError>
-where
-    T: Real,
-    B: Basis<D, N>,
-    K: Kernel,
-    S: SymSolver,
-{
-    // As in `stencil_row_projected`: whole blocks lane-innermost, projected 4 at once (in
-    // place: a block is read whole before it is overwritten).
-    let (m, in_support) = assemble::<T, D, N, B, K, true>(i, nbrs, points, volumes, h, out);
-    let factor = S::factor(&m, eps)?;
-    let identity: [[T; N]; N] =
-        crate::real::arr(|r| crate::real::arr(|c| if r == c { T::one() } else { T::zero() }));
-    let p = projected_inverse::<T, D, N, N, B>(&factor, &identity, h);
-    let n = nbrs.len();
-    let full = n - n % LANES;
-    for o in out[..full].chunks_exact_mut(LANES) {
-        let o: &mut [[T; N]; LANES] = o.try_into().expect("a whole block");
-        let wp = get_block(o);
-        project_block(&p, &wp, o);
-    }
-    for o in &mut out[full..n] {
-        *o = mat_vec_rows(&p, o);
-    }
-    Ok(RowInfo {
-        in_support,
-        fell_back: factor.fell_back(),
-    })
-}
-
-/// [`stencil_row`] as a [`crate::wide::Task`].
+/// [`stencil_row`] as a [`crate::wide::Task`]: its `call` is the row's code, inlined into the
+/// copy that runs it.
 struct StencilRow<'a, T, const D: usize, const N: usize, B, K, S> {
     i: usize,
     nb: &'a [u32],
@@ -442,15 +401,37 @@ where
     type Output = Result<RowInfo, SolveError>;
     #[inline(always)]
     fn call(self) -> Self::Output {
-        stencil_row_inline::<T, D, N, B, K, S>(
-            self.i,
-            self.nb,
-            self.points,
-            self.volumes,
-            self.h,
-            self.eps,
-            self.row,
-        )
+        let StencilRow {
+            i,
+            nb: nbrs,
+            points,
+            volumes,
+            h,
+            eps,
+            row: out,
+            _m,
+        } = self;
+        // As in `stencil_row_projected`: whole blocks lane-innermost, projected 4 at once (in
+        // place: a block is read whole before it is overwritten).
+        let (m, in_support) = assemble::<T, D, N, B, K, true>(i, nbrs, points, volumes, h, out);
+        let factor = S::factor(&m, eps)?;
+        let identity: [[T; N]; N] =
+            crate::real::arr(|r| crate::real::arr(|c| if r == c { T::one() } else { T::zero() }));
+        let p = projected_inverse::<T, D, N, N, B>(&factor, &identity, h);
+        let n = nbrs.len();
+        let full = n - n % LANES;
+        for o in out[..full].chunks_exact_mut(LANES) {
+            let o: &mut [[T; N]; LANES] = o.try_into().expect("a whole block");
+            let wp = get_block(o);
+            project_block(&p, &wp, o);
+        }
+        for o in &mut out[full..n] {
+            *o = mat_vec_rows(&p, o);
+        }
+        Ok(RowInfo {
+            in_support,
+            fell_back: factor.fell_back(),
+        })
     }
 }
 
@@ -492,7 +473,8 @@ where
     })
 }
 
-/// [`stencil_row_projected`] as a [`crate::wide::Task`].
+/// [`stencil_row_projected`] as a [`crate::wide::Task`]: its `call` is the row's code, inlined
+/// into the copy that runs it (the fluid schemes' particle loops call it directly).
 struct ProjectedRow<'a, T, const D: usize, const N: usize, const R: usize, B, K, S> {
     i: usize,
     nb: &'a [u32],
@@ -517,70 +499,40 @@ where
     type Output = Result<RowInfo, SolveError>;
     #[inline(always)]
     fn call(self) -> Self::Output {
-        stencil_row_projected_inline::<T, D, N, R, B, K, S>(
-            self.i,
-            self.nb,
-            self.points,
-            self.volumes,
-            self.h,
-            self.eps,
-            self.proj,
-            self.scratch,
-            self.out,
-        )
+        let ProjectedRow {
+            i,
+            nb: nbrs,
+            points,
+            volumes,
+            h,
+            eps,
+            proj,
+            scratch,
+            out,
+            _m,
+        } = self;
+        // The whole blocks of `w p(y)` are kept lane-innermost, so that the projection below runs
+        // on `LANES` neighbours at once; the last, partial block is kept per neighbour.
+        let (m, in_support) = assemble::<T, D, N, B, K, true>(i, nbrs, points, volumes, h, scratch);
+        let factor = S::factor(&m, eps)?;
+        let p = projected_inverse::<T, D, N, R, B>(&factor, proj, h);
+        let n = nbrs.len();
+        let full = n - n % LANES;
+        for (o, pw) in out[..full]
+            .chunks_exact_mut(LANES)
+            .zip(scratch[..full].chunks_exact(LANES))
+        {
+            let o: &mut [[T; R]; LANES] = o.try_into().expect("a whole block");
+            project_block(&p, &get_block(pw.try_into().expect("a whole block")), o);
+        }
+        for (o, pw) in out[full..n].iter_mut().zip(&scratch[full..n]) {
+            *o = mat_vec_rows(&p, pw);
+        }
+        Ok(RowInfo {
+            in_support,
+            fell_back: factor.fell_back(),
+        })
     }
-}
-
-/// [`stencil_row_projected`] inlined into its caller, for code that already runs in a
-/// [`crate::wide`] copy.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-pub(crate) fn stencil_row_projected_inline<
-    T,
-    const D: usize,
-    const N: usize,
-    const R: usize,
-    B,
-    K,
-    S,
->(
-    i: usize,
-    nbrs: &[u32],
-    points: &[[T; D]],
-    volumes: &[T],
-    h: T,
-    eps: T,
-    proj: &[[T; N]; R],
-    scratch: &mut [[T; N]],
-    out: &mut [[T; R]],
-) -> Result<RowInfo, SolveError>
-where
-    T: Real,
-    B: Basis<D, N>,
-    K: Kernel,
-    S: SymSolver,
-{
-    // The whole blocks of `w p(y)` are kept lane-innermost, so that the projection below runs
-    // on `LANES` neighbours at once; the last, partial block is kept per neighbour.
-    let (m, in_support) = assemble::<T, D, N, B, K, true>(i, nbrs, points, volumes, h, scratch);
-    let factor = S::factor(&m, eps)?;
-    let p = projected_inverse::<T, D, N, R, B>(&factor, proj, h);
-    let n = nbrs.len();
-    let full = n - n % LANES;
-    for (o, pw) in out[..full]
-        .chunks_exact_mut(LANES)
-        .zip(scratch[..full].chunks_exact(LANES))
-    {
-        let o: &mut [[T; R]; LANES] = o.try_into().expect("a whole block");
-        project_block(&p, &get_block(pw.try_into().expect("a whole block")), o);
-    }
-    for (o, pw) in out[full..n].iter_mut().zip(&scratch[full..n]) {
-        *o = mat_vec_rows(&p, pw);
-    }
-    Ok(RowInfo {
-        in_support,
-        fell_back: factor.fell_back(),
-    })
 }
 
 /// `out[l] = p · wp[·][l]` for a block of neighbours given lane-innermost: lane by lane the
@@ -984,9 +936,27 @@ macro_rules! mls_dim {
                 out: &mut [[T; $d + 1]],
             ) -> Result<RowInfo, SolveError> {
                 let proj = grad_lap_projection::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic>();
-                stencil_row_projected_inline::<T, $d, $n, { $d + 1 }, crate::basis::Quadratic, K, S>(
-                    i, nbrs, points, volumes, h, eps, &proj, scratch, out,
-                )
+                // Inlined (`Task::call`, not `wide::run`): the caller runs in a `wide` copy.
+                crate::wide::Task::call(ProjectedRow::<
+                    T,
+                    $d,
+                    $n,
+                    { $d + 1 },
+                    crate::basis::Quadratic,
+                    K,
+                    S,
+                > {
+                    i,
+                    nb: nbrs,
+                    points,
+                    volumes,
+                    h,
+                    eps,
+                    proj: &proj,
+                    scratch,
+                    out,
+                    _m: PhantomData,
+                })
             }
         }
     };
