@@ -215,6 +215,57 @@ fn main_body_and_noise_in_one_pass_equals_the_two_measures() {
     }
 }
 
+/// The density noise against its definition, summed row by row from the plain kernel:
+/// `ρ̄_i = Σ_j m_j W_ij / Σ_j V_j W_ij` over the fluid particles within `2h` (`i` included), then
+/// the RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body. `density_noise` adds each pair once to both
+/// particles, in another order, so the two agree to rounding: within 1e-9 of the value, far
+/// below the 5e-4 noise measured (on a noisy, jittered column with a detached film, with the
+/// sorted list of radius `2h` and with the fluid's list reaching beyond `2h`, ghosts absent).
+#[test]
+fn density_noise_equals_its_definition_summed_by_rows() {
+    use mlsph::fluid::forces::FluidKernel;
+    use mlsph::kernel::Kernel;
+    let (p, mut s) = column();
+    add_film(&mut s, &p, 3.0, 2, 0.2, 0.6);
+    let mut x = 4242u64;
+    for (r, xp) in s.rho.iter_mut().zip(s.pos.iter_mut()) {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+        *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0);
+        xp[1] += 0.2 * p.numerics.dp * (u - 0.5);
+    }
+    let (h, dp, rho0) = (p.numerics.h, p.numerics.dp, p.physics.rho0);
+    let sorted = cell_list(&s.pos, 2.0 * h).unwrap();
+    let body = main_body(&s, &sorted, 1.5 * dp);
+    let (mut sum, mut count) = (0.0f64, 0usize);
+    for i in (0..s.len()).filter(|&i| body[i]) {
+        let (mut num, mut den) = (0.0, 0.0);
+        for &j in sorted.neighbors(i) {
+            let j = j as usize;
+            let r =
+                ((s.pos[i][0] - s.pos[j][0]).powi(2) + (s.pos[i][1] - s.pos[j][1]).powi(2)).sqrt();
+            let w = FluidKernel::value::<f64, 2>(r, h);
+            num += s.mass[j] * w;
+            den += s.mass[j] / s.rho[j] * w;
+        }
+        sum += ((s.rho[i] - num / den) / rho0).powi(2);
+        count += 1;
+    }
+    let reference = (sum / count as f64).sqrt();
+    // The noise added has an RMS of 1e-3 / √3 ≈ 5.8e-4 ρ₀, a few per cent of which the Shepard
+    // mean removes.
+    assert!(reference > 3e-4, "the noise is measurable: {reference}");
+    for nl in [sorted.clone(), cell_list_unsorted(&s.pos, 2.6 * h).unwrap()] {
+        let noise = density_noise(&s, &nl, &body, h, rho0);
+        assert!(
+            (noise - reference).abs() <= 1e-9 * reference,
+            "{noise} against {reference}"
+        );
+    }
+}
+
 /// `measure`'s largest speed is the largest `|v|` of any particle, exactly (a 3-4-5 velocity
 /// against smaller ones: one square root of a sum of squares, no rounding in between).
 #[test]

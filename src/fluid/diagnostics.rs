@@ -21,6 +21,15 @@
 //!   `Σ_j m_j W_ij / Σ_j V_j W_ij` over the fluid neighbours within `2h` (`i` included). It
 //!   vanishes for a density field that is linear over a kernel support (a hydrostatic column, to
 //!   `O(h²)`), and measures the particle-to-particle noise the paper's Figures 1–3 show.
+//!
+//!   Its sums run row by row, over every neighbour. A pair-once form was measured and not kept:
+//!   each pair `j > i` of a row's upper part weighed once and added to both particles' sums (in
+//!   16 fixed chunks, each chunk's sums reaching past its particles, then added up per
+//!   particle in chunk order). It reads half the list's entries, agreed with the row sums to
+//!   rounding, and was slower: 1.46–1.63 ms against 1.19–1.26 ms per density-noise pass of the
+//!   paper's case after 2 000 steps (`examples/phase_timing`, two runs of each build
+//!   alternated, 2 threads; December 2026). The scattered adds to `j` cost more than the
+//!   distances and kernel values they save.
 //! - **Crossing times** ([`crossing_time`]) of a sampled series, linearly interpolated.
 //!
 //! The dam break's own measures (front, the three column readings, the wall layer) are in
