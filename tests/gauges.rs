@@ -14,6 +14,18 @@ fn column() -> (Params, State<f64>) {
     (p, s)
 }
 
+/// A fixed linear congruential generator from `seed`: uniform numbers on `[0, 1)`, the same
+/// on every machine.
+fn lcg(seed: u64) -> impl FnMut() -> f64 {
+    let mut x = seed;
+    move || {
+        x = x
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// Adds a vertical lattice film `cols` particles thick, its first column at `x0`, from `y0` to
 /// `y1`, with the density and volume of the surface (`ρ_0`, `Δp²`).
 fn add_film(s: &mut State<f64>, p: &Params, x0: f64, cols: usize, y0: f64, y1: f64) {
@@ -164,13 +176,10 @@ fn density_noise_measures_particle_noise() {
     eprintln!("hydrostatic column: density noise {quiet:.3e}");
     assert!(quiet < 1e-4, "{quiet}");
     let mut noisy = s.clone();
-    let mut x = 12345u64;
+    let mut uniform = lcg(12345);
     for r in noisy.rho.iter_mut() {
-        // A fixed LCG: uniform on ±√3·10⁻³ ρ₀, an RMS of 10⁻³ ρ₀.
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+        // Uniform on ±√3·10⁻³ ρ₀, an RMS of 10⁻³ ρ₀.
+        let u = uniform();
         *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0) * 3f64.sqrt();
     }
     let loud = density_noise(&noisy, &nl, &body, p.numerics.h, p.physics.rho0);
@@ -191,12 +200,9 @@ fn density_noise_measures_particle_noise() {
 fn main_body_and_noise_in_one_pass_equals_the_two_measures() {
     let (p, mut s) = column();
     add_film(&mut s, &p, 3.0, 2, 0.2, 0.6);
-    let mut x = 777u64;
+    let mut uniform = lcg(777);
     for (r, xp) in s.rho.iter_mut().zip(s.pos.iter_mut()) {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+        let u = uniform();
         *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0);
         xp[0] += 0.1 * p.numerics.dp * (u - 0.5);
     }
@@ -217,9 +223,9 @@ fn main_body_and_noise_in_one_pass_equals_the_two_measures() {
 
 /// The density noise against its definition, summed row by row from the plain kernel:
 /// `ρ̄_i = Σ_j m_j W_ij / Σ_j V_j W_ij` over the fluid particles within `2h` (`i` included), then
-/// the RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body. `density_noise` adds each pair once to both
-/// particles, in another order, so the two agree to rounding: within 1e-9 of the value, far
-/// below the 5e-4 noise measured (on a noisy, jittered column with a detached film, with the
+/// the RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body. `density_noise` drops the kernel's
+/// normaliser (it cancels) and skips the entries beyond `2h` by a zero weight, so the two agree
+/// to rounding: within 1e-9 of the value, far below the 5e-4 noise measured (on a noisy, jittered column with a detached film, with the
 /// sorted list of radius `2h` and with the fluid's list reaching beyond `2h`, ghosts absent).
 #[test]
 fn density_noise_equals_its_definition_summed_by_rows() {
@@ -227,12 +233,9 @@ fn density_noise_equals_its_definition_summed_by_rows() {
     use mlsph::kernel::Kernel;
     let (p, mut s) = column();
     add_film(&mut s, &p, 3.0, 2, 0.2, 0.6);
-    let mut x = 4242u64;
+    let mut uniform = lcg(4242);
     for (r, xp) in s.rho.iter_mut().zip(s.pos.iter_mut()) {
-        x = x
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        let u = (x >> 11) as f64 / (1u64 << 53) as f64;
+        let u = uniform();
         *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0);
         xp[1] += 0.2 * p.numerics.dp * (u - 0.5);
     }
