@@ -584,3 +584,65 @@ fn wide_copy_gives_the_same_bits() {
     check::<Jacobi>();
     println!("AVX2 copy taken by MlsStencil::build: {wide}");
 }
+
+/// A stencil built on the neighbour list of its own support (`NeighborList::within`) equals the
+/// one built on a larger list, whose extra neighbours have zero weight: the convergence study
+/// and the fluid build their MLS rows on the support's own neighbours, and this is the premise.
+/// Dropping the zero-weight entries moves the others to other lanes of the assembly's partial
+/// sums, so the results agree to rounding, not bit for bit: within 1e-11 of the largest
+/// derivative (the matrices' entries move by a few ulps; their scaled condition numbers are
+/// below 1e4 here).
+#[test]
+fn a_stencil_on_its_own_support_equals_one_on_a_larger_list() {
+    for random in [false, true] {
+        let c = cloud::<2>(17, random);
+        let h = h_of(&c, random);
+        let big = NeighborList::brute_force(&c.points, WendlandC2::radius(h) * 1.5);
+        let h_mls = 0.8 * h;
+        let own = big.within(&c.points, WendlandC2::radius(h_mls));
+        assert!(own.n_pairs() < big.n_pairs());
+        let build = |nl: &NeighborList| {
+            MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Jacobi>(
+                &c.points,
+                &c.volumes,
+                nl,
+                h_mls,
+                Epsilon::Paper,
+            )
+            .unwrap()
+        };
+        let (a, b) = (build(&big), build(&own));
+        // Not a quadratic, which both would reproduce exactly: the rows themselves are compared.
+        let u: Vec<f64> = c
+            .points
+            .iter()
+            .map(|x| (3.0 * x[0]).sin() * (2.0 * x[1]).cos())
+            .collect();
+        let ga: Vec<[f64; 2]> = (0..c.points.len()).map(|i| a.gradient(i, &u)).collect();
+        let gb: Vec<[f64; 2]> = (0..c.points.len()).map(|i| b.gradient(i, &u)).collect();
+        let la: Vec<f64> = (0..c.points.len())
+            .map(|i| a.laplacian(i, &u).unwrap())
+            .collect();
+        let lb: Vec<f64> = (0..c.points.len())
+            .map(|i| b.laplacian(i, &u).unwrap())
+            .collect();
+        let gscale = ga.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
+        let lscale = la.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+        for i in 0..c.points.len() {
+            for k in 0..2 {
+                assert!(
+                    (ga[i][k] - gb[i][k]).abs() <= 1e-11 * gscale,
+                    "gradient {k} of {i}: {} against {}",
+                    ga[i][k],
+                    gb[i][k]
+                );
+            }
+            assert!(
+                (la[i] - lb[i]).abs() <= 1e-11 * lscale,
+                "Laplacian of {i}: {} against {}",
+                la[i],
+                lb[i]
+            );
+        }
+    }
+}

@@ -508,3 +508,36 @@ fn unsorted_into_keeps_the_list_on_error() {
     );
     assert_eq!(list, before);
 }
+
+/// `within` keeps exactly the entries of a smaller radius, in order: the brute-force list of
+/// that radius, from a sorted list and from an unsorted one (whose rows start with the
+/// centre, and whose `upper` must still find its run).
+#[test]
+fn within_equals_the_list_of_the_smaller_radius() {
+    let mut rng = ChaCha8Rng::seed_from_u64(41);
+    let pts: Vec<[f64; 2]> = uniform(&mut rng, 2000, 0.0, 1.0);
+    let big = cell_list(&pts, 0.08).unwrap();
+    for r in [0.08, 0.056, 0.03, 1e-9] {
+        let small = big.within(&pts, r);
+        assert_eq!(small, NeighborList::brute_force(&pts, r), "radius {r}");
+        check_shape(&small, pts.len());
+    }
+    let unsorted = cell_list_unsorted(&pts, 0.08).unwrap();
+    let small = unsorted.within(&pts, 0.05);
+    assert!(small.upper_len.is_empty());
+    let sorted = NeighborList::brute_force(&pts, 0.05);
+    for i in 0..pts.len() {
+        let mut row = small.neighbors(i).to_vec();
+        row.sort_unstable();
+        assert_eq!(row, sorted.neighbors(i), "row {i}");
+        let upper: Vec<u32> = sorted
+            .neighbors(i)
+            .iter()
+            .copied()
+            .filter(|&j| j as usize > i)
+            .collect();
+        let mut got = small.upper(i).to_vec();
+        got.sort_unstable();
+        assert_eq!(got, upper, "upper of row {i}");
+    }
+}

@@ -25,7 +25,8 @@ pub struct EpsSweep {
 /// The MLS support sweep.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SupportSweep {
-    /// Points per side of the (jittered) cloud.
+    /// Points per side of the generated clouds: one of each of the study's cloud kinds
+    /// (`clouds`), or the user's cloud instead.
     pub n: usize,
     /// The ratios `h_mls/h`.
     pub ratios: Vec<f64>,
@@ -87,10 +88,12 @@ impl Config {
     /// The default study: five or more levels halving the spacing, both cloud kinds, all fields,
     /// operators, solvers and precisions, and the sweeps.
     pub fn standard(dim: usize) -> Config {
-        let (levels, sweep_n) = match dim {
-            1 => (vec![16, 32, 64, 128, 256, 512, 1024], 128),
-            3 => (vec![3, 6, 12, 24, 48], 12),
-            _ => (vec![20, 40, 80, 160, 320, 640], 40),
+        // The support sweep's clouds are finer than the ε sweep's: it times the stencils,
+        // which needs enough points for the time of a build to be the stencils' own.
+        let (levels, sweep_n, support_n) = match dim {
+            1 => (vec![16, 32, 64, 128, 256, 512, 1024], 128, 1024),
+            3 => (vec![3, 6, 12, 24, 48], 12, 24),
+            _ => (vec![20, 40, 80, 160, 320, 640], 40, 160),
         };
         Config {
             dim,
@@ -114,7 +117,7 @@ impl Config {
                 precisions: vec![Precision::F32, Precision::F64],
             }),
             support_sweep: Some(SupportSweep {
-                n: sweep_n,
+                n: support_n,
                 ratios: vec![0.5, 0.6, 0.7, 0.8, 0.9, 1.0],
                 solvers: vec![SolverKind::Ldlt, SolverKind::Jacobi],
             }),
@@ -136,6 +139,11 @@ impl Config {
             e.per_decade = 2;
         }
         if let Some(s) = &mut c.support_sweep {
+            s.n = match dim {
+                1 => 128,
+                3 => 12,
+                _ => 40,
+            };
             s.ratios = vec![0.5, 0.75, 1.0];
         }
         c

@@ -241,6 +241,10 @@ where
     let mut out = Vec::new();
     let sph_support = lvl.h;
     let mls_support = lvl.h * h_mls_over_h;
+    // The MLS stencils on the list of their own support (`Level::list_within`): built on a
+    // larger list, they would pay for its neighbours beyond the support too.
+    let nl_mls = lvl.list_within(mls_support * lvl.kernel.support());
+    let nlm: &NeighborList = &nl_mls;
     if has(Operator::SphGrad) || has(Operator::SphLap) {
         // Into one buffer, as the MLS rows (`build_with`): only the first repeat pays the
         // page faults of fresh memory.
@@ -283,13 +287,13 @@ where
                 solver,
                 &pts,
                 &vol,
-                nl,
+                nlm,
                 h_mls,
                 eps,
             );
-            let errs = mls_errors::<T, D, D, Linear>(&rows, nl, &us, &lvl.exact);
+            let errs = mls_errors::<T, D, D, Linear>(&rows, nlm, &us, &lvl.exact);
             let (cg, tcg) = timed(1, || -> Vec<[T; D]> {
-                nl.indices
+                nlm.indices
                     .par_iter()
                     .zip(&rows.alpha)
                     .map(|(&j, a)| {
@@ -311,7 +315,7 @@ where
                     });
                 }
                 if has(Operator::Mls1Lap) {
-                    let l = sph::laplacian_morris(&pts, nl, &cg, &vol, &ones, h, &us[k]);
+                    let l = sph::laplacian_morris(&pts, nlm, &cg, &vol, &ones, h, &us[k]);
                     out.push(Eval {
                         operator: Operator::Mls1Lap,
                         solver: solver.name(),
@@ -332,11 +336,11 @@ where
                 solver,
                 &pts,
                 &vol,
-                nl,
+                nlm,
                 h_mls,
                 eps,
             );
-            let errs = mls_errors::<T, D, N2, Quadratic>(&rows, nl, &us, &lvl.exact);
+            let errs = mls_errors::<T, D, N2, Quadratic>(&rows, nlm, &us, &lvl.exact);
             for (k, (ge, le)) in errs.into_iter().enumerate() {
                 if has(Operator::Mls2Grad) {
                     out.push(Eval {

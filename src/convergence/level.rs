@@ -7,6 +7,7 @@ use crate::kernel::KernelKind;
 use crate::neighbors::{NeighborList, cell_list};
 use crate::real::dist2;
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// A cloud ready for evaluation.
 pub(super) struct Prepared<const D: usize> {
@@ -91,6 +92,8 @@ pub(super) struct Level<'a, const D: usize> {
     pub(super) h: f64,
     /// Neighbours within the largest support evaluated on this level (centre included).
     pub(super) nl: NeighborList,
+    /// The radius of `nl`.
+    pub(super) radius: f64,
     /// The region of every point.
     pub(super) region: Vec<Region>,
     /// The exact values of every field.
@@ -147,9 +150,24 @@ impl<'a, const D: usize> Level<'a, D> {
             kernel: cfg.kernel,
             h,
             nl,
+            radius,
             region,
             exact,
         })
+    }
+
+    /// The neighbour list of a support of `radius`: `nl` where that is its radius or more,
+    /// else its entries within `radius (1 + 10⁻⁶)` ([`NeighborList::within`]), so that a
+    /// stencil of a support smaller than the list's does the work of its own neighbours only
+    /// (the neighbours beyond would add lanes of zero weight to its assembly and zero entries
+    /// to its rows). The margin keeps every neighbour that the assembly's own test, on scaled
+    /// offsets in `f32` or `f64`, could put inside.
+    pub(super) fn list_within(&self, radius: f64) -> Cow<'_, NeighborList> {
+        if radius >= self.radius {
+            Cow::Borrowed(&self.nl)
+        } else {
+            Cow::Owned(self.nl.within(&self.cloud.points, radius * (1.0 + 1e-6)))
+        }
     }
 
     /// Number of points.

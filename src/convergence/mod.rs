@@ -23,7 +23,12 @@
 //!
 //! Three further studies: an `ε` sweep (order 2, both solvers, `f32` and `f64`, one
 //! mid-resolution cloud, two MLS supports), a sweep of the MLS support `h_mls/h` (the paper's
-//! claim that MLS needs far fewer neighbours than SPH), and the stencil cost of each solver.
+//! claim that MLS needs far fewer neighbours than SPH; on a finer cloud of each kind, each
+//! stencil timed: accuracy against cost, see [below](#the-mls-support-of-stencils-on-clouds)),
+//! and the stencil cost of each solver. Every MLS stencil is built on the neighbour list of its
+//! own support `2 h_mls` (the level's list, cut with
+//! [`NeighborList::within`](crate::neighbors::NeighborList::within) where `h_mls < h`), so that
+//! its cost is that of its own neighbours.
 //! With [`Config::poisson`] (`--poisson`), a fourth: the implicit solve of `−∇²u = f` with the
 //! order-2 MLS Laplacian ([`poisson`](crate::poisson)), its error and rate against `h`.
 //!

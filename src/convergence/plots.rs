@@ -54,7 +54,21 @@ pub(super) fn all_plots(study: &Study) -> Vec<(String, LinePlot)> {
         }
     }
     if let Some(ss) = &c.support_sweep {
-        out.push(("support_sweep".to_string(), support_plot(study, ss)));
+        // One plot per cloud, in the order the sweep ran them: `support_sweep` for the first.
+        let mut clouds: Vec<&str> = Vec::new();
+        for r in &study.support_sweep {
+            if !clouds.contains(&r.cloud.as_str()) {
+                clouds.push(&r.cloud);
+            }
+        }
+        for (k, cloud) in clouds.iter().enumerate() {
+            let name = if k == 0 {
+                "support_sweep".to_string()
+            } else {
+                format!("support_sweep_{cloud}")
+            };
+            out.push((name, support_plot(study, ss, cloud)));
+        }
     }
     if let Some(p) = super::poisson::poisson_plot(study) {
         out.push(("poisson".to_string(), p));
@@ -238,12 +252,12 @@ fn eps_failures_plot(study: &Study, es: &EpsSweep, sup: f64) -> LinePlot {
     fp
 }
 
-/// RMS error against `h_mls/h` of every MLS operator and solver (f64, all points), with SPH at
-/// its own support as dashed lines.
-fn support_plot(study: &Study, ss: &SupportSweep) -> LinePlot {
+/// RMS error against `h_mls/h` of every MLS operator and solver on `cloud` (f64, all points),
+/// with SPH at its own support as dashed lines.
+fn support_plot(study: &Study, ss: &SupportSweep, cloud: &str) -> LinePlot {
     let mut plot = LinePlot::new(
         format!(
-            "MLS support sweep (f64, all points); SPH at {}h dashed",
+            "MLS support sweep ({cloud}, f64, all points); SPH at {}h dashed",
             study.config.kernel.support()
         ),
         "h_mls / h",
@@ -262,7 +276,7 @@ fn support_plot(study: &Study, ss: &SupportSweep) -> LinePlot {
         if let Some(r) = study
             .support_sweep
             .iter()
-            .find(|r| r.operator == o && r.region == Region::All)
+            .find(|r| r.cloud == cloud && r.operator == o && r.region == Region::All)
         {
             plot.series.push(
                 Series::dashed(
@@ -289,7 +303,8 @@ fn support_plot(study: &Study, ss: &SupportSweep) -> LinePlot {
                         .support_sweep
                         .iter()
                         .find(|r| {
-                            r.operator == o
+                            r.cloud == cloud
+                                && r.operator == o
                                 && r.solver == sv.name()
                                 && r.h_mls_over_h == ratio
                                 && r.region == Region::All

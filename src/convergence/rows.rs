@@ -54,7 +54,7 @@ pub const EPS_HEADER: [&str; 13] = [
 ];
 
 /// Columns of `support_sweep.csv`.
-pub const SUPPORT_HEADER: [&str; 13] = [
+pub const SUPPORT_HEADER: [&str; 14] = [
     "operator",
     "order",
     "solver",
@@ -68,6 +68,7 @@ pub const SUPPORT_HEADER: [&str; 13] = [
     "failures",
     "err_l2",
     "err_linf",
+    "stencil_ns_per_point",
 ];
 
 /// One row of `errors.csv`.
@@ -256,6 +257,9 @@ pub struct SupportRow {
     pub err_l2: f64,
     /// Max error.
     pub err_linf: f64,
+    /// Stencil construction time per point, on the neighbour list of the operator's own
+    /// support (as in `errors.csv`).
+    pub stencil_ns_per_point: f64,
 }
 
 impl SupportRow {
@@ -276,6 +280,7 @@ impl SupportRow {
             self.failures.to_string(),
             num(self.err_l2),
             num(self.err_linf),
+            num(self.stencil_ns_per_point),
         ]
     }
 }

@@ -441,78 +441,99 @@ fn spectra(study: &Study) -> String {
     md
 }
 
-/// The support sweep (empty without a support sweep).
+/// The support sweep (empty without a support sweep): one row per operator and ratio, with the
+/// first of the sweep's solvers (the others are in `support_sweep.csv`), one group of columns
+/// per cloud.
 fn support_sweep(study: &Study) -> String {
     let sup = support(study);
     let c = &study.config;
     let f = main_field(study);
     let mut md = String::new();
-    if let Some(ss) = &c.support_sweep {
-        md.push_str(&format!(
-            "## MLS support sweep ({} on a jittered {}-per-side cloud, f64, all points)\n\n\
-             Neighbours: mean count inside the MLS support `{sup} h_mls` (centre excluded). SPH \
-             always uses `{sup}h`.\n\n",
-            f.name(),
-            ss.n
-        ));
-        let mut rows = Vec::new();
-        let get = |o: Operator, sv: &str, ratio: f64| {
-            study.support_sweep.iter().find(|r| {
-                r.operator == o
-                    && r.solver == sv
-                    && r.h_mls_over_h == ratio
-                    && r.region == Region::All
-            })
-        };
-        for o in [Operator::SphGrad, Operator::SphLap] {
-            if let Some(r) = get(o, Study::SPH_SOLVER, 1.0) {
-                rows.push(vec![
-                    o.name().to_string(),
-                    "none".to_string(),
-                    format!("1 ({sup}h)"),
-                    sig(r.neighbors_mean, 3),
+    let Some(ss) = &c.support_sweep else {
+        return md;
+    };
+    let Some(solver) = ss.solvers.first().map(|k| k.name()) else {
+        return md;
+    };
+    // The clouds in the order the sweep ran them.
+    let mut clouds: Vec<&str> = Vec::new();
+    for r in &study.support_sweep {
+        if !clouds.contains(&r.cloud.as_str()) {
+            clouds.push(&r.cloud);
+        }
+    }
+    let n_points = study
+        .support_sweep
+        .iter()
+        .find(|r| r.region == Region::All)
+        .map_or(0, |r| r.n_points);
+    md.push_str(&format!(
+        "## MLS support sweep ({} on {}, {} points each, f64, all points)\n\n\
+         Neighbours: mean count inside the MLS support `{sup} h_mls` on the first cloud \
+         (centre excluded); SPH always uses `{sup}h`. Each stencil is built on the neighbour list of its own support \
+         and timed as the levels above are (ns per point, {} thread(s)). Solver {solver} (the \
+         others in `support_sweep.csv`); failed rows (pivot below ε) are left out of the \
+         errors.\n\n",
+        f.name(),
+        clouds.join(" and "),
+        n_points,
+        rayon::current_num_threads(),
+    ));
+    let get = |cloud: &str, o: Operator, sv: &str, ratio: f64| {
+        study.support_sweep.iter().find(|r| {
+            r.cloud == cloud
+                && r.operator == o
+                && r.solver == sv
+                && r.h_mls_over_h == ratio
+                && r.region == Region::All
+        })
+    };
+    let row = |o: Operator, sv: &str, ratio: f64, label: String| -> Option<Vec<String>> {
+        let first = get(clouds[0], o, sv, ratio)?;
+        let mut cells = vec![o.name().to_string(), label, sig(first.neighbors_mean, 3)];
+        for cl in &clouds {
+            match get(cl, o, sv, ratio) {
+                Some(r) => cells.extend([
                     sig(r.err_l2, 3),
                     sig(r.err_linf, 3),
                     r.failures.to_string(),
-                ]);
+                    format!("{:.0}", r.stencil_ns_per_point),
+                ]),
+                None => cells.extend(["—".to_string(), "—".into(), "—".into(), "—".into()]),
             }
         }
-        for o in [
-            Operator::Mls1Grad,
-            Operator::Mls2Grad,
-            Operator::Mls1Lap,
-            Operator::Mls2Lap,
-        ] {
-            for sv in ss.solvers.iter().map(|k| k.name()) {
-                for &ratio in &ss.ratios {
-                    if let Some(r) = get(o, sv, ratio) {
-                        rows.push(vec![
-                            o.name().to_string(),
-                            sv.to_string(),
-                            format!("{ratio}"),
-                            sig(r.neighbors_mean, 3),
-                            sig(r.err_l2, 3),
-                            sig(r.err_linf, 3),
-                            r.failures.to_string(),
-                        ]);
-                    }
-                }
-            }
-        }
-        md.push_str(&markdown::table(
-            &[
-                "operator",
-                "solver",
-                "h_mls/h",
-                "neighbours",
-                "err_l2",
-                "err_linf",
-                "failed rows",
-            ],
-            &rows,
-        ));
-        md.push('\n');
+        Some(cells)
+    };
+    let mut rows = Vec::new();
+    for o in [Operator::SphGrad, Operator::SphLap] {
+        rows.extend(row(o, Study::SPH_SOLVER, 1.0, format!("1 ({sup}h)")));
     }
+    for o in [
+        Operator::Mls1Grad,
+        Operator::Mls2Grad,
+        Operator::Mls1Lap,
+        Operator::Mls2Lap,
+    ] {
+        for &ratio in &ss.ratios {
+            rows.extend(row(o, solver, ratio, format!("{ratio}")));
+        }
+    }
+    let mut header = vec![
+        "operator".to_string(),
+        "h_mls/h".to_string(),
+        "neighbours".to_string(),
+    ];
+    for cl in &clouds {
+        header.extend([
+            format!("{cl} err_l2"),
+            format!("{cl} err_linf"),
+            format!("{cl} failed"),
+            format!("{cl} ns/point"),
+        ]);
+    }
+    let header: Vec<&str> = header.iter().map(String::as_str).collect();
+    md.push_str(&markdown::table(&header, &rows));
+    md.push('\n');
     md
 }
 
@@ -533,7 +554,8 @@ fn files(study: &Study) -> String {
     if c.eps_sweep.is_some() || c.support_sweep.is_some() {
         md.push_str(
             "- `eps_sweep.csv`, `support_sweep.csv`: the sweeps; `eps_sweep_*`: error against ε \
-             with the paper's window shaded; `support_sweep`: error against h_mls/h.\n",
+             with the paper's window shaded; `support_sweep` (the first cloud), `support_sweep_*` \
+             (the others): error against h_mls/h.\n",
         );
     }
     if c.poisson.is_some() {

@@ -99,8 +99,10 @@ where
     Ok((eps_rows, spectra))
 }
 
-/// The support sweep's rows: SPH at `2h` as the reference, then every MLS operator at each
-/// ratio `h_mls/h` with each solver, in `f64` (empty without a support sweep).
+/// The support sweep's rows: for each of the study's cloud kinds (or the user's cloud), SPH at
+/// `2h` as the reference, then every MLS operator at each ratio `h_mls/h` with each solver, in
+/// `f64`, each on the neighbour list of its own support and timed as the study's levels are
+/// (the best of `timing_repeats` builds; empty without a support sweep).
 pub(super) fn support_sweep<K: Kernel, const D: usize, const N2: usize>(
     cfg: &Config,
     progress: &(dyn Fn(&str) + Sync),
@@ -113,59 +115,72 @@ where
     let Some(ss) = &cfg.support_sweep else {
         return Ok(sup_rows);
     };
-    let c = sweep_cloud::<D>(cfg, ss.n)?;
-    let max_ratio = ss.ratios.iter().copied().fold(1.0, f64::max);
-    let lvl = Level::new(&c, cfg, &SWEEP_FIELDS, max_ratio)?;
-    let sweep_cfg = sweep_config(cfg);
-    let mut push = |rows: Vec<ErrorRow>, s: f64| {
-        for r in rows {
-            sup_rows.push(SupportRow {
-                operator: r.operator,
-                solver: r.solver,
-                precision: r.precision,
-                cloud: r.cloud,
-                field: r.field,
-                region: r.region,
-                h_mls_over_h: s,
-                neighbors_mean: r.neighbors_mean,
-                n_points: r.n_points,
-                failures: r.failures,
-                err_l2: r.err_l2,
-                err_linf: r.err_linf,
-            });
-        }
+    let clouds: Vec<Prepared<D>> = match &cfg.user_cloud {
+        Some(u) => vec![user::<D>(u)?],
+        None => cfg
+            .clouds
+            .iter()
+            .map(|&k| generated::<D>(k, ss.n, cfg.seed))
+            .collect(),
     };
-    let sph_ops = [Operator::SphGrad, Operator::SphLap];
-    let evals = eval_any::<K, D, N2>(
-        Precision::F64,
-        &lvl,
-        &sweep_cfg,
-        1.0,
-        &[],
-        &sph_ops,
-        Epsilon::Paper,
-    );
-    push(rows_of(&lvl, &evals, Precision::F64, &SWEEP_REGIONS), 1.0);
-    progress("support sweep: SPH reference");
-    let mls_ops = [
-        Operator::Mls1Grad,
-        Operator::Mls2Grad,
-        Operator::Mls1Lap,
-        Operator::Mls2Lap,
-    ];
-    for &s in &ss.ratios {
-        for &solver in &ss.solvers {
-            let evals = eval_any::<K, D, N2>(
-                Precision::F64,
-                &lvl,
-                &sweep_cfg,
-                s,
-                &[solver],
-                &mls_ops,
-                Epsilon::Paper,
-            );
-            push(rows_of(&lvl, &evals, Precision::F64, &SWEEP_REGIONS), s);
-            progress(&format!("support sweep h_mls/h={s} {}", solver.name()));
+    let max_ratio = ss.ratios.iter().copied().fold(1.0, f64::max);
+    for c in &clouds {
+        let lvl = Level::new(c, cfg, &SWEEP_FIELDS, max_ratio)?;
+        let mut push = |rows: Vec<ErrorRow>, s: f64| {
+            for r in rows {
+                sup_rows.push(SupportRow {
+                    operator: r.operator,
+                    solver: r.solver,
+                    precision: r.precision,
+                    cloud: r.cloud,
+                    field: r.field,
+                    region: r.region,
+                    h_mls_over_h: s,
+                    neighbors_mean: r.neighbors_mean,
+                    n_points: r.n_points,
+                    failures: r.failures,
+                    err_l2: r.err_l2,
+                    err_linf: r.err_linf,
+                    stencil_ns_per_point: r.stencil_ns_per_point,
+                });
+            }
+        };
+        let sph_ops = [Operator::SphGrad, Operator::SphLap];
+        let evals = eval_any::<K, D, N2>(
+            Precision::F64,
+            &lvl,
+            cfg,
+            1.0,
+            &[],
+            &sph_ops,
+            Epsilon::Paper,
+        );
+        push(rows_of(&lvl, &evals, Precision::F64, &SWEEP_REGIONS), 1.0);
+        progress(&format!("support sweep ({}): SPH reference", c.name));
+        let mls_ops = [
+            Operator::Mls1Grad,
+            Operator::Mls2Grad,
+            Operator::Mls1Lap,
+            Operator::Mls2Lap,
+        ];
+        for &s in &ss.ratios {
+            for &solver in &ss.solvers {
+                let evals = eval_any::<K, D, N2>(
+                    Precision::F64,
+                    &lvl,
+                    cfg,
+                    s,
+                    &[solver],
+                    &mls_ops,
+                    Epsilon::Paper,
+                );
+                push(rows_of(&lvl, &evals, Precision::F64, &SWEEP_REGIONS), s);
+                progress(&format!(
+                    "support sweep ({}) h_mls/h={s} {}",
+                    c.name,
+                    solver.name()
+                ));
+            }
         }
     }
     Ok(sup_rows)

@@ -172,6 +172,48 @@ impl NeighborList {
             .unwrap_or(0)
     }
 
+    /// The entries of this list strictly inside `radius` (`dist2 < radius²`), in the same
+    /// order: the list for a smaller support without a new search, e.g. the MLS support
+    /// `2 h_mls` of a list built for the SPH support `2h`. A stencil built on it does the work
+    /// of its own neighbours only, where one built on the larger list also assembles (and
+    /// stores) the zero-weight entries beyond its support. `upper_len` is not kept (the rows
+    /// keep their order, so [`upper`](Self::upper) still finds its run).
+    ///
+    /// # Panics
+    /// If `points` is shorter than the list or an index is out of its range.
+    pub fn within<T: Real, const D: usize>(&self, points: &[[T; D]], radius: T) -> Self {
+        assert!(
+            points.len() >= self.len(),
+            "{} points for a list of {} rows",
+            points.len(),
+            self.len()
+        );
+        let r2 = radius * radius;
+        let rows: Vec<Vec<u32>> = (0..self.len())
+            .into_par_iter()
+            .map(|i| {
+                let p = &points[i];
+                self.neighbors(i)
+                    .iter()
+                    .copied()
+                    .filter(|&j| dist2(p, &points[j as usize]) < r2)
+                    .collect()
+            })
+            .collect();
+        let mut offsets = Vec::with_capacity(rows.len() + 1);
+        let mut indices = Vec::with_capacity(rows.iter().map(Vec::len).sum());
+        offsets.push(0);
+        for r in &rows {
+            indices.extend_from_slice(r);
+            offsets.push(indices.len());
+        }
+        Self {
+            offsets,
+            indices,
+            upper_len: Vec::new(),
+        }
+    }
+
     /// The O(n²) reference: compares every pair with `dist2(&points[i], &points[j]) < radius²`.
     ///
     /// No validation is done: with a NaN coordinate the particle has no neighbours (not even
