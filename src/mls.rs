@@ -371,7 +371,16 @@ where
     K: Kernel,
     S: SymSolver,
 {
-    alpha.resize(nl.indices.len(), [T::zero(); N]);
+    let len = nl.indices.len();
+    if alpha.capacity() < len {
+        // A new buffer from the allocator's zeroed pages (`vec!` of zeros), not one written
+        // once by `resize` in this thread before the rows write it again: its pages are
+        // first touched by the rows, in parallel. Every entry is written by its own row
+        // (`assemble` writes `w p(y)` before anything reads it).
+        *alpha = vec![[T::zero(); N]; len];
+    } else {
+        alpha.resize(len, [T::zero(); N]);
+    }
     split_rows_mut(alpha, &nl.offsets)
         .into_par_iter()
         .enumerate()
@@ -675,15 +684,30 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
         h: T,
         epsilon: Epsilon,
     ) -> Result<Self, StencilError> {
-        check_inputs(points, volumes, nl, h)?;
+        Self::build_from::<K, S>(points, volumes, std::borrow::Cow::Borrowed(nl), h, epsilon)
+    }
+
+    /// [`build`](Self::build) from a list it may own: an owned list's rows become the
+    /// stencil's, without the copy a borrowed one needs ([`crate::operators::build_stencil`]
+    /// hands over the list it built).
+    pub(crate) fn build_from<K: Kernel, S: SymSolver>(
+        points: &[[T; D]],
+        volumes: &[T],
+        nl: std::borrow::Cow<'_, NeighborList>,
+        h: T,
+        epsilon: Epsilon,
+    ) -> Result<Self, StencilError> {
+        let list: &NeighborList = &nl;
+        check_inputs(points, volumes, list, h)?;
         epsilon.validate().map_err(StencilError::BadParameter)?;
         let eps = epsilon.value::<T>(N);
         let mut alpha = Vec::new();
-        let results = build_rows_into::<T, D, N, B, K, S>(points, volumes, nl, h, eps, &mut alpha);
+        let results =
+            build_rows_into::<T, D, N, B, K, S>(points, volumes, list, h, eps, &mut alpha);
         let results = results.into_iter().enumerate().map(|(i, r)| {
             r.map_err(|source| {
                 let r2max = K::radius(h) * K::radius(h);
-                let in_support = nl
+                let in_support = list
                     .neighbors(i)
                     .iter()
                     .filter(|&&j| j as usize != i && dist2(&points[j as usize], &points[i]) < r2max)
@@ -700,10 +724,14 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
         for r in results {
             fallbacks += r?.fell_back as usize;
         }
+        let (offsets, indices) = match nl {
+            std::borrow::Cow::Borrowed(l) => (l.offsets.clone(), l.indices.clone()),
+            std::borrow::Cow::Owned(l) => (l.offsets, l.indices),
+        };
         Ok(MlsStencil {
             h,
-            offsets: nl.offsets.clone(),
-            indices: nl.indices.clone(),
+            offsets,
+            indices,
             alpha,
             fallbacks,
             grad_idx: std::array::from_fn(|a| {

@@ -27,11 +27,74 @@
 //!
 //! # Default support and volumes of [`build_stencil`]
 //!
-//! With `support: None`, `h_mls = 1.6 Δp` with `Δp = (V_box / n)^{1/D}`, `V_box` the volume of
-//! the cloud's bounding box: the convergence study's `h/Δp = 1.6`, about 32 neighbours in 2D
-//! and 137 in 3D with the Wendland C2 kernel. The volumes `V_j` are all `Δp^D`; MLS stencils do
-//! not depend on a constant factor of the weights (up to the solvers' `ε` test), so this is only
-//! a choice for clouds of varying density.
+//! With `support: None`, `h_mls = k Δp` with `Δp = (V_box / n)^{1/D}`, `V_box` the volume of
+//! the cloud's bounding box, and `k` = [`default_support_over_spacing`]: **1.6 in 1D and 2D**
+//! (the convergence study's `h/Δp = 1.6` with `h_mls = h`: about 32 neighbours in 2D with the
+//! Wendland C2 kernel), **1.44 in 3D** (about 90 neighbours, where 1.6 gives 125). The volumes
+//! `V_j` are all `Δp^D`; MLS stencils do not depend on a constant factor of the weights (up to
+//! the solvers' `ε` test), so this is only a choice for clouds of varying density.
+//!
+//! ## How the default support was chosen: accuracy, cost and robustness
+//!
+//! A smaller support has fewer neighbours, so it costs less, and its truncation error is
+//! smaller (`O(h_mls²)` for the order-2 gradient); but its fit is noisier on disordered points
+//! (the order-2 Laplacian's error grows), and below some size a neighbourhood no longer
+//! determines the quadratic: LDLᵀ (the default solver) then stops the build with
+//! [`StencilError::Singular`]. Measured with `cargo run --release --example support_tradeoff
+//! -- D n rounds` (the path a user takes: the neighbour list, then the order-2 stencils; f64,
+//! LDLᵀ, 2 threads, a shared 2-core AMD EPYC, December 2026): ns per point are the median of
+//! the rounds, the supports taken in turn in each round; the errors (with `auto`, so that a
+//! failed LDLᵀ row still gives one) are of `u = sin(πx) cos(πy)` (times `cos(πz)` in 3D),
+//! "int." over the points farther than `3.2 Δp` from the box's faces, "max" over all points.
+//!
+//! 2D, 160 000 points (`-- 2 400 5`):
+//!
+//! | `h_mls/Δp` | cloud | neighbours | ns/point | LDLᵀ | `∇u` RMS int. | `∇²u` RMS int. | `∇²u` max |
+//! |---|---|---|---|---|---|---|---|
+//! | **1.6** | jittered | 31.5 | 805 | builds | 9.1·10⁻⁵ | 3.0·10⁻³ | 0.16 |
+//! | 1.44 | jittered | 24.0 | 727 | builds | 7.4·10⁻⁵ | 3.5·10⁻³ | 0.18 |
+//! | 1.28 | jittered | 19.8 | 637 | builds | 5.9·10⁻⁵ | 3.6·10⁻³ | 0.36 |
+//! | 1.12 | jittered | 15.3 | 535 | builds | 4.7·10⁻⁵ | 4.1·10⁻³ | 2.4 |
+//! | **1.6** | random | 32.0 | 1 413 | builds | 9.3·10⁻⁵ | 1.2·10⁻² | 0.47 |
+//! | 1.44 | random | 25.9 | 1 226 | builds | 7.7·10⁻⁵ | 1.4·10⁻² | 0.60 |
+//! | 1.28 | random | 20.5 | 1 270 | fails (26 rows) | 1.3·10⁻³ | 0.75 | 451 |
+//! | 1.12 | random | 15.7 | 975 | fails (172 rows) | 6.2·10⁻² | 142 | 5.6·10⁴ |
+//!
+//! 3D, 64 000 points (`-- 3 40 3`):
+//!
+//! | `h_mls/Δp` | cloud | neighbours | ns/point | LDLᵀ | `∇u` RMS int. | `∇²u` RMS int. | `∇²u` max |
+//! |---|---|---|---|---|---|---|---|
+//! | 1.6 | jittered | 125.0 | 5 186 | builds | 1.08·10⁻² | 4.2·10⁻² | 1.8 |
+//! | **1.44** | jittered | 89.0 | 4 188 | builds | 8.8·10⁻³ | 3.9·10⁻² | 1.8 |
+//! | 1.28 | jittered | 66.8 | 2 989 | builds | 7.0·10⁻³ | 3.9·10⁻² | 2.6 |
+//! | 1.12 | jittered | 42.9 | 2 630 | builds | 5.6·10⁻³ | 4.3·10⁻² | 5.7 |
+//! | 1.6 | random | 125.2 | 5 386 | builds | 1.10·10⁻² | 8.1·10⁻² | 2.9 |
+//! | **1.44** | random | 92.1 | 4 365 | builds | 9.0·10⁻³ | 8.5·10⁻² | 3.2 |
+//! | 1.28 | random | 65.3 | 3 285 | builds | 7.3·10⁻³ | 9.5·10⁻² | 3.5 |
+//! | 1.12 | random | 44.2 | 2 926 | fails (5 rows) | 5.8·10⁻³ | 0.12 | 15.9 |
+//!
+//! - **2D stays at 1.6.** 1.44 costs about a tenth less and its gradient is a fifth more
+//!   accurate, but its Laplacian is 13–15 % less accurate (27 % at its worst point), so per
+//!   unit of cost the Laplacian gains nothing; and LDLᵀ rows begin to fail there: the
+//!   convergence study's random clouds at `h_mls/h` = 0.9 (1.44 Δp) lose 1–3 boundary rows at
+//!   each of its levels from 80 to 640 per side, against 0–1 at 1.6 Δp. At 1.28 the random
+//!   cloud fails outright. A default has to hold on clouds we do not know.
+//! - **3D takes 1.44.** Against 1.6 it costs a fifth less, its gradient is a fifth more
+//!   accurate, and its Laplacian within ±6 % (its worst point within +9 %); LDLᵀ built every
+//!   cloud at 1.44 and at 1.28 (jittered and random, 20, 28, 36, 40 and 48 points per side),
+//!   and failed on every random one at 1.12, so 1.44 keeps the same margin of two steps above
+//!   systematic failure as 1.6 does in 2D (where 1.28 fails). 1.28 would cost 0.58 of 1.6's,
+//!   at a Laplacian up to 18 % less accurate (45 % at its worst point), with one step of margin.
+//! - For a quasi-uniform cloud (a lattice, jittered points) and the gradient alone, 1.28 Δp in
+//!   2D (or 1.12 Δp in 3D) is cheaper and, in the RMS, more accurate, though its worst points,
+//!   at the cloud's edge, lose (2D: `∇u` max 4.5·10⁻⁴ against 1.6·10⁻⁴): pass `support`
+//!   explicitly. For an
+//!   unknown cloud, the `auto` solver turns a failing LDLᵀ row into a pseudo-inverse row instead
+//!   of an error ([`MlsStencil::fallbacks`] counts them).
+//!
+//! The convergence study's `summary.md` has the same sweep at its own resolution ("MLS support
+//! sweep", `support_sweep.csv`, each stencil timed on the list of its own support); the study
+//! itself keeps `h_mls = h`, the paper's choice, in every dimension.
 
 use crate::Real;
 use crate::basis::Basis;
@@ -41,8 +104,25 @@ use crate::neighbors::{NeighborError, NeighborList, cell_list, kd_tree_list};
 use crate::solve::{Epsilon, SolverKind, SolverVisitor, SymSolver};
 use rayon::prelude::*;
 
-/// `h_mls / Δp` of [`build_stencil`] when no support is given.
+/// `h_mls / Δp` of [`build_stencil`] in 1D and 2D when no support is given (see the
+/// [module docs](self#how-the-default-support-was-chosen-accuracy-cost-and-robustness)).
 pub const DEFAULT_SUPPORT_OVER_SPACING: f64 = 1.6;
+
+/// `h_mls / Δp` of [`build_stencil`] in 3D when no support is given: fewer neighbours than
+/// [`DEFAULT_SUPPORT_OVER_SPACING`] would give (about 90 against 125), for a fifth of the cost
+/// and a more accurate gradient (see the
+/// [module docs](self#how-the-default-support-was-chosen-accuracy-cost-and-robustness)).
+pub const DEFAULT_SUPPORT_OVER_SPACING_3D: f64 = 1.44;
+
+/// `h_mls / Δp` of [`build_stencil`] in `dim` dimensions when no support is given:
+/// [`DEFAULT_SUPPORT_OVER_SPACING_3D`] in 3D, else [`DEFAULT_SUPPORT_OVER_SPACING`].
+pub fn default_support_over_spacing(dim: usize) -> f64 {
+    if dim >= 3 {
+        DEFAULT_SUPPORT_OVER_SPACING_3D
+    } else {
+        DEFAULT_SUPPORT_OVER_SPACING
+    }
+}
 
 /// One derivative of a stencil, for [`MlsStencil::csr`] and `MlsStencil::to_sparse`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -314,7 +394,7 @@ pub struct StencilOptions {
     /// The solvers' zero threshold (the paper's `d_M ε_M` by default).
     pub epsilon: Epsilon,
     /// The MLS support length `h_mls` (the kernel reaches `SUPPORT · h_mls`, `2 h_mls` for
-    /// Wendland C2); `None`: [`DEFAULT_SUPPORT_OVER_SPACING`] times the mean spacing.
+    /// Wendland C2); `None`: [`default_support_over_spacing`] times the mean spacing.
     pub support: Option<f64>,
 }
 
@@ -411,7 +491,7 @@ pub fn build_stencil<T: Real, const D: usize, const N: usize, B: Basis<D, N>>(
                 "the support h_mls must be a finite number > 0, got {h}"
             )));
         }
-        None => DEFAULT_SUPPORT_OVER_SPACING * dp,
+        None => default_support_over_spacing(D) * dp,
     };
     let radius = T::c(h * opts.kernel.support());
     let nl = neighbor_list(points, radius)?;
@@ -419,7 +499,7 @@ pub fn build_stencil<T: Real, const D: usize, const N: usize, B: Basis<D, N>>(
     opts.kernel.dispatch(ByKernel::<T, D, N, B> {
         points,
         volumes: &volumes,
-        nl: &nl,
+        nl,
         h: T::c(h),
         opts,
         _b: std::marker::PhantomData,
@@ -430,7 +510,7 @@ pub fn build_stencil<T: Real, const D: usize, const N: usize, B: Basis<D, N>>(
 struct ByKernel<'a, T, const D: usize, const N: usize, B> {
     points: &'a [[T; D]],
     volumes: &'a [T],
-    nl: &'a NeighborList,
+    nl: NeighborList,
     h: T,
     opts: &'a StencilOptions,
     _b: std::marker::PhantomData<B>,
@@ -460,6 +540,13 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>, K: Kernel> SolverV
     type Output = Result<MlsStencil<T, D, N, B>, StencilError>;
     fn visit<S: SymSolver>(self) -> Self::Output {
         let a = self.args;
-        MlsStencil::<T, D, N, B>::build::<K, S>(a.points, a.volumes, a.nl, a.h, a.opts.epsilon)
+        // The list is handed over: it becomes the stencil's rows without a copy.
+        MlsStencil::<T, D, N, B>::build_from::<K, S>(
+            a.points,
+            a.volumes,
+            std::borrow::Cow::Owned(a.nl),
+            a.h,
+            a.opts.epsilon,
+        )
     }
 }

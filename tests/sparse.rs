@@ -249,3 +249,41 @@ fn nalgebra_views_are_the_same_numbers() {
         }
     }
 }
+
+/// With no support given, `build_stencil` takes `default_support_over_spacing(D)` times the
+/// mean spacing of the bounding box: 1.6 in 2D, 1.44 in 3D (the `mlsph::operators` docs say
+/// why), and the stencil built with that support given explicitly is the same.
+#[test]
+fn the_default_support_depends_on_the_dimension() {
+    use mlsph::operators::{
+        StencilOptions, build_stencil, default_support_over_spacing, mean_spacing,
+    };
+    assert_eq!(default_support_over_spacing(2), 1.6);
+    assert_eq!(default_support_over_spacing(3), 1.44);
+    let c2 = jittered_lattice::<2>(20, 0.25, 3);
+    let st2: MlsStencil<f64, 2, 5, Quadratic> =
+        build_stencil(&c2.points, &StencilOptions::default()).unwrap();
+    let dp2 = mean_spacing(&c2.points).unwrap();
+    // The product of two doubles: exact to a rounding.
+    assert!(
+        (st2.h - 1.6 * dp2).abs() <= 1e-15 * dp2,
+        "2D: {} for Δp {dp2}",
+        st2.h
+    );
+    let c3 = jittered_lattice::<3>(7, 0.25, 5);
+    let st3: MlsStencil<f64, 3, 9, Quadratic> =
+        build_stencil(&c3.points, &StencilOptions::default()).unwrap();
+    let dp3 = mean_spacing(&c3.points).unwrap();
+    assert!(
+        (st3.h - 1.44 * dp3).abs() <= 1e-15 * dp3,
+        "3D: {} for Δp {dp3}",
+        st3.h
+    );
+    let given = StencilOptions {
+        support: Some(1.44 * dp3),
+        ..StencilOptions::default()
+    };
+    let st3b: MlsStencil<f64, 3, 9, Quadratic> = build_stencil(&c3.points, &given).unwrap();
+    assert_eq!(st3.alpha, st3b.alpha);
+    assert_eq!(st3.indices, st3b.indices);
+}

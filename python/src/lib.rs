@@ -322,7 +322,8 @@ fn support_of(inner: &Inner) -> f64 {
 /// solver: 'ldlt' (the default), 'jacobi' (pseudo-inverse) or 'auto'.
 /// eps: the solvers' zero threshold (default: the paper's d_M · machine epsilon).
 /// support: the MLS support length h_mls (default 1.6 times the mean spacing of the bounding
-///   box); the kernel reaches 2 h_mls (3 h_mls for the quintic spline).
+///   box in 1-D and 2-D, 1.44 times in 3-D: how and why, in the docs of the Rust crate's
+///   mlsph::operators); the kernel reaches 2 h_mls (3 h_mls for the quintic spline).
 #[pyfunction]
 #[pyo3(signature = (points, order = 2, kernel = "wendland_c2", solver = "ldlt", eps = None, support = None))]
 fn stencil<'py>(

@@ -61,6 +61,19 @@
 //! direction below [`FLAT_FRACTION`] `· Δp`: points on a line in 2D, on a plane in 3D), naming
 //! the points ([`CloudProblem`]).
 //!
+//! # The MLS support of stencils on clouds
+//!
+//! The study keeps `h_mls = h` (`--h-mls-over-h 1`), the paper's choice, in every dimension:
+//! its rates do not depend on it. The support sweep shows what another support trades: on the
+//! 2D clouds of 160 per side, `h_mls/h` = 0.8 has about 20 neighbours instead of 31; on the
+//! jittered cloud its order-2 gradient's RMS error is a third smaller, but its order-2
+//! Laplacian's largest error (at the cloud's edge) 1.8 times larger; on the random cloud 3
+//! LDLᵀ rows fail and the Laplacian's RMS error over the others grows 140-fold (`summary.md`,
+//! "MLS support sweep"). The default support of [`build_stencil`](crate::operators::build_stencil)
+//! (and of the Python module) was chosen from the same trade-off, measured through the user's
+//! path: see the [`operators`](crate::operators#how-the-default-support-was-chosen-accuracy-cost-and-robustness)
+//! docs (1.6 Δp in 1D and 2D, 1.44 Δp in 3D).
+//!
 //! # Memory
 //!
 //! [`estimate_memory`] adds up, before anything is allocated, the largest phase of the study:

@@ -190,20 +190,29 @@ pub fn estimate_memory(cfg: &Config, budget: f64) -> Result<MemoryEstimate, Stri
                 advice: "or the finest level (--levels)",
             });
         }
+        // The ε sweep builds each stencil once; the support sweep times them as the levels
+        // are (`copies`).
         let sweeps = [
             cfg.eps_sweep
                 .as_ref()
-                .map(|e| (e.n, max_ratio(e.supports.iter().copied()), 2, "ε")),
-            cfg.support_sweep
-                .as_ref()
-                .map(|s| (s.n, max_ratio(s.ratios.iter().copied()), 4, "support")),
+                .map(|e| (e.n, max_ratio(e.supports.iter().copied()), 2, 1, "ε")),
+            cfg.support_sweep.as_ref().map(|s| {
+                (
+                    s.n,
+                    max_ratio(s.ratios.iter().copied()),
+                    4,
+                    copies,
+                    "support",
+                )
+            }),
         ];
-        for (n, ratio, ops, name) in sweeps.into_iter().flatten() {
+        for (n, ratio, ops, copies, name) in sweeps.into_iter().flatten() {
             let points = points_of(n, dim);
             let r = cfg.kernel.support() * cfg.h_over_dp * ratio;
             let pairs = generated_pairs(dim, points, r);
             phases.push(Phase {
-                bytes: points * 8.0 * (dim as f64 + 1.0) + level_bytes(cfg, points, pairs, 1, ops),
+                bytes: points * 8.0 * (dim as f64 + 1.0)
+                    + level_bytes(cfg, points, pairs, copies, ops),
                 what: format!(
                     "the {name} sweep's cloud n = {n} ({points:.0} points, about {:.0} \
                      neighbours each)",
