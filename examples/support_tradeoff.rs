@@ -11,7 +11,8 @@
 //! convergence study's `h = 1.6 Δp`):
 //! - **cost**: the wall time of `build_stencil` with LDLᵀ (the default solver), in ns per point,
 //!   the supports taken in turn within each of `rounds` rounds (default 5), so that the
-//!   machine's drift is shared; median and minimum over the rounds;
+//!   machine's drift is shared; median and minimum over the rounds; and, timed apart in the
+//!   same rounds, the median of its first part, the neighbour list (`neighbor_list`);
 //! - **robustness**: whether LDLᵀ builds the whole cloud, and how many rows the `auto` solver
 //!   (LDLᵀ, with the pseudo-inverse where it fails) takes to the pseudo-inverse;
 //! - **accuracy**: with `auto`, the RMS and largest errors of the gradient and the Laplacian of
@@ -26,6 +27,7 @@ use mlsph::cloud::{CloudKind, Field, edge_distance};
 use mlsph::mls::MlsStencil;
 use mlsph::operators::{
     DEFAULT_SUPPORT_OVER_SPACING, DEFAULT_SUPPORT_OVER_SPACING_3D, StencilOptions, build_stencil,
+    neighbor_list,
 };
 use mlsph::solve::SolverKind;
 use std::time::Instant;
@@ -58,6 +60,7 @@ fn main() {
 #[derive(Default)]
 struct Entry {
     times: Vec<f64>,
+    list_times: Vec<f64>,
     ldlt: Option<String>,
     fallbacks: usize,
     neighbours: f64,
@@ -90,6 +93,12 @@ where
         let mut entries: Vec<Entry> = RATIOS.iter().map(|_| Entry::default()).collect();
         for _ in 0..rounds {
             for (e, &r) in entries.iter_mut().zip(&RATIOS) {
+                let t = Instant::now();
+                let reach = StencilOptions::default().kernel.support() * r * dp;
+                let nl = neighbor_list(pts, reach).expect("a neighbour list");
+                e.list_times
+                    .push(t.elapsed().as_secs_f64() * 1e9 / pts.len() as f64);
+                drop(nl);
                 let t = Instant::now();
                 let st = build_stencil::<f64, D, N, Quadratic>(pts, &opts(r, SolverKind::Ldlt));
                 e.times
@@ -137,20 +146,23 @@ where
             pts.len()
         );
         println!(
-            "| h_mls/Δp | neighbours | ns/point (median) | ns/point (min) | LDLᵀ | pseudo-inverse rows | \
+            "| h_mls/Δp | neighbours | ns/point (median) | ns/point (min) | of which the list | LDLᵀ | pseudo-inverse rows | \
              ∇ RMS int. | ∇ max int. | ∇ RMS all | ∇ max all | ∇² RMS int. | ∇² max int. | \
              ∇² RMS all | ∇² max all |"
         );
-        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
+        println!("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|");
         for (e, &r) in entries.iter().zip(&RATIOS) {
             let mut t = e.times.clone();
             t.sort_by(f64::total_cmp);
+            let mut tl = e.list_times.clone();
+            tl.sort_by(f64::total_cmp);
             let errs: Vec<String> = e.errs.iter().map(|x| format!("{x:.3e}")).collect();
             println!(
-                "| {r} | {:.1} | {:.0} | {:.0} | {} | {} | {} |",
+                "| {r} | {:.1} | {:.0} | {:.0} | {:.0} | {} | {} | {} |",
                 e.neighbours,
                 t[t.len() / 2],
                 t[0],
+                tl[tl.len() / 2],
                 e.ldlt.as_deref().unwrap_or("—"),
                 e.fallbacks,
                 errs.join(" | ")
