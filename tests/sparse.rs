@@ -258,32 +258,32 @@ fn the_default_support_depends_on_the_dimension() {
     use mlsph::operators::{
         StencilOptions, build_stencil, default_support_over_spacing, mean_spacing,
     };
-    assert_eq!(default_support_over_spacing(2), 1.6);
-    assert_eq!(default_support_over_spacing(3), 1.44);
-    let c2 = jittered_lattice::<2>(20, 0.25, 3);
-    let st2: MlsStencil<f64, 2, 5, Quadratic> =
-        build_stencil(&c2.points, &StencilOptions::default()).unwrap();
-    let dp2 = mean_spacing(&c2.points).unwrap();
-    // The product of two doubles: exact to a rounding.
-    assert!(
-        (st2.h - 1.6 * dp2).abs() <= 1e-15 * dp2,
-        "2D: {} for Δp {dp2}",
-        st2.h
+    /// The default stencil's support over the cloud's mean spacing, and the check that the
+    /// same support given explicitly gives the same stencil.
+    fn ratio<const D: usize, const N: usize>(pts: &[[f64; D]]) -> f64
+    where
+        Quadratic: Basis<D, N>,
+    {
+        let st: MlsStencil<f64, D, N, Quadratic> =
+            build_stencil(pts, &StencilOptions::default()).unwrap();
+        let dp = mean_spacing(pts).unwrap();
+        // The same product as `build_stencil`'s, so the same bits.
+        assert_eq!(st.h, default_support_over_spacing(D) * dp, "{D}D");
+        let given = StencilOptions {
+            support: Some(st.h),
+            ..StencilOptions::default()
+        };
+        let again: MlsStencil<f64, D, N, Quadratic> = build_stencil(pts, &given).unwrap();
+        assert_eq!(st.alpha, again.alpha, "{D}D");
+        assert_eq!(st.indices, again.indices, "{D}D");
+        default_support_over_spacing(D)
+    }
+    assert_eq!(
+        ratio::<2, 5>(&jittered_lattice::<2>(20, 0.25, 3).points),
+        1.6
     );
-    let c3 = jittered_lattice::<3>(7, 0.25, 5);
-    let st3: MlsStencil<f64, 3, 9, Quadratic> =
-        build_stencil(&c3.points, &StencilOptions::default()).unwrap();
-    let dp3 = mean_spacing(&c3.points).unwrap();
-    assert!(
-        (st3.h - 1.44 * dp3).abs() <= 1e-15 * dp3,
-        "3D: {} for Δp {dp3}",
-        st3.h
+    assert_eq!(
+        ratio::<3, 9>(&jittered_lattice::<3>(7, 0.25, 5).points),
+        1.44
     );
-    let given = StencilOptions {
-        support: Some(1.44 * dp3),
-        ..StencilOptions::default()
-    };
-    let st3b: MlsStencil<f64, 3, 9, Quadratic> = build_stencil(&c3.points, &given).unwrap();
-    assert_eq!(st3.alpha, st3b.alpha);
-    assert_eq!(st3.indices, st3b.indices);
 }
