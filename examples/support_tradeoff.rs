@@ -27,7 +27,7 @@ use mlsph::cloud::{CloudKind, Field, edge_distance};
 use mlsph::mls::MlsStencil;
 use mlsph::operators::{
     DEFAULT_SUPPORT_OVER_SPACING, DEFAULT_SUPPORT_OVER_SPACING_3D, StencilOptions, build_stencil,
-    neighbor_list,
+    mean_spacing, neighbor_list,
 };
 use mlsph::solve::SolverKind;
 use std::time::Instant;
@@ -78,7 +78,9 @@ where
     for kind in [CloudKind::Jittered, CloudKind::Random] {
         let cloud = kind.build::<D>(n, 2011);
         let pts = &cloud.points;
-        let dp = 1.0 / n as f64;
+        // The mean spacing `build_stencil` takes (from the bounding box), so that the first
+        // rows are the defaults' own supports.
+        let dp = mean_spacing(pts).expect("a cloud with a volume");
         let ev: Vec<_> = pts.iter().map(|x| Field::Trig.eval(x)).collect();
         let u: Vec<f64> = ev.iter().map(|e| e.0).collect();
         let interior: Vec<bool> = pts

@@ -109,8 +109,8 @@ use rayon::prelude::*;
 pub const DEFAULT_SUPPORT_OVER_SPACING: f64 = 1.6;
 
 /// `h_mls / Δp` of [`build_stencil`] in 3D when no support is given: fewer neighbours than
-/// [`DEFAULT_SUPPORT_OVER_SPACING`] would give (about 90 against 125), for a fifth of the cost
-/// and a more accurate gradient (see the
+/// [`DEFAULT_SUPPORT_OVER_SPACING`] would give (about 90 against 125): a fifth cheaper, with a
+/// more accurate gradient (see the
 /// [module docs](self#how-the-default-support-was-chosen-accuracy-cost-and-robustness)).
 pub const DEFAULT_SUPPORT_OVER_SPACING_3D: f64 = 1.44;
 

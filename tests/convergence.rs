@@ -317,3 +317,61 @@ fn cli_runs_on_a_user_cloud() {
     assert!(out.join("summary.md").exists() && out.join("eps_sweep.csv").exists());
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// The support sweep runs on each cloud kind, each stencil on the list of its own support:
+/// a smaller support has fewer neighbours (for `mls1_lap` too, whose Morris sum's corrected
+/// gradients vanish beyond the MLS support), every MLS row is timed, and the summary has one
+/// group of columns per cloud. Without MLS solvers it still shows the SPH reference.
+#[test]
+fn the_support_sweep_covers_each_cloud_on_its_own_support() {
+    let mut cfg = reduced();
+    cfg.levels = vec![20];
+    cfg.clouds = vec![CloudKind::Jittered, CloudKind::Random];
+    cfg.support_sweep = Some(convergence::SupportSweep {
+        n: 24,
+        ratios: vec![0.8, 1.0],
+        solvers: vec![SolverKind::Ldlt],
+    });
+    let s = convergence::run(&cfg, &|_| {}).unwrap();
+    let get = |cloud: &str, op: Operator, ratio: f64| {
+        s.support_sweep
+            .iter()
+            .find(|r| {
+                r.cloud == cloud
+                    && r.operator == op
+                    && r.h_mls_over_h == ratio
+                    && r.region == Region::All
+            })
+            .unwrap_or_else(|| panic!("no row {cloud} {} {ratio}", op.name()))
+    };
+    for cloud in ["jittered", "random"] {
+        for op in [Operator::Mls2Grad, Operator::Mls1Lap] {
+            let (small, full) = (get(cloud, op, 0.8), get(cloud, op, 1.0));
+            // Neighbours scale as the support squared: 0.64 of the full support's, within the
+            // clouds' spread.
+            let q = small.neighbors_mean / full.neighbors_mean;
+            assert!((0.5..0.8).contains(&q), "{cloud} {}: {q}", op.name());
+            assert!(small.stencil_ns_per_point > 0.0 && full.stencil_ns_per_point > 0.0);
+        }
+        assert_eq!(
+            get(cloud, Operator::Mls1Lap, 0.8).neighbors_mean,
+            get(cloud, Operator::Mls2Grad, 0.8).neighbors_mean
+        );
+    }
+    let md = convergence::summary_markdown(&s);
+    assert!(
+        md.contains("jittered err_l2") && md.contains("random err_l2"),
+        "{md}"
+    );
+    let mut none = s.clone();
+    if let Some(ss) = &mut none.config.support_sweep {
+        ss.solvers.clear();
+    }
+    let md = convergence::summary_markdown(&none);
+    assert!(
+        md.contains("## MLS support sweep") && md.contains("| sph_grad "),
+        "{md}"
+    );
+    none.support_sweep.clear();
+    assert!(!convergence::summary_markdown(&none).contains("## MLS support sweep"));
+}

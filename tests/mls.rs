@@ -601,8 +601,12 @@ fn a_stencil_on_its_own_support_equals_one_on_a_larger_list() {
         let h_mls = 0.8 * h;
         let own = big.within(&c.points, WendlandC2::radius(h_mls));
         assert!(own.n_pairs() < big.n_pairs());
-        let build = |nl: &NeighborList| {
-            MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, Jacobi>(
+        fn build<S: SymSolver>(
+            c: &Cloud<2>,
+            nl: &NeighborList,
+            h_mls: f64,
+        ) -> MlsStencil<f64, 2, 5, Quadratic> {
+            MlsStencil::<f64, 2, 5, Quadratic>::build::<WendlandC2, S>(
                 &c.points,
                 &c.volumes,
                 nl,
@@ -610,39 +614,49 @@ fn a_stencil_on_its_own_support_equals_one_on_a_larger_list() {
                 Epsilon::Paper,
             )
             .unwrap()
-        };
-        let (a, b) = (build(&big), build(&own));
-        // Not a quadratic, which both would reproduce exactly: the rows themselves are compared.
-        let u: Vec<f64> = c
-            .points
-            .iter()
-            .map(|x| (3.0 * x[0]).sin() * (2.0 * x[1]).cos())
-            .collect();
-        let ga: Vec<[f64; 2]> = (0..c.points.len()).map(|i| a.gradient(i, &u)).collect();
-        let gb: Vec<[f64; 2]> = (0..c.points.len()).map(|i| b.gradient(i, &u)).collect();
-        let la: Vec<f64> = (0..c.points.len())
-            .map(|i| a.laplacian(i, &u).unwrap())
-            .collect();
-        let lb: Vec<f64> = (0..c.points.len())
-            .map(|i| b.laplacian(i, &u).unwrap())
-            .collect();
-        let gscale = ga.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
-        let lscale = la.iter().fold(1.0f64, |m, x| m.max(x.abs()));
-        for i in 0..c.points.len() {
-            for k in 0..2 {
+        }
+        for (a, b) in [
+            (
+                build::<Ldlt>(&c, &big, h_mls),
+                build::<Ldlt>(&c, &own, h_mls),
+            ),
+            (
+                build::<Jacobi>(&c, &big, h_mls),
+                build::<Jacobi>(&c, &own, h_mls),
+            ),
+        ] {
+            // Not a quadratic, which both would reproduce exactly: the rows themselves are compared.
+            let u: Vec<f64> = c
+                .points
+                .iter()
+                .map(|x| (3.0 * x[0]).sin() * (2.0 * x[1]).cos())
+                .collect();
+            let ga: Vec<[f64; 2]> = (0..c.points.len()).map(|i| a.gradient(i, &u)).collect();
+            let gb: Vec<[f64; 2]> = (0..c.points.len()).map(|i| b.gradient(i, &u)).collect();
+            let la: Vec<f64> = (0..c.points.len())
+                .map(|i| a.laplacian(i, &u).unwrap())
+                .collect();
+            let lb: Vec<f64> = (0..c.points.len())
+                .map(|i| b.laplacian(i, &u).unwrap())
+                .collect();
+            let gscale = ga.iter().flatten().fold(1.0f64, |m, x| m.max(x.abs()));
+            let lscale = la.iter().fold(1.0f64, |m, x| m.max(x.abs()));
+            for i in 0..c.points.len() {
+                for k in 0..2 {
+                    assert!(
+                        (ga[i][k] - gb[i][k]).abs() <= 1e-11 * gscale,
+                        "gradient {k} of {i}: {} against {}",
+                        ga[i][k],
+                        gb[i][k]
+                    );
+                }
                 assert!(
-                    (ga[i][k] - gb[i][k]).abs() <= 1e-11 * gscale,
-                    "gradient {k} of {i}: {} against {}",
-                    ga[i][k],
-                    gb[i][k]
+                    (la[i] - lb[i]).abs() <= 1e-11 * lscale,
+                    "Laplacian of {i}: {} against {}",
+                    la[i],
+                    lb[i]
                 );
             }
-            assert!(
-                (la[i] - lb[i]).abs() <= 1e-11 * lscale,
-                "Laplacian of {i}: {} against {}",
-                la[i],
-                lb[i]
-            );
         }
     }
 }

@@ -323,8 +323,9 @@ where
                         err: lap_err(&l, &lvl.exact[k].lap),
                         ok: rows.ok.clone(),
                         seconds: t1 + tcg,
-                        // The Morris sum runs over the SPH support; the correction over h_mls.
-                        h_support: sph_support.max(mls_support),
+                        // The Morris sum's terms are the corrected kernel gradients, which vanish
+                        // beyond the MLS support: its neighbours are those of `2 h_mls`.
+                        h_support: mls_support,
                     });
                 }
             }

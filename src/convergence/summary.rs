@@ -452,15 +452,17 @@ fn support_sweep(study: &Study) -> String {
     let Some(ss) = &c.support_sweep else {
         return md;
     };
-    let Some(solver) = ss.solvers.first().map(|k| k.name()) else {
-        return md;
-    };
+    // Without MLS solvers, the SPH reference rows only.
+    let solver = ss.solvers.first().map(|k| k.name());
     // The clouds in the order the sweep ran them.
     let mut clouds: Vec<&str> = Vec::new();
     for r in &study.support_sweep {
         if !clouds.contains(&r.cloud.as_str()) {
             clouds.push(&r.cloud);
         }
+    }
+    if clouds.is_empty() {
+        return md;
     }
     let n_points = study
         .support_sweep
@@ -471,13 +473,14 @@ fn support_sweep(study: &Study) -> String {
         "## MLS support sweep ({} on {}, {} points each, f64, all points)\n\n\
          Neighbours: mean count inside the MLS support `{sup} h_mls` on the first cloud \
          (centre excluded); SPH always uses `{sup}h`. Each stencil is built on the neighbour list of its own support \
-         and timed as the levels above are (ns per point, {} thread(s)). Solver {solver} (the \
+         and timed as the levels above are (ns per point, {} thread(s)). Solver {} (the \
          others in `support_sweep.csv`); failed rows (pivot below ε) are left out of the \
          errors.\n\n",
         f.name(),
         clouds.join(" and "),
         n_points,
-        rayon::current_num_threads(),
+        study.threads,
+        solver.unwrap_or("none"),
     ));
     let get = |cloud: &str, o: Operator, sv: &str, ratio: f64| {
         study.support_sweep.iter().find(|r| {
@@ -515,7 +518,9 @@ fn support_sweep(study: &Study) -> String {
         Operator::Mls2Lap,
     ] {
         for &ratio in &ss.ratios {
-            rows.extend(row(o, solver, ratio, format!("{ratio}")));
+            if let Some(sv) = solver {
+                rows.extend(row(o, sv, ratio, format!("{ratio}")));
+            }
         }
     }
     let mut header = vec![

@@ -1,5 +1,6 @@
-//! The sweeps on one mid-resolution cloud: the `ε` sweep (order 2, with the spectra of the
-//! matrices `M_i` it is compared with) and the sweep of the MLS support `h_mls/h`.
+//! The sweeps: the `ε` sweep on one mid-resolution cloud (order 2, with the spectra of the
+//! matrices `M_i` it is compared with), and the sweep of the MLS support `h_mls/h` on a finer
+//! cloud of each kind (or the user's cloud), timed.
 
 use super::evaluation::eval_any;
 use super::fits::rows_of;

@@ -180,8 +180,12 @@ impl NeighborList {
     /// keep their order, so [`upper`](Self::upper) still finds its run).
     ///
     /// # Panics
-    /// If `points` is shorter than the list or an index is out of its range.
+    /// If `radius` is not a finite number > 0, if `points` is shorter than the list, or if an
+    /// index is out of its range.
     pub fn within<T: Real, const D: usize>(&self, points: &[[T; D]], radius: T) -> Self {
+        if let Err(e) = check_radius(radius) {
+            panic!("{e}");
+        }
         assert!(
             points.len() >= self.len(),
             "{} points for a list of {} rows",
