@@ -30,7 +30,7 @@
 //! With `support: None`, `h_mls = k Δp` with `Δp = (V_box / n)^{1/D}`, `V_box` the volume of
 //! the cloud's bounding box, and `k` = [`default_support_over_spacing`]: **1.6 in 1D and 2D**
 //! (the convergence study's `h/Δp = 1.6` with `h_mls = h`: about 32 neighbours in 2D with the
-//! Wendland C2 kernel), **1.44 in 3D** (about 90 neighbours, where 1.6 gives 125). The volumes
+//! Wendland C2 kernel), **1.44 in 3D** (86–92 neighbours, where 1.6 gives 120–125). The volumes
 //! `V_j` are all `Δp^D`; MLS stencils do not depend on a constant factor of the weights (up to
 //! the solvers' `ε` test), so this is only a choice for clouds of varying density.
 //!
@@ -51,46 +51,49 @@
 //!
 //! | `h_mls/Δp` | cloud | neighbours | ns/point | LDLᵀ | `∇u` RMS int. | `∇²u` RMS int. | `∇²u` max |
 //! |---|---|---|---|---|---|---|---|
-//! | **1.6** | jittered | 31.5 | 805 | builds | 9.1·10⁻⁵ | 3.0·10⁻³ | 0.16 |
-//! | 1.44 | jittered | 24.0 | 727 | builds | 7.4·10⁻⁵ | 3.5·10⁻³ | 0.18 |
-//! | 1.28 | jittered | 19.8 | 637 | builds | 5.9·10⁻⁵ | 3.6·10⁻³ | 0.36 |
-//! | 1.12 | jittered | 15.3 | 535 | builds | 4.7·10⁻⁵ | 4.1·10⁻³ | 2.4 |
-//! | **1.6** | random | 32.0 | 1 413 | builds | 9.3·10⁻⁵ | 1.2·10⁻² | 0.47 |
-//! | 1.44 | random | 25.9 | 1 226 | builds | 7.7·10⁻⁵ | 1.4·10⁻² | 0.60 |
-//! | 1.28 | random | 20.5 | 1 270 | fails (26 rows) | 1.3·10⁻³ | 0.75 | 451 |
-//! | 1.12 | random | 15.7 | 975 | fails (172 rows) | 6.2·10⁻² | 142 | 5.6·10⁴ |
+//! | **1.6** | jittered | 31.4 | 750 | builds | 9.07·10⁻⁵ | 3.01·10⁻³ | 0.162 |
+//! | 1.44 | jittered | 23.9 | 558 | builds | 7.39·10⁻⁵ | 3.47·10⁻³ | 0.184 |
+//! | 1.28 | jittered | 19.7 | 506 | builds | 5.88·10⁻⁵ | 3.64·10⁻³ | 0.365 |
+//! | 1.12 | jittered | 15.2 | 428 | builds | 4.70·10⁻⁵ | 4.07·10⁻³ | 2.46 |
+//! | **1.6** | random | 32.0 | 1 347 | builds | 9.34·10⁻⁵ | 1.22·10⁻² | 0.472 |
+//! | 1.44 | random | 25.9 | 1 036 | builds | 7.72·10⁻⁵ | 1.38·10⁻² | 0.598 |
+//! | 1.28 | random | 20.5 | 1 101 | fails (26 rows) | 1.34·10⁻³ | 0.752 | 451 |
+//! | 1.12 | random | 15.7 | 742 | fails (175 rows) | 2.04·10⁻² | 43.5 | 1.70·10⁴ |
 //!
 //! 3D, 64 000 points (`-- 3 40 3`):
 //!
 //! | `h_mls/Δp` | cloud | neighbours | ns/point | LDLᵀ | `∇u` RMS int. | `∇²u` RMS int. | `∇²u` max |
 //! |---|---|---|---|---|---|---|---|
-//! | 1.6 | jittered | 125.0 | 5 186 | builds | 1.08·10⁻² | 4.2·10⁻² | 1.8 |
-//! | **1.44** | jittered | 89.0 | 4 188 | builds | 8.8·10⁻³ | 3.9·10⁻² | 1.8 |
-//! | 1.28 | jittered | 66.8 | 2 989 | builds | 7.0·10⁻³ | 3.9·10⁻² | 2.6 |
-//! | 1.12 | jittered | 42.9 | 2 630 | builds | 5.6·10⁻³ | 4.3·10⁻² | 5.7 |
-//! | 1.6 | random | 125.2 | 5 386 | builds | 1.10·10⁻² | 8.1·10⁻² | 2.9 |
-//! | **1.44** | random | 92.1 | 4 365 | builds | 9.0·10⁻³ | 8.5·10⁻² | 3.2 |
-//! | 1.28 | random | 65.3 | 3 285 | builds | 7.3·10⁻³ | 9.5·10⁻² | 3.5 |
-//! | 1.12 | random | 44.2 | 2 926 | fails (5 rows) | 5.8·10⁻³ | 0.12 | 15.9 |
+//! | 1.6 | jittered | 120.0 | 5 657 | builds | 1.06·10⁻² | 4.12·10⁻² | 1.77 |
+//! | **1.44** | jittered | 85.9 | 4 373 | builds | 8.60·10⁻³ | 3.89·10⁻² | 1.82 |
+//! | 1.28 | jittered | 64.6 | 3 477 | builds | 6.89·10⁻³ | 3.93·10⁻² | 2.74 |
+//! | 1.12 | jittered | 41.0 | 2 577 | builds | 5.46·10⁻³ | 4.40·10⁻² | 5.96 |
+//! | 1.6 | random | 125.1 | 4 479 | builds | 1.10·10⁻² | 8.06·10⁻² | 2.93 |
+//! | **1.44** | random | 92.1 | 3 719 | builds | 9.03·10⁻³ | 8.51·10⁻² | 3.19 |
+//! | 1.28 | random | 65.3 | 2 707 | builds | 7.30·10⁻³ | 9.54·10⁻² | 3.48 |
+//! | 1.12 | random | 44.1 | 2 415 | fails (5 rows) | 5.85·10⁻³ | 0.117 | 15.8 |
 //!
-//! - **2D stays at 1.6.** 1.44 costs about a tenth less and its gradient is a fifth more
-//!   accurate, but its Laplacian is 13–15 % less accurate (27 % at its worst point), so per
-//!   unit of cost the Laplacian gains nothing; and LDLᵀ rows begin to fail there: the
-//!   convergence study's random clouds at `h_mls/h` = 0.9 (1.44 Δp) lose 1–3 boundary rows at
-//!   each of its levels from 80 to 640 per side, against 0–1 at 1.6 Δp. At 1.28 the random
-//!   cloud fails outright. A default has to hold on clouds we do not know.
-//! - **3D takes 1.44.** Against 1.6 it costs a fifth less, its gradient is a fifth more
-//!   accurate, and its Laplacian within ±6 % (its worst point within +9 %); LDLᵀ built every
-//!   cloud at 1.44 and at 1.28 (jittered and random, 20, 28, 36, 40 and 48 points per side),
-//!   and failed on every random one at 1.12, so 1.44 keeps the same margin of two steps above
-//!   systematic failure as 1.6 does in 2D (where 1.28 fails). 1.28 would cost 0.58 of 1.6's,
-//!   at a Laplacian up to 18 % less accurate (45 % at its worst point), with one step of margin.
+//! - **2D stays at 1.6.** 1.44 costs a tenth to a quarter less (0.74–0.77 of 1.6's time in the
+//!   run above, 0.87–0.90 in an earlier one) and its gradient error is a fifth smaller, but its
+//!   Laplacian is 13–15 % less accurate (27 % at its worst point), so the Laplacian gains
+//!   little or nothing per unit of cost; and LDLᵀ rows begin to fail there: the convergence
+//!   study's random clouds at `h_mls/h` = 0.9 (1.44 Δp) lose 1–3 boundary rows at each of its
+//!   levels from 80 to 640 per side, against 0–1 at 1.6 Δp (the random cloud above happens to
+//!   build). At 1.28 the random cloud fails outright. A default has to hold on clouds we do
+//!   not know.
+//! - **3D takes 1.44.** Against 1.6 it costs a fifth less (0.77–0.83), its gradient error is a
+//!   fifth smaller, and its Laplacian is within ±6 % (its worst point +3 to +9 %); LDLᵀ built
+//!   every cloud at 1.44 and at 1.28 (jittered and random, 20, 28, 36, 40 and 48 points per
+//!   side), and failed on every random one at 1.12 (and on two of the five jittered ones), so
+//!   1.44 keeps the same margin of two steps
+//!   above systematic failure as 1.6 does in 2D (where 1.28 fails). 1.28 would cost 0.60–0.61
+//!   of 1.6's, at a Laplacian from 5 % more to 18 % less accurate (19–55 % worse at its worst
+//!   point), with one step of margin.
 //! - For a quasi-uniform cloud (a lattice, jittered points) and the gradient alone, 1.28 Δp in
 //!   2D (or 1.12 Δp in 3D) is cheaper and, in the RMS, more accurate, though its worst points,
 //!   at the cloud's edge, lose (2D: `∇u` max 4.5·10⁻⁴ against 1.6·10⁻⁴): pass `support`
-//!   explicitly. For an
-//!   unknown cloud, the `auto` solver turns a failing LDLᵀ row into a pseudo-inverse row instead
-//!   of an error ([`MlsStencil::fallbacks`] counts them).
+//!   explicitly. For an unknown cloud, the `auto` solver turns a failing LDLᵀ row into a
+//!   pseudo-inverse row instead of an error ([`MlsStencil::fallbacks`] counts them).
 //!
 //! The convergence study's `summary.md` has the same sweep at its own resolution ("MLS support
 //! sweep", `support_sweep.csv`, each stencil timed on the list of its own support); the study
@@ -109,7 +112,7 @@ use rayon::prelude::*;
 pub const DEFAULT_SUPPORT_OVER_SPACING: f64 = 1.6;
 
 /// `h_mls / Δp` of [`build_stencil`] in 3D when no support is given: fewer neighbours than
-/// [`DEFAULT_SUPPORT_OVER_SPACING`] would give (about 90 against 125): a fifth cheaper, with a
+/// [`DEFAULT_SUPPORT_OVER_SPACING`] would give (86–92 against 120–125): a fifth cheaper, with a
 /// more accurate gradient (see the
 /// [module docs](self#how-the-default-support-was-chosen-accuracy-cost-and-robustness)).
 pub const DEFAULT_SUPPORT_OVER_SPACING_3D: f64 = 1.44;
