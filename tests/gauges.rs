@@ -26,6 +26,21 @@ fn lcg(seed: u64) -> impl FnMut() -> f64 {
     }
 }
 
+/// The column with a detached film (`add_film(3.0, 2, 0.2, 0.6)`), each particle's density
+/// moved by up to ±10⁻³ ρ₀ and its coordinate `axis` by up to ±`jitter`/2 · Δp, both from one
+/// draw of `lcg(seed)`.
+fn noisy_column_with_film(seed: u64, axis: usize, jitter: f64) -> (Params, State<f64>) {
+    let (p, mut s) = column();
+    add_film(&mut s, &p, 3.0, 2, 0.2, 0.6);
+    let mut uniform = lcg(seed);
+    for (r, xp) in s.rho.iter_mut().zip(s.pos.iter_mut()) {
+        let u = uniform();
+        *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0);
+        xp[axis] += jitter * p.numerics.dp * (u - 0.5);
+    }
+    (p, s)
+}
+
 /// Adds a vertical lattice film `cols` particles thick, its first column at `x0`, from `y0` to
 /// `y1`, with the density and volume of the surface (`ρ_0`, `Δp²`).
 fn add_film(s: &mut State<f64>, p: &Params, x0: f64, cols: usize, y0: f64, y1: f64) {
@@ -198,14 +213,7 @@ fn density_noise_measures_particle_noise() {
 /// Exact equality: the same distances, links and sums in the same order.
 #[test]
 fn main_body_and_noise_in_one_pass_equals_the_two_measures() {
-    let (p, mut s) = column();
-    add_film(&mut s, &p, 3.0, 2, 0.2, 0.6);
-    let mut uniform = lcg(777);
-    for (r, xp) in s.rho.iter_mut().zip(s.pos.iter_mut()) {
-        let u = uniform();
-        *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0);
-        xp[0] += 0.1 * p.numerics.dp * (u - 0.5);
-    }
+    let (p, s) = noisy_column_with_film(777, 0, 0.1);
     let (h, dp, rho0) = (p.numerics.h, p.numerics.dp, p.physics.rho0);
     for nl in [
         cell_list(&s.pos, 2.0 * h).unwrap(),
@@ -225,20 +233,14 @@ fn main_body_and_noise_in_one_pass_equals_the_two_measures() {
 /// `ρ̄_i = Σ_j m_j W_ij / Σ_j V_j W_ij` over the fluid particles within `2h` (`i` included), then
 /// the RMS of `(ρ_i − ρ̄_i)/ρ_0` over the main body. `density_noise` drops the kernel's
 /// normaliser (it cancels) and skips the entries beyond `2h` by a zero weight, so the two agree
-/// to rounding: within 1e-9 of the value, far below the 5e-4 noise measured (on a noisy, jittered column with a detached film, with the
-/// sorted list of radius `2h` and with the fluid's list reaching beyond `2h`, ghosts absent).
+/// to rounding: within 1e-9 of the value, far below the 5e-4 noise measured (on a noisy,
+/// jittered column with a detached film, with the sorted list of radius `2h` and with the
+/// fluid's list reaching beyond `2h`, ghosts absent).
 #[test]
 fn density_noise_equals_its_definition_summed_by_rows() {
     use mlsph::fluid::forces::FluidKernel;
     use mlsph::kernel::Kernel;
-    let (p, mut s) = column();
-    add_film(&mut s, &p, 3.0, 2, 0.2, 0.6);
-    let mut uniform = lcg(4242);
-    for (r, xp) in s.rho.iter_mut().zip(s.pos.iter_mut()) {
-        let u = uniform();
-        *r += p.physics.rho0 * 1e-3 * (2.0 * u - 1.0);
-        xp[1] += 0.2 * p.numerics.dp * (u - 0.5);
-    }
+    let (p, s) = noisy_column_with_film(4242, 1, 0.2);
     let (h, dp, rho0) = (p.numerics.h, p.numerics.dp, p.physics.rho0);
     let sorted = cell_list(&s.pos, 2.0 * h).unwrap();
     let body = main_body(&s, &sorted, 1.5 * dp);

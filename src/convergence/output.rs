@@ -83,10 +83,20 @@ pub fn write_outputs(study: &Study, dir: &Path, plots: bool) -> io::Result<Writt
 
 /// The clouds of the error table, in order of first appearance.
 pub(super) fn clouds(study: &Study) -> Vec<String> {
+    distinct(study.errors.iter().map(|e| e.cloud.as_str()))
+}
+
+/// The clouds of the support sweep, in the order it ran them.
+pub(super) fn sweep_clouds(study: &Study) -> Vec<String> {
+    distinct(study.support_sweep.iter().map(|r| r.cloud.as_str()))
+}
+
+/// The distinct names, in the order of their first appearance.
+fn distinct<'a>(names: impl Iterator<Item = &'a str>) -> Vec<String> {
     let mut v: Vec<String> = Vec::new();
-    for e in &study.errors {
-        if !v.contains(&e.cloud) {
-            v.push(e.cloud.clone());
+    for n in names {
+        if !v.iter().any(|x| x == n) {
+            v.push(n.to_string());
         }
     }
     v

@@ -1,7 +1,9 @@
 //! The study's plots: error against `h` per operator family, precision and solver, the `ε`
 //! sweep with the paper's window, LDLᵀ failures against `ε`, and the support sweep.
 
-use super::output::{clouds, has_op, main_field, main_precision, main_solver, solver_of};
+use super::output::{
+    clouds, has_op, main_field, main_precision, main_solver, solver_of, sweep_clouds,
+};
 use super::{EpsSweep, Operator, Precision, Region, Study, SupportSweep, quadratic_len};
 use crate::cloud::Field;
 use crate::report::plot::{Band, Legend, LinePlot, Series};
@@ -55,13 +57,7 @@ pub(super) fn all_plots(study: &Study) -> Vec<(String, LinePlot)> {
     }
     if let Some(ss) = &c.support_sweep {
         // One plot per cloud, in the order the sweep ran them: `support_sweep` for the first.
-        let mut clouds: Vec<&str> = Vec::new();
-        for r in &study.support_sweep {
-            if !clouds.contains(&r.cloud.as_str()) {
-                clouds.push(&r.cloud);
-            }
-        }
-        for (k, cloud) in clouds.iter().enumerate() {
+        for (k, cloud) in sweep_clouds(study).iter().enumerate() {
             let name = if k == 0 {
                 "support_sweep".to_string()
             } else {

@@ -1,6 +1,8 @@
 //! `summary.md`: one function per section, in the order of the file.
 
-use super::output::{clouds, has_op, main_field, main_precision, main_solver, sig_rate, solver_of};
+use super::output::{
+    clouds, has_op, main_field, main_precision, main_solver, sig_rate, solver_of, sweep_clouds,
+};
 use super::tables::rate_cell;
 use super::{Operator, Precision, Region, Study, eps_windows, quadratic_len, rate_table};
 use crate::report::{markdown, sig};
@@ -455,12 +457,7 @@ fn support_sweep(study: &Study) -> String {
     // Without MLS solvers, the SPH reference rows only.
     let solver = ss.solvers.first().map(|k| k.name());
     // The clouds in the order the sweep ran them.
-    let mut clouds: Vec<&str> = Vec::new();
-    for r in &study.support_sweep {
-        if !clouds.contains(&r.cloud.as_str()) {
-            clouds.push(&r.cloud);
-        }
-    }
+    let clouds = sweep_clouds(study);
     if clouds.is_empty() {
         return md;
     }
@@ -492,7 +489,7 @@ fn support_sweep(study: &Study) -> String {
         })
     };
     let row = |o: Operator, sv: &str, ratio: f64, label: String| -> Option<Vec<String>> {
-        let first = get(clouds[0], o, sv, ratio)?;
+        let first = get(&clouds[0], o, sv, ratio)?;
         let mut cells = vec![o.name().to_string(), label, sig(first.neighbors_mean, 3)];
         for cl in &clouds {
             match get(cl, o, sv, ratio) {
