@@ -72,7 +72,8 @@ pub enum PoissonError {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PoissonOptions {
     /// The largest acceptable estimated `κ₁(A)` (default `1e12`: beyond it, round-off alone
-    /// could cost more than four significant digits of the solution in `f64`).
+    /// could leave fewer than four significant digits of the solution in `f64`, since
+    /// `κ₁ ε_M ≈ 2·10⁻⁴` there).
     pub max_condition: f64,
 }
 

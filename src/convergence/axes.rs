@@ -65,8 +65,9 @@ impl Operator {
             Operator::Mls2Grad => (Some(2.0), "exact for quadratic fields"),
             Operator::SphLap | Operator::Mls1Lap => (
                 None,
-                "the Morris form's first-moment term Σ_j V_j F_ij x_ij (x_ij · ∇u) does not \
-                 vanish on disordered points: an O(|∇u|/h) error, rate −1",
+                "the Morris form's first-moment term 2 ∇u · Σ_j V_j F_ij x_ij (F_ij = x_ij · \
+                 ∇_i W_ij / r_ij², corrected or not) does not vanish on disordered points: an \
+                 O(|∇u|/h) error, rate −1",
             ),
             Operator::Mls2Lap => (Some(1.0), "exact for quadratics: O(h³)/h²"),
         }

@@ -90,7 +90,8 @@ pub enum DensityDiffusion {
     /// Molteni & Colagrossi (2009): `δ h c₀ Σ_j 2 (ρ_j − ρ_i) (−F_ij) V_j`; drifts under gravity.
     Molteni,
     /// Molteni & Colagrossi with the hydrostatic part of `ρ_j − ρ_i` subtracted (after Fourtakas
-    /// et al. 2019): exactly zero for a fluid at rest in hydrostatic balance.
+    /// et al. 2019): zero, to second order in the pairs' height difference, for a fluid at rest
+    /// in hydrostatic balance.
     Fourtakas,
 }
 

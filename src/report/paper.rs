@@ -620,7 +620,7 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          applied to unscaled matrices whose quadratic block is O(h⁴), regularised the same modes.\n\
          - **Direct MLS: the free surface.** The paper's difference form of the pressure gradient, `Σ_j α_ij (P_j − P_i)`, \
          is unstable at a free surface. Written as `Σ_j α_ij P_j − P_i A_i` with the anchor `A_i = Σ_j α_ij` (zero for a \
-         symmetric neighbourhood, `h |A_i|` ≈ 0.86 on the top row of a lattice), and linearised in a surface particle's \
+         symmetric neighbourhood, `h |A_i|` ≈ 0.86 on the top row of a lattice with the ε above, 1.71 with an exact solve), and linearised in a surface particle's \
          own density and velocity, it gives `d²δρ/dt² = c² |A_i|² δρ`: a saddle that grows like `exp(c |A_i| t)`, \
          `c |A_i|` ≈ 2 700 s⁻¹ on the top row at the paper's resolution. As written, the dam break blows up at t ≈ 0.012 s and a tank at rest at t ≈ 0.06 s. We use \
          the sum form `Σ_j α_ij (P_j + P_i)` on the free surface, blended in as `h |A_i|` goes from 0.05 to 0.2 \

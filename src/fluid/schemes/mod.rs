@@ -32,7 +32,9 @@
 //! neighbourhood symmetric about `i` (the interior, and near walls, whose mirror ghosts complete
 //! the neighbourhood); at a free surface, where the neighbours lie on one side, `A_i` points into
 //! the fluid with `h |A_i| ≈ 0.86` for the top row of a lattice at `h = 1.6 Δp`, ≈ 0.19 for the
-//! second row, below 10⁻³ deeper (measured). Linearising the surface particle's own density and
+//! second row, below 10⁻³ deeper (measured on a half-plane lattice with the dam break's
+//! `epsilon = 10⁻²`, whose pseudo-inverse truncates the top row's ill-conditioned quadratic
+//! mode: with an exact LDLᵀ solve the top row has 1.71, the second the same 0.19). Linearising the surface particle's own density and
 //! velocity, `dδρ/dt = −ρ (∂(∇·v)/∂v_i) δv = ρ A_i·δv` and
 //! `dδv/dt = −(c²/ρ) (∂(∇P)/∂P_i) δρ = (c²/ρ) A_i δρ`, so `d²δρ/dt² = c² |A_i|² δρ`: the
 //! difference form makes a free-surface particle a saddle that grows like `exp(c |A_i| t)`
