@@ -64,7 +64,8 @@ pub struct ForceParams<T> {
     pub lj_r0: T,
     /// MLS solver.
     pub solver: SolverKind,
-    /// MLS zero threshold (given, or the paper's `d_M ε_M` with `d_M = 5`).
+    /// MLS zero threshold (given, or the paper's `d_M ε_M` with the order-2 basis's `d_M`: 5 in
+    /// 2D, 9 in 3D).
     pub eps: T,
     /// Fewer MLS neighbours than this: plain SPH for that particle.
     pub min_mls_neighbors: usize,
@@ -90,7 +91,8 @@ impl<T: Real> ForceParams<T> {
             .epsilon
             .map(Epsilon::Value)
             .unwrap_or(Epsilon::Paper)
-            .value::<T>(5);
+            // `d_M` of the order-2 basis: 5 in 2D, 9 in 3D.
+            .value::<T>(crate::convergence::quadratic_len(p.case.dim));
         let diffusion = if p.numerics.diffusion_delta > 0.0 {
             p.diffusion()
         } else {
