@@ -653,6 +653,34 @@ pub(crate) fn check_inputs<T: Real, const D: usize>(
     Ok(())
 }
 
+/// Why a row of [`MlsStencil::build_lenient`] needs another look.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum Unbuilt {
+    /// The solver failed; the row's entries are unusable.
+    Failed(SolveError),
+    /// [`Auto`](crate::solve::Auto) took the row to the pseudo-inverse.
+    FellBack,
+    /// The solver built the row, but from no more neighbours in the support than the basis
+    /// has terms: an interpolation, not a least-squares fit, whose error only the points'
+    /// geometry bounds.
+    Thin,
+}
+
+/// A row of [`MlsStencil::enlarge_rows`] rebuilt with its own support `h`.
+struct GrownRow<T, const N: usize> {
+    nb: Vec<u32>,
+    alpha: Vec<[T; N]>,
+    h: T,
+}
+
+/// The first row of `unbuilt` that the solver failed on, and its error.
+fn first_failure(unbuilt: &[(usize, Unbuilt)]) -> Option<(usize, SolveError)> {
+    unbuilt.iter().find_map(|&(i, why)| match why {
+        Unbuilt::Failed(e) => Some((i, e)),
+        _ => None,
+    })
+}
+
 /// MLS stencils `α_ij` for every particle of a cloud, with the basis `B` (its `N` components
 /// are the derivatives named by [`Basis::multi_index`]).
 #[derive(Clone, Debug)]
@@ -667,6 +695,12 @@ pub struct MlsStencil<T: Real, const D: usize, const N: usize, B: Basis<D, N>> {
     pub alpha: Vec<[T; N]>,
     /// How many rows [`Auto`](crate::solve::Auto) solved by the pseudo-inverse.
     pub fallbacks: usize,
+    /// The rows built with a support larger than [`h`](Self::h), in row order, each with its
+    /// own `h_mls`: the points whose neighbourhood within the default support of
+    /// [`build_stencil`](crate::operators::build_stencil) could not determine the basis (see
+    /// [`crate::operators`], "Points the default support cannot fit"). Empty for every other
+    /// build.
+    pub enlarged: Vec<(usize, T)>,
     grad_idx: [usize; D],
     _basis: PhantomData<B>,
 }
@@ -697,6 +731,23 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
         h: T,
         epsilon: Epsilon,
     ) -> Result<Self, StencilError> {
+        let (st, unbuilt) = Self::build_lenient::<K, S>(points, volumes, nl, h, epsilon)?;
+        match first_failure(&unbuilt) {
+            Some((i, source)) => Err(st.singular::<K>(points, i, source)),
+            None => Ok(st),
+        }
+    }
+
+    /// [`build_from`](Self::build_from), but a row the solver cannot build does not stop
+    /// the build: the stencil comes back with the rows that need another look ([`Unbuilt`]),
+    /// in row order.
+    pub(crate) fn build_lenient<K: Kernel, S: SymSolver>(
+        points: &[[T; D]],
+        volumes: &[T],
+        nl: std::borrow::Cow<'_, NeighborList>,
+        h: T,
+        epsilon: Epsilon,
+    ) -> Result<(Self, Vec<(usize, Unbuilt)>), StencilError> {
         let list: &NeighborList = &nl;
         check_inputs(points, volumes, list, h)?;
         epsilon.validate().map_err(StencilError::BadParameter)?;
@@ -704,41 +755,152 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
         let mut alpha = Vec::new();
         let results =
             build_rows_into::<T, D, N, B, K, S>(points, volumes, list, h, eps, &mut alpha);
-        let results = results.into_iter().enumerate().map(|(i, r)| {
-            r.map_err(|source| {
-                let r2max = K::radius(h) * K::radius(h);
-                let in_support = list
-                    .neighbors(i)
-                    .iter()
-                    .filter(|&&j| j as usize != i && dist2(&points[j as usize], &points[i]) < r2max)
-                    .count();
-                StencilError::Singular {
-                    particle: i,
-                    in_support,
-                    basis_len: N,
-                    source,
-                }
-            })
-        });
         let mut fallbacks = 0;
-        for r in results {
-            fallbacks += r?.fell_back as usize;
+        let mut unbuilt = Vec::new();
+        for (i, r) in results.into_iter().enumerate() {
+            match r {
+                Ok(info) if info.fell_back => {
+                    fallbacks += 1;
+                    unbuilt.push((i, Unbuilt::FellBack));
+                }
+                Ok(info) if info.in_support <= N => unbuilt.push((i, Unbuilt::Thin)),
+                Ok(_) => {}
+                Err(e) => unbuilt.push((i, Unbuilt::Failed(e))),
+            }
         }
         let (offsets, indices) = match nl {
             std::borrow::Cow::Borrowed(l) => (l.offsets.clone(), l.indices.clone()),
             std::borrow::Cow::Owned(l) => (l.offsets, l.indices),
         };
-        Ok(MlsStencil {
+        let st = MlsStencil {
             h,
             offsets,
             indices,
             alpha,
             fallbacks,
+            enlarged: Vec::new(),
             grad_idx: std::array::from_fn(|a| {
                 B::gradient_index(a).expect("every basis of this crate has the first derivatives")
             }),
             _basis: PhantomData,
-        })
+        };
+        Ok((st, unbuilt))
+    }
+
+    /// The error of row `i`, which the solver could not build at the support `h`.
+    fn singular<K: Kernel>(&self, points: &[[T; D]], i: usize, source: SolveError) -> StencilError {
+        let r2max = K::radius(self.h) * K::radius(self.h);
+        let in_support = self
+            .row(i)
+            .0
+            .iter()
+            .filter(|&&j| j as usize != i && dist2(&points[j as usize], &points[i]) < r2max)
+            .count();
+        StencilError::Singular {
+            particle: i,
+            in_support,
+            basis_len: N,
+            source,
+        }
+    }
+
+    /// Rebuilds the rows `unbuilt` (from [`build_lenient`](Self::build_lenient)) with their
+    /// own supports, `h · factor^k` for `k = 1..=steps`, each over the neighbours within its
+    /// support (found with a kd-tree): the first that the solver factors without the
+    /// pseudo-inverse, with more than `N` neighbours in it, replaces the row, and is listed in
+    /// [`enlarged`](Self::enlarged). A row that none of them builds stays as it was (a thin
+    /// row, or a pseudo-inverse row of `Auto`), or, when the solver failed on it, gives the
+    /// error of the support `h` (the first such row).
+    /// With more than `max_rows` rows to rebuild, none is: the support is too small for the
+    /// cloud as a whole, or the cloud is degenerate (collinear, coplanar), and the same
+    /// error stands.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn enlarge_rows<K: Kernel, S: SymSolver>(
+        &mut self,
+        points: &[[T; D]],
+        volumes: &[T],
+        unbuilt: Vec<(usize, Unbuilt)>,
+        epsilon: Epsilon,
+        factor: f64,
+        steps: usize,
+        max_rows: usize,
+    ) -> Result<(), StencilError> {
+        let first_error = first_failure(&unbuilt);
+        if unbuilt.is_empty() {
+            return Ok(());
+        }
+        let give_up = |st: &Self| match first_error {
+            Some((i, e)) => Err(st.singular::<K>(points, i, e)),
+            None => Ok(()),
+        };
+        if unbuilt.len() > max_rows {
+            return give_up(self);
+        }
+        let tree = crate::neighbors::PointTree::new(points)
+            .map_err(|e| StencilError::BadParameter(format!("cannot enlarge a support: {e}")))?;
+        let eps = epsilon.value::<T>(N);
+        let h0 = self.h;
+        let grown: Vec<Option<GrownRow<T, N>>> = unbuilt
+            .par_iter()
+            .map(|&(i, _)| {
+                let mut hk = h0;
+                for _ in 0..steps {
+                    hk *= T::c(factor);
+                    let nb = tree.within(points, i, K::radius(hk));
+                    let mut out = vec![[T::zero(); N]; nb.len()];
+                    let built =
+                        stencil_row::<T, D, N, B, K, S>(i, &nb, points, volumes, hk, eps, &mut out);
+                    if matches!(built, Ok(info) if !info.fell_back && info.in_support > N) {
+                        return Some(GrownRow {
+                            nb,
+                            alpha: out,
+                            h: hk,
+                        });
+                    }
+                }
+                None
+            })
+            .collect();
+        for (&(_, why), g) in unbuilt.iter().zip(&grown) {
+            if matches!(why, Unbuilt::Failed(_)) && g.is_none() {
+                return give_up(self);
+            }
+        }
+        // The new CSR arrays, the rebuilt rows spliced in.
+        let n = self.len();
+        let mut by_row: Vec<Option<&GrownRow<T, N>>> = vec![None; n];
+        for (&(i, _), g) in unbuilt.iter().zip(&grown) {
+            by_row[i] = g.as_ref();
+        }
+        let extra: usize = grown.iter().flatten().map(|g| g.nb.len()).sum();
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut indices = Vec::with_capacity(self.indices.len() + extra);
+        let mut alpha = Vec::with_capacity(self.alpha.len() + extra);
+        offsets.push(0);
+        for (i, g) in by_row.iter().enumerate() {
+            match g {
+                Some(g) => {
+                    indices.extend_from_slice(&g.nb);
+                    alpha.extend_from_slice(&g.alpha);
+                    self.enlarged.push((i, g.h));
+                }
+                None => {
+                    let r = self.offsets[i]..self.offsets[i + 1];
+                    indices.extend_from_slice(&self.indices[r.clone()]);
+                    alpha.extend_from_slice(&self.alpha[r]);
+                }
+            }
+            offsets.push(indices.len());
+        }
+        for (&(_, why), g) in unbuilt.iter().zip(&grown) {
+            if matches!(why, Unbuilt::FellBack) && g.is_some() {
+                self.fallbacks -= 1;
+            }
+        }
+        self.offsets = offsets;
+        self.indices = indices;
+        self.alpha = alpha;
+        Ok(())
     }
 
     /// Number of centres.

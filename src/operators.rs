@@ -98,6 +98,41 @@
 //! The convergence study's `summary.md` has the same sweep at its own resolution ("MLS support
 //! sweep", `support_sweep.csv`, each stencil timed on the list of its own support); the study
 //! itself keeps `h_mls = h`, the paper's choice, in every dimension.
+//!
+//! ## Points the default support cannot fit
+//!
+//! A uniform random cloud has clusters and gaps, and at its corners and edges a point's
+//! one-sided neighbourhood within `1.6 Δp` now and then holds too few points for the quadratic
+//! basis: LDLᵀ fails there, or there are no more neighbours than basis terms (5 in 2D), so that
+//! the "fit" interpolates them and its error is bounded by nothing but their geometry. With the
+//! default support ([`StencilOptions::support`] `= None`), [`build_stencil`] gives each such
+//! point, and only those, a support of its own: `h_mls` times [`ENLARGE_FACTOR`] (1.25), then
+//! 1.25², …, up to [`ENLARGE_STEPS`] (4) steps, the first at which LDLᵀ factors the matrix
+//! (without the pseudo-inverse, for `auto`) with more neighbours than basis terms. Its row
+//! then spans the larger support, and [`MlsStencil::enlarged`] lists the point with its
+//! `h_mls`; every other row is the one the default support gives, bit for bit. A point that no
+//! step fits keeps its row (a thin one, or `auto`'s pseudo-inverse), or, where LDLᵀ failed,
+//! the build fails as before; and with more such points than [`enlarge_limit`] (16 and 1 % of
+//! the cloud) none is enlarged, since the support is then too small for the cloud as a whole,
+//! or the cloud is degenerate (all its points on a line or a plane). A support given
+//! explicitly is used as given, for every point. The `jacobi` solver never fails, and is left
+//! as it is.
+//!
+//! Measured with `cargo run --release --example random_clouds -- D n clouds` (seeds 0 to
+//! `clouds − 1`; `u` as above; December 2026):
+//!
+//! | clouds | LDLᵀ fails at the default support given | enlarged | largest `∇u` error there, at the default support → enlarged | largest `∇²u` error there, default → enlarged | largest errors elsewhere, `∇u` and `∇²u` |
+//! |---|---|---|---|---|---|
+//! | 2D, 100 × 10 000 points | 8 clouds | 33 points in 23 clouds, each once (1.25×) | 3.74 → 2.02·10⁻² | 88.0 → 1.41 | 6.31·10⁻², 6.52 |
+//! | 2D, 10 × 160 000 points | 1 cloud | 8 points in 6 clouds (1.25×) | 0.672 → 9.71·10⁻⁴ | 199 → 0.454 | 1.59·10⁻³, 0.545 |
+//! | 3D, 100 × 10 648 points | none | 5 points in 4 clouds (1.25×) | 0.170 → 0.144 | 10.2 → 6.29 | 0.325, 9.28 |
+//!
+//! ("At the default support": the `auto` solver's rows, the pseudo-inverse where LDLᵀ fails.)
+//! In 2D the exact `∇²u` is about 20 at most (`2π²`), so the rows the default support gave
+//! those points were useless, and the enlarged ones are as good as their neighbours'. In 3D
+//! (default 1.44 Δp, about 90 neighbours) few points are thin and none fails. The enlarged
+//! rows are few, so the build costs the same; a kd-tree over the cloud is built only when a
+//! point needs one.
 
 use crate::Real;
 use crate::basis::Basis;
@@ -387,6 +422,23 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
     }
 }
 
+/// The factor by which [`build_stencil`]'s default support grows, step by step, for a point
+/// whose neighbourhood it cannot fit (the module docs, "Points the default support cannot
+/// fit").
+pub const ENLARGE_FACTOR: f64 = 1.25;
+
+/// The most steps of [`ENLARGE_FACTOR`] a point's support may take: up to `1.25⁴ ≈ 2.44`
+/// times the default.
+pub const ENLARGE_STEPS: usize = 4;
+
+/// The most rows [`build_stencil`] rebuilds with a larger support for a cloud of `n` points:
+/// 16 plus 1 % of the points. Beyond it the default support is too small for the cloud as a
+/// whole (or the cloud is degenerate), and the build fails as it would with that support
+/// given explicitly.
+pub fn enlarge_limit(n: usize) -> usize {
+    16 + n / 100
+}
+
 /// What [`build_stencil`] needs besides the points.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StencilOptions {
@@ -397,7 +449,9 @@ pub struct StencilOptions {
     /// The solvers' zero threshold (the paper's `d_M ε_M` by default).
     pub epsilon: Epsilon,
     /// The MLS support length `h_mls` (the kernel reaches `SUPPORT · h_mls`, `2 h_mls` for
-    /// Wendland C2); `None`: [`default_support_over_spacing`] times the mean spacing.
+    /// Wendland C2); `None`: [`default_support_over_spacing`] times the mean spacing, and a
+    /// larger one of their own for the points it cannot fit (the [module docs](self), "Points
+    /// the default support cannot fit").
     pub support: Option<f64>,
 }
 
@@ -470,7 +524,8 @@ pub fn neighbor_list<T: Real, const D: usize>(
 
 /// Builds the MLS stencil of a bare point cloud with the basis `B`: the neighbour list of the
 /// kernel's support, equal volumes, and the kernel and solver of `opts` (chosen at run time).
-/// See the [module docs](self) for the default support.
+/// See the [module docs](self) for the default support, and for the points it cannot fit,
+/// which get a larger support of their own ([`MlsStencil::enlarged`]).
 ///
 /// ```
 /// use mlsph::basis::Quadratic;
@@ -544,12 +599,33 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>, K: Kernel> SolverV
     fn visit<S: SymSolver>(self) -> Self::Output {
         let a = self.args;
         // The list is handed over: it becomes the stencil's rows without a copy.
-        MlsStencil::<T, D, N, B>::build_from::<K, S>(
+        let list = std::borrow::Cow::Owned(a.nl);
+        if a.opts.support.is_some() {
+            // The user's support: a row it cannot fit is the user's to see.
+            return MlsStencil::<T, D, N, B>::build_from::<K, S>(
+                a.points,
+                a.volumes,
+                list,
+                a.h,
+                a.opts.epsilon,
+            );
+        }
+        let (mut st, unbuilt) = MlsStencil::<T, D, N, B>::build_lenient::<K, S>(
             a.points,
             a.volumes,
-            std::borrow::Cow::Owned(a.nl),
+            list,
             a.h,
             a.opts.epsilon,
-        )
+        )?;
+        st.enlarge_rows::<K, S>(
+            a.points,
+            a.volumes,
+            unbuilt,
+            a.opts.epsilon,
+            ENLARGE_FACTOR,
+            ENLARGE_STEPS,
+            enlarge_limit(a.points.len()),
+        )?;
+        Ok(st)
     }
 }

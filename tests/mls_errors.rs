@@ -191,3 +191,171 @@ fn bad_neighbourhoods() {
         Err(StencilError::BadParameter(_))
     ));
 }
+
+/// `u = 1 + 2x − y + 3x² − xy + 2y²`, its gradient and its Laplacian (10).
+fn quadratic(p: &[f64; 2]) -> (f64, [f64; 2]) {
+    let [x, y] = *p;
+    (
+        1.0 + 2.0 * x - y + 3.0 * x * x - x * y + 2.0 * y * y,
+        [2.0 + 6.0 * x - y, -1.0 - x + 4.0 * y],
+    )
+}
+
+/// Uniform random clouds of 10 000 points (seeds 0–9, 74, 77 and 78): the default support of
+/// `build_stencil` (1.6 Δp) leaves now and then a point at a corner or an edge with too few
+/// neighbours. Given explicitly, that support makes LDLᵀ fail on three of these clouds (74,
+/// 77, 78: 8 of seeds 0–99), and on others (2, 7, 9) leaves points with no more neighbours than the 5 basis terms (an
+/// interpolation: on 100 such clouds their Laplacian was off by up to 85 for a true value
+/// of about 20, `examples/random_clouds`). The default gives those points, and only those, a
+/// support of their own: every cloud builds, every row has more neighbours than basis terms
+/// in its own support, and every enlarged row is exact for a quadratic. Tolerance 1e-9: the
+/// enlarged rows are the clouds' worst conditioned (one-sided neighbourhoods), up to 8e-11
+/// measured on seeds 0–29.
+#[test]
+fn the_default_support_grows_where_a_point_cannot_be_fitted() {
+    use mlsph::cloud::CloudKind;
+    use mlsph::operators::{
+        ENLARGE_FACTOR, ENLARGE_STEPS, StencilOptions, build_stencil, mean_spacing,
+    };
+    let (mut explicit_failures, mut thin_only) = (0, 0);
+    for seed in (0..10).chain([74, 77, 78]) {
+        let cloud = CloudKind::Random.build::<2>(100, seed);
+        let pts = &cloud.points;
+        let dp = mean_spacing(pts).unwrap();
+        let explicit = build_stencil::<f64, 2, 5, Quadratic>(
+            pts,
+            &StencilOptions {
+                support: Some(1.6 * dp),
+                ..StencilOptions::default()
+            },
+        );
+        let st: MlsStencil<f64, 2, 5, Quadratic> =
+            build_stencil(pts, &StencilOptions::default()).expect("the default builds");
+        assert!(
+            (st.h - 1.6 * dp).abs() < 1e-15,
+            "the default support itself"
+        );
+        let h_of = |i: usize| {
+            st.enlarged
+                .iter()
+                .find(|&&(k, _)| k == i)
+                .map_or(st.h, |&(_, h)| h)
+        };
+        for i in 0..pts.len() {
+            let r = WendlandC2::radius(h_of(i));
+            let in_support = st
+                .row(i)
+                .0
+                .iter()
+                .filter(|&&j| {
+                    j as usize != i && mlsph::real::dist2(&pts[j as usize], &pts[i]) < r * r
+                })
+                .count();
+            assert!(
+                in_support > 5,
+                "seed {seed}, point {i}: {in_support} neighbours"
+            );
+        }
+        let largest = st.h * ENLARGE_FACTOR.powi(ENLARGE_STEPS as i32) * (1.0 + 1e-12);
+        let u: Vec<f64> = pts.iter().map(|p| quadratic(p).0).collect();
+        for &(i, h) in &st.enlarged {
+            assert!(h > st.h && h <= largest, "seed {seed}, point {i}: h = {h}");
+            let g = st.gradient(i, &u);
+            let want = quadratic(&pts[i]).1;
+            let lap = st.laplacian(i, &u).unwrap();
+            assert!(
+                (g[0] - want[0]).abs() < 1e-9
+                    && (g[1] - want[1]).abs() < 1e-9
+                    && (lap - 10.0).abs() < 1e-9 * 10.0,
+                "seed {seed}, point {i}: {g:?} against {want:?}, Laplacian {lap}"
+            );
+        }
+        match explicit {
+            Err(StencilError::Singular { particle, .. }) => {
+                explicit_failures += 1;
+                assert!(
+                    st.enlarged.iter().any(|&(k, _)| k == particle),
+                    "seed {seed}: the failing point {particle} is enlarged"
+                );
+            }
+            Err(e) => panic!("seed {seed}: {e}"),
+            Ok(ex) => {
+                // The other rows are the explicit build's, bit for bit.
+                for i in (0..pts.len()).filter(|&i| h_of(i) == st.h) {
+                    assert_eq!(st.row(i), ex.row(i), "seed {seed}, row {i}");
+                }
+                thin_only += (!st.enlarged.is_empty()) as usize;
+            }
+        }
+    }
+    assert_eq!(
+        explicit_failures, 3,
+        "the premise: LDLᵀ fails on three clouds"
+    );
+    assert_eq!(
+        thin_only, 3,
+        "the premise: three clouds with thin rows only"
+    );
+}
+
+/// What the enlargement leaves alone: a support given explicitly, the pseudo-inverse solver
+/// (`fallbacks` counts `auto`'s), and a cloud no enlargement can fit (points on a diagonal:
+/// the error of the default support, naming the first point).
+#[test]
+fn the_enlargement_leaves_given_supports_and_degenerate_clouds_alone() {
+    use mlsph::operators::{StencilOptions, build_stencil};
+    use mlsph::solve::SolverKind;
+    let line: Vec<[f64; 2]> = (0..50)
+        .map(|k| [0.01 * k as f64, 0.01 * k as f64])
+        .collect();
+    let err = build_stencil::<f64, 2, 5, Quadratic>(&line, &StencilOptions::default())
+        .expect_err("collinear points");
+    assert!(
+        matches!(err, StencilError::Singular { particle: 0, .. }),
+        "{err:?}"
+    );
+    let jacobi: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
+        &line,
+        &StencilOptions {
+            solver: SolverKind::Jacobi,
+            ..StencilOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(jacobi.enlarged.is_empty());
+    let auto: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
+        &line,
+        &StencilOptions {
+            solver: SolverKind::Auto,
+            ..StencilOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(auto.enlarged.is_empty());
+    assert_eq!(auto.fallbacks, line.len());
+    // A point off a lattice's corner, with one neighbour in the default support: an error
+    // with the support given, a support of its own by default.
+    let mut pts: Vec<[f64; 2]> = (0..100)
+        .map(|k| [(k % 10) as f64 * 0.1 + 0.05, (k / 10) as f64 * 0.1 + 0.05])
+        .collect();
+    pts.push([-0.2, -0.2]);
+    let st: MlsStencil<f64, 2, 5, Quadratic> =
+        build_stencil(&pts, &StencilOptions::default()).unwrap();
+    assert_eq!(st.enlarged.len(), 1, "{:?}", st.enlarged);
+    assert_eq!(st.enlarged[0].0, 100);
+    let err = build_stencil::<f64, 2, 5, Quadratic>(
+        &pts,
+        &StencilOptions {
+            support: Some(st.h),
+            ..StencilOptions::default()
+        },
+    )
+    .expect_err("the point off the corner");
+    assert!(
+        matches!(err, StencilError::Singular { particle: 100, .. }),
+        "{err:?}"
+    );
+    let u: Vec<f64> = pts.iter().map(|p| quadratic(p).0).collect();
+    let lap = st.laplacian(100, &u).unwrap();
+    assert!((lap - 10.0).abs() < 1e-9 * 10.0, "{lap}");
+}

@@ -185,6 +185,21 @@ impl Stencil {
         self.support
     }
 
+    /// How many points the 'auto' solver took to the pseudo-inverse (their matrices were
+    /// singular for LDLᵀ): their derivatives are least-norm answers, not fits.
+    #[getter]
+    fn fallbacks(&self) -> usize {
+        with_stencil!(&self.inner, s => s.fallbacks)
+    }
+
+    /// The points whose default support could not fit the basis (LDLᵀ failed, or no more
+    /// neighbours than basis terms) and were given a larger one of their own, as a list of
+    /// (point, support) in point order; empty when the support was given.
+    #[getter]
+    fn enlarged(&self) -> Vec<(usize, f64)> {
+        with_stencil!(&self.inner, s => s.enlarged.clone())
+    }
+
     /// The gradient of the scalar field `u` (shape (n,)) at every point: shape (n, dim).
     fn gradient<'py>(
         &self,
@@ -323,7 +338,11 @@ fn support_of(inner: &Inner) -> f64 {
 /// eps: the solvers' zero threshold (default: the paper's d_M · machine epsilon).
 /// support: the MLS support length h_mls (default 1.6 times the mean spacing of the bounding
 ///   box in 1-D and 2-D, 1.44 times in 3-D: how and why, in the docs of the Rust crate's
-///   mlsph::operators); the kernel reaches 2 h_mls (3 h_mls for the quintic spline).
+///   mlsph::operators); the kernel reaches 2 h_mls (3 h_mls for the quintic spline). With the
+///   default, a point whose support cannot fit the basis (LDLᵀ fails there, or it holds no
+///   more neighbours than the basis has terms: a corner of a random cloud) gets a support of
+///   its own, 1.25, 1.25², ... up to 1.25⁴ times larger; the stencil's `enlarged` lists them.
+///   A support given here is used as given, for every point.
 #[pyfunction]
 #[pyo3(signature = (points, order = 2, kernel = "wendland_c2", solver = "ldlt", eps = None, support = None))]
 fn stencil<'py>(

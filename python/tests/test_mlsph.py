@@ -154,3 +154,24 @@ def test_the_gil_is_released_while_building():
         gap, last = max(gap, now - last), now
     t.join()
     assert gap < 0.5 * span["build"], f"longest pause {gap:.3f} s during a {span['build']:.3f} s build"
+
+
+def test_the_default_support_grows_where_a_point_cannot_be_fitted():
+    """A uniform random cloud (numpy seed 4) where the default support, 1.6 times the mean
+    spacing, leaves point 477 at an edge with 4 neighbours for the 5 basis terms: given
+    explicitly, that support stops LDLᵀ there; by default the point (and any other the support
+    cannot fit) gets a larger support of its own, listed in `enlarged`, and its row is exact
+    for quadratics, within the module's tolerances (measured: 3e-14 and 4e-12)."""
+    pts = np.random.default_rng(4).random((10_000, 2))
+    st = mlsph.stencil(pts)
+    points = [i for i, _ in st.enlarged]
+    assert 477 in points
+    assert all(h > st.support for _, h in st.enlarged)
+    with pytest.raises(mlsph.StencilError, match="particle 477"):
+        mlsph.stencil(pts, support=st.support)
+    given = mlsph.stencil(pts, support=st.support, solver="auto")
+    assert given.enlarged == [] and given.fallbacks >= 1
+    assert st.fallbacks == 0
+    u, grad, hess = quadratic(pts)
+    assert np.abs(st.gradient(u)[points] - grad[points]).max() < 1e-10
+    assert np.abs(st.hessian(u)[points] - hess[points]).max() < 1e-8

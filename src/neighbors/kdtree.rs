@@ -64,6 +64,42 @@ pub fn kd_tree_list<T: Real, const D: usize>(
     Ok(concat_chunks(n, chunks))
 }
 
+/// A kd-tree of a cloud for the neighbours of single points
+/// ([`MlsStencil`](crate::mls::MlsStencil)'s rows rebuilt with a larger support).
+pub(crate) struct PointTree<const D: usize> {
+    tree: ImmutableKdTree<f64, D>,
+    pts: Vec<[f64; D]>,
+}
+
+impl<const D: usize> PointTree<D> {
+    /// The tree of `points`, after the checks every builder makes.
+    pub(crate) fn new<T: Real>(points: &[[T; D]]) -> Result<Self, NeighborError> {
+        let (pts, tree) = checked_tree(points)?;
+        Ok(PointTree { tree, pts })
+    }
+
+    /// The points closer than `radius` to point `i` (itself included), in increasing index:
+    /// the row `i` of [`kd_tree_list`] for `radius`, with its exact test `dist2 < radius²` in
+    /// `T`.
+    pub(crate) fn within<T: Real>(&self, points: &[[T; D]], i: usize, radius: T) -> Vec<u32> {
+        let r2 = radius * radius;
+        let eps = T::MACHINE_EPSILON.f64().max(f64::EPSILON);
+        let r = radius.f64();
+        let mut row = Vec::new();
+        self.tree
+            .query(&self.pts[i])
+            .within::<SquaredEuclidean<f64>>(r * r * (1.0 + 64.0 * eps))
+            .unsorted()
+            .visit(|hit| {
+                if dist2(&points[i], &points[hit.item as usize]) < r2 {
+                    row.push(hit.item);
+                }
+            });
+        row.sort_unstable();
+        row
+    }
+}
+
 /// The kd-tree of `points` in `f64`, after the checks every builder makes.
 fn checked_tree<T: Real, const D: usize>(
     points: &[[T; D]],

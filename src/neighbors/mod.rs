@@ -348,4 +348,5 @@ mod grid;
 mod kdtree;
 
 pub use grid::{CellGrid, ListBuffers, cell_list, cell_list_unsorted, cell_list_unsorted_into};
+pub(crate) use kdtree::PointTree;
 pub use kdtree::{count_pairs, kd_tree_list, nearest_neighbors};
