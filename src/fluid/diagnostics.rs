@@ -20,7 +20,13 @@
 //!   `(ρ_i − ρ̄_i)/ρ_0`, with `ρ̄_i` the Shepard-smoothed density
 //!   `Σ_j m_j W_ij / Σ_j V_j W_ij` over the fluid neighbours within `2h` (`i` included). It
 //!   vanishes for a density field that is linear over a kernel support (a hydrostatic column, to
-//!   `O(h²)`), and measures the particle-to-particle noise the paper's Figures 1–3 show.
+//!   `O(h²)`) wherever that support's fluid neighbourhood is symmetric, and measures the
+//!   particle-to-particle noise the paper's Figures 1–3 show. Where it is one-sided (the free
+//!   surface, and the floor, whose ghosts do not count), a linear field leaves its gradient times
+//!   the neighbourhood's weighted mean offset: 0.405 Δp on the top row of a lattice at
+//!   `h = 1.6 Δp`, 0.060 Δp on the second, so that the hydrostatic gradient `ρ₀ g / c²` leaves
+//!   `1.3·10⁻⁵` on the top and bottom rows of the paper's column and about `1.4·10⁻⁶` in the RMS
+//!   over it, a tenth of the smallest value the report measures (direct MLS at t = 0.01 s).
 //!
 //!   Its sums run row by row, over every neighbour. A pair-once form was measured and not kept:
 //!   each pair `j > i` of a row's upper part weighed once and added to both particles' sums (in

@@ -169,8 +169,10 @@ pub fn wall_layer_section(runs: &[Summary]) -> String {
     let _ = writeln!(
         md,
         "**The layer the wall holds back.** With no-slip ghosts and artificial viscosity the fluid next to the left \
-         wall falls more slowly than the column: a numerical boundary layer of thickness δ ≈ √(ν_art t), \
-         ν_art = α c_s h / 8 = {nu_art:.3} m²/s at this resolution. A film clings to the wall above the bulk, which is \
+         wall falls more slowly than the column: a numerical boundary layer whose thickness grows like √(ν_art t), \
+         ν_art = α c_s h / 8 = {nu_art:.3} m²/s at this resolution (for a viscosity acting on every pair; the \
+         term acts on approaching pairs only, so the effective value is lower; the 90 % point of Stokes' first \
+         problem is at 2.33 √(ν t)). A film clings to the wall above the bulk, which is \
          what the old column measure (the highest particle within Δp of the wall) reads. Measured from the profile \
          v_y(x) over the middle of the column (`wall_profile.csv` of each run): δ is where |v_y| first reaches 90 % of \
          its value at the gauge line x = 0.2 a.\n"
@@ -222,8 +224,9 @@ pub fn noise_section(
     let _ = writeln!(
         md,
         "**Density noise.** The RMS over the main body of (ρ_i − ρ̄_i)/ρ₀, with ρ̄_i the Shepard-smoothed density over \
-         the neighbours within 2h: zero for a density field linear over a kernel support, so it measures the \
-         particle-to-particle noise the paper's Figures 1–3 show (`summary.json`'s `density_noise`, and every sample \
+         the neighbours within 2h: zero, inside the fluid, for a density field linear over a kernel support (on the \
+         top and bottom rows, whose fluid neighbourhoods are one-sided, the hydrostatic gradient leaves \
+         1.3·10⁻⁵, about 1.4·10⁻⁶ in the RMS over the initial column), so it measures the particle-to-particle noise the paper's Figures 1–3 show (`summary.json`'s `density_noise`, and every sample \
          in `series.csv`).\n"
     );
     let mut times: Vec<f64> = runs
