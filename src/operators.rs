@@ -73,6 +73,11 @@
 //! | 1.28 | random | 65.3 | 2 707 | builds | 7.30·10⁻³ | 9.54·10⁻² | 3.48 |
 //! | 1.12 | random | 44.1 | 2 415 | fails (5 rows) | 5.85·10⁻³ | 0.117 | 15.8 |
 //!
+//! (The random clouds' ns/point include a neighbour list that has since become cheaper for
+//! points in random order: `build_stencil` on the 2D random cloud now takes 0.74–0.85 of the
+//! time it took; PERFORMANCE.md, "Stencils of your own cloud". The errors and the LDLᵀ column
+//! do not change: the lists are the same.)
+//!
 //! - **2D stays at 1.6.** 1.44 costs a tenth to a quarter less (0.74–0.77 of 1.6's time in the
 //!   run above, 0.87–0.90 in an earlier one) and its gradient error is a fifth smaller, but its
 //!   Laplacian is 13–15 % less accurate (27 % at its worst point), so the Laplacian gains

@@ -281,9 +281,8 @@ impl<const D: usize> CellGrid<D> {
     ///
     /// The search runs in cell order, so its rows come out sorted by *cell position*; unless the
     /// particles are already in cell order (`order` is the identity, e.g. after reordering them
-    /// with [`permute`](Self::permute)), the rows sorted by particle index are then obtained
-    /// without sorting, by a transposition (the relation is symmetric: `dist2(a, b)` and
-    /// `dist2(b, a)` are the same number).
+    /// with [`permute`](Self::permute)), each row is then moved to its particle's place and
+    /// sorted there.
     ///
     /// # Panics
     /// If `points.len() != self.len()`, or if `radius` is not finite and positive.
@@ -309,15 +308,15 @@ impl<const D: usize> CellGrid<D> {
             // Particles already in cell order: the rows are in place and sorted.
             concat_chunks(n, rows)
         } else {
-            transpose_rows(n, &self.order, &rows)
+            sorted_rows(n, &self.order, &rows)
         }
     }
 
     /// Like [`neighbor_list`](Self::neighbor_list), but each row is not sorted: it holds the
     /// centre first, then the neighbours of larger index, then those of smaller index, each
     /// group in the order the search found them (by cell position, the same for any thread
-    /// count). The rows are moved into particle order row by row, in parallel, instead of being
-    /// transposed entry by entry. The fluid uses this list: its sums only need a fixed order,
+    /// count). The rows are moved into particle order row by row, in parallel, and not sorted
+    /// there. The fluid uses this list: its sums only need a fixed order,
     /// and a pair-once loop reads the pairs `j > i` of row `i` as the run after the centre. The
     /// sets of neighbours are those of [`neighbor_list`](Self::neighbor_list).
     ///
@@ -594,8 +593,9 @@ fn locate_rows(
     }
 }
 
-/// The CSR list with the rows found in cell order (`rows`, as for [`transpose_rows`], each
-/// already split into centre, larger and smaller indices by the search) moved to particle
+/// The CSR list with the rows found in cell order (`rows`: chunk after chunk, the rows of the
+/// particles `order[0], order[1], …`, here each already split into centre, larger and smaller
+/// indices by the search) moved to particle
 /// order, written over `out`: a prefix sum of the row lengths in particle order, then one copy
 /// per row, in parallel over ranges of particles. `at` is scratch.
 fn place_rows(
@@ -643,84 +643,42 @@ fn place_rows(
     });
 }
 
-/// Particle counts from which the transposition in [`transpose_rows`] runs in parallel.
-const PARALLEL_TRANSPOSE_MIN: usize = 1 << 16;
-
-/// The CSR list, rows in particle order and sorted, from the rows found in cell order.
+/// The CSR list, rows in particle order and sorted, from the rows found in cell order
+/// (`rows`, as for [`place_rows`], unsplit): each row is copied to its place in particle order
+/// and sorted there, in parallel over ranges of particles.
 ///
-/// `rows` holds, chunk after chunk, the (unsorted) neighbour rows of the particles
-/// `order[0], order[1], …`. The relation being symmetric, row `j` of the result is the set of
-/// particles `i` whose row holds `j`: scanning the rows by increasing `i` and appending `i` to
-/// the rows of its neighbours fills every row in increasing order, without sorting.
-fn transpose_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
-    // The found row of each particle.
+/// (This replaced a transposition that filled every row in increasing order without sorting,
+/// by appending each particle `i`, in increasing `i`, to the rows of its neighbours: for
+/// points in random order its writes scattered over the whole list. On 160 000 points in 2D
+/// at the default stencil support, the list took 796 ns per point that way for a random-order
+/// cloud, against 223 for the unsorted list; copying and sorting the rows gave the same list
+/// in 456 against 1 210 ns per point on a slower hour, and 273 against 362 for a jittered
+/// cloud, whose points lie in row-major order; medians of 7 alternated builds, 2 threads,
+/// December 2026.)
+fn sorted_rows(n: usize, order: &[u32], rows: &[(Vec<u32>, Vec<u32>)]) -> NeighborList {
     let (mut at, mut offsets) = (Vec::new(), Vec::new());
     locate_rows(n, order, rows, &mut at, &mut offsets);
-    let by_particle: Vec<&[u32]> = at.iter().map(|&a| row_at(rows, a)).collect();
-    let total = offsets[n];
-    let mut indices = vec![0u32; total];
-
-    let parts = if n >= PARALLEL_TRANSPOSE_MIN {
-        rayon::current_num_threads().clamp(1, 8)
-    } else {
-        1
-    };
-    if parts == 1 {
-        let mut cursor = offsets[..n].to_vec();
-        for (i, row) in by_particle.iter().enumerate() {
-            for &j in *row {
-                let at = &mut cursor[j as usize];
-                indices[*at] = i as u32;
-                *at += 1;
-            }
-        }
-        return NeighborList {
-            offsets,
-            indices,
-            upper_len: Vec::new(),
-        };
-    }
-
-    // In parallel over `parts` ranges of `i`: each range fills its own piece of every row,
-    // whose length (by symmetry) is the number of entries of the row in that range.
-    let part_len = n.div_ceil(parts);
-    let mut counts = vec![0u32; n * parts];
-    counts
-        .par_chunks_mut(parts)
-        .zip(by_particle.par_iter())
-        .with_min_len(1024)
-        .for_each(|(c, row)| {
-            for &i in *row {
-                c[i as usize / part_len] += 1;
-            }
-        });
-    let mut pieces: Vec<Vec<&mut [u32]>> = (0..parts).map(|_| Vec::with_capacity(n)).collect();
+    let mut indices = vec![0u32; offsets[n]];
+    let found = &at[..];
+    let part = chunk_target(n);
+    let mut pieces = Vec::with_capacity(n.div_ceil(part));
     let mut rest = &mut indices[..];
-    for c in counts.chunks(parts) {
-        for (piece, &len) in pieces.iter_mut().zip(c) {
-            let (head, tail) = std::mem::take(&mut rest).split_at_mut(len as usize);
-            piece.push(head);
-            rest = tail;
-        }
+    for a in (0..n).step_by(part) {
+        let b = (a + part).min(n);
+        let (head, tail) = std::mem::take(&mut rest).split_at_mut(offsets[b] - offsets[a]);
+        pieces.push((a..b, head));
+        rest = tail;
     }
-    let by_particle = &by_particle;
-    pieces
-        .into_par_iter()
-        .enumerate()
-        .for_each(|(p, mut mine)| {
-            let lo = p * part_len;
-            let hi = (lo + part_len).min(n);
-            for (i, row) in by_particle.iter().enumerate().take(hi).skip(lo) {
-                for &j in *row {
-                    let slot = std::mem::take(&mut mine[j as usize]);
-                    let (first, tail) = slot
-                        .split_first_mut()
-                        .expect("the neighbour relation is symmetric");
-                    *first = i as u32;
-                    mine[j as usize] = tail;
-                }
-            }
-        });
+    pieces.into_par_iter().for_each(|(range, piece)| {
+        let mut at = 0;
+        for &a in &found[range] {
+            let row = row_at(rows, a);
+            let dst = &mut piece[at..at + row.len()];
+            dst.copy_from_slice(row);
+            dst.sort_unstable();
+            at += row.len();
+        }
+    });
     NeighborList {
         offsets,
         indices,
