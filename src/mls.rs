@@ -809,11 +809,11 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
     /// support (found with a kd-tree): the first that the solver factors without the
     /// pseudo-inverse, with more than `N` neighbours in it, replaces the row, and is listed in
     /// [`enlarged`](Self::enlarged). A row that none of them builds stays as it was (a thin
-    /// row, or a pseudo-inverse row of `Auto`), or, when the solver failed on it, gives the
-    /// error of the support `h` (the first such row).
-    /// With more than `max_rows` rows to rebuild, none is: the support is too small for the
-    /// cloud as a whole, or the cloud is degenerate (collinear, coplanar), and the same
-    /// error stands.
+    /// row, or a pseudo-inverse row of `Auto`); if it is one the solver failed on, the build
+    /// fails with the plain build's error ([`build_from`](Self::build_from)'s: its first
+    /// failing row, at the support `h`). With more than `max_rows` rows to rebuild, none is:
+    /// the support is too small for the cloud as a whole, or the cloud is degenerate
+    /// (collinear, coplanar), and the same error stands.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn enlarge_rows<K: Kernel, S: SymSolver>(
         &mut self,
@@ -865,6 +865,9 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>> MlsStencil<T, D, N
             if matches!(why, Unbuilt::Failed(_)) && g.is_none() {
                 return give_up(self);
             }
+        }
+        if grown.iter().all(Option::is_none) {
+            return Ok(());
         }
         // The new CSR arrays, the rebuilt rows spliced in.
         let n = self.len();

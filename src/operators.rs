@@ -74,7 +74,7 @@
 //! | 1.12 | random | 44.1 | 2 415 | fails (5 rows) | 5.85·10⁻³ | 0.117 | 15.8 |
 //!
 //! (The random clouds' ns/point include a neighbour list that has since become cheaper for
-//! points in random order: `build_stencil` on the 2D random cloud now takes 0.74–0.85 of the
+//! points in random order: `build_stencil` on the 2D random cloud now takes 0.73–0.85 of the
 //! time it took; PERFORMANCE.md, "Stencils of your own cloud". The errors and the LDLᵀ column
 //! do not change: the lists are the same.)
 //!
@@ -117,11 +117,11 @@
 //! then spans the larger support, and [`MlsStencil::enlarged`] lists the point with its
 //! `h_mls`; every other row is the one the default support gives, bit for bit. A point that no
 //! step fits keeps its row (a thin one, or `auto`'s pseudo-inverse), or, where LDLᵀ failed,
-//! the build fails as before; and with more such points than [`enlarge_limit`] (16 and 1 % of
+//! the build fails as before; and with more such points than [`enlarge_limit`] (16 plus 1 % of
 //! the cloud) none is enlarged, since the support is then too small for the cloud as a whole,
 //! or the cloud is degenerate (all its points on a line or a plane). A support given
-//! explicitly is used as given, for every point. The `jacobi` solver never fails, and is left
-//! as it is.
+//! explicitly is used as given, for every point. The `jacobi` solver never fails, and its rows,
+//! thin or not, are left as they are.
 //!
 //! Measured with `cargo run --release --example random_clouds -- D n clouds` (seeds 0 to
 //! `clouds − 1`; `u` as above; December 2026):
@@ -605,8 +605,9 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>, K: Kernel> SolverV
         let a = self.args;
         // The list is handed over: it becomes the stencil's rows without a copy.
         let list = std::borrow::Cow::Owned(a.nl);
-        if a.opts.support.is_some() {
-            // The user's support: a row it cannot fit is the user's to see.
+        if a.opts.support.is_some() || a.opts.solver == SolverKind::Jacobi {
+            // The user's support: a row it cannot fit is the user's to see. The pseudo-inverse
+            // solver is left as it is (it never fails).
             return MlsStencil::<T, D, N, B>::build_from::<K, S>(
                 a.points,
                 a.volumes,
@@ -632,5 +633,55 @@ impl<T: Real, const D: usize, const N: usize, B: Basis<D, N>, K: Kernel> SolverV
             enlarge_limit(a.points.len()),
         )?;
         Ok(st)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::basis::Quadratic;
+    use crate::kernel::WendlandC2;
+    use crate::solve::Ldlt;
+
+    /// Past the limit of rows to rebuild, none is, and the plain build's error stands: a point
+    /// off a lattice's corner, with one neighbour in the default support, which one step of
+    /// enlargement fits when the limit allows it.
+    #[test]
+    fn past_the_limit_nothing_is_enlarged() {
+        let mut pts: Vec<[f64; 2]> = (0..100)
+            .map(|k| [(k % 10) as f64 * 0.1 + 0.05, (k / 10) as f64 * 0.1 + 0.05])
+            .collect();
+        pts.push([-0.2, -0.2]);
+        let dp = mean_spacing(&pts).unwrap();
+        let h = DEFAULT_SUPPORT_OVER_SPACING * dp;
+        let vol = vec![dp * dp; pts.len()];
+        let nl = neighbor_list(&pts, WendlandC2::radius(h)).unwrap();
+        let build = |max_rows| {
+            let (mut st, unbuilt) =
+                MlsStencil::<f64, 2, 5, Quadratic>::build_lenient::<WendlandC2, Ldlt>(
+                    &pts,
+                    &vol,
+                    std::borrow::Cow::Borrowed(&nl),
+                    h,
+                    Epsilon::Paper,
+                )
+                .unwrap();
+            assert_eq!(unbuilt.len(), 1, "the point off the corner alone");
+            st.enlarge_rows::<WendlandC2, Ldlt>(
+                &pts,
+                &vol,
+                unbuilt,
+                Epsilon::Paper,
+                ENLARGE_FACTOR,
+                ENLARGE_STEPS,
+                max_rows,
+            )
+            .map(|()| st)
+        };
+        assert_eq!(build(1).unwrap().enlarged.len(), 1);
+        assert!(matches!(
+            build(0),
+            Err(StencilError::Singular { particle: 100, .. })
+        ));
     }
 }

@@ -208,9 +208,11 @@ fn quadratic(p: &[f64; 2]) -> (f64, [f64; 2]) {
 /// interpolation: on 100 such clouds their Laplacian was off by up to 85 for a true value
 /// of about 20, `examples/random_clouds`). The default gives those points, and only those, a
 /// support of their own: every cloud builds, every row has more neighbours than basis terms
-/// in its own support, and every enlarged row is exact for a quadratic. Tolerance 1e-9: the
-/// enlarged rows are the clouds' worst conditioned (one-sided neighbourhoods), up to 8e-11
-/// measured on seeds 0–29.
+/// in its own support, and every enlarged row is exact for a quadratic. The `auto` solver
+/// gives the same stencil (it enlarges the rows it would have taken to the pseudo-inverse).
+/// Tolerance 1e-9: the enlarged rows are the clouds' worst conditioned (one-sided
+/// neighbourhoods); on these seeds the largest error measured is 8e-11 (seed 9; 3e-13 to
+/// 4e-12 on 74, 77 and 78).
 #[test]
 fn the_default_support_grows_where_a_point_cannot_be_fitted() {
     use mlsph::cloud::CloudKind;
@@ -231,6 +233,59 @@ fn the_default_support_grows_where_a_point_cannot_be_fitted() {
         );
         let st: MlsStencil<f64, 2, 5, Quadratic> =
             build_stencil(pts, &StencilOptions::default()).expect("the default builds");
+        let auto: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
+            pts,
+            &StencilOptions {
+                solver: mlsph::solve::SolverKind::Auto,
+                ..StencilOptions::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            auto.fallbacks, 0,
+            "seed {seed}: every fallback row enlarged"
+        );
+        assert_eq!(auto.enlarged, st.enlarged, "seed {seed}");
+        assert_eq!(
+            (&auto.offsets, &auto.indices, &auto.alpha),
+            (&st.offsets, &st.indices, &st.alpha),
+            "seed {seed}: auto's bits are LDLT's wherever LDLT factors"
+        );
+        // Only the points the default support cannot fit: those with no more than 5
+        // neighbours in it, and those LDLT fails on (`auto`'s pseudo-inverse rows).
+        let given: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
+            pts,
+            &StencilOptions {
+                solver: mlsph::solve::SolverKind::Auto,
+                support: Some(1.6 * dp),
+                ..StencilOptions::default()
+            },
+        )
+        .unwrap();
+        let r = WendlandC2::radius(st.h);
+        let thin: Vec<usize> = (0..pts.len())
+            .filter(|&i| {
+                given
+                    .row(i)
+                    .0
+                    .iter()
+                    .filter(|&&j| {
+                        j as usize != i && mlsph::real::dist2(&pts[j as usize], &pts[i]) < r * r
+                    })
+                    .count()
+                    <= 5
+            })
+            .collect();
+        for i in &thin {
+            assert!(
+                st.enlarged.iter().any(|&(k, _)| k == *i),
+                "seed {seed}: thin point {i}"
+            );
+        }
+        assert!(
+            st.enlarged.len() <= thin.len() + given.fallbacks,
+            "seed {seed}"
+        );
         assert!(
             (st.h - 1.6 * dp).abs() < 1e-15,
             "the default support itself"
@@ -357,5 +412,20 @@ fn the_enlargement_leaves_given_supports_and_degenerate_clouds_alone() {
     );
     let u: Vec<f64> = pts.iter().map(|p| quadratic(p).0).collect();
     let lap = st.laplacian(100, &u).unwrap();
+    // 1e-9 relative, as for the random clouds' enlarged rows (a one-sided neighbourhood).
     assert!((lap - 10.0).abs() < 1e-9 * 10.0, "{lap}");
+    let jacobi: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
+        &pts,
+        &StencilOptions {
+            solver: SolverKind::Jacobi,
+            ..StencilOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(jacobi.enlarged.is_empty(), "jacobi's rows are left alone");
+    assert_eq!(
+        jacobi.row(100).0.len(),
+        2,
+        "the point and its one neighbour"
+    );
 }

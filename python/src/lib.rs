@@ -194,7 +194,9 @@ impl Stencil {
 
     /// The points whose default support could not fit the basis (LDLᵀ failed, or no more
     /// neighbours than basis terms) and were given a larger one of their own, as a list of
-    /// (point, support) in point order; empty when the support was given.
+    /// (point, support) in point order; empty when the support was given, with the 'jacobi'
+    /// solver, or when more than 16 plus 1 % of the points would need it (the cloud as a whole
+    /// is then too sparse for the support, or degenerate).
     #[getter]
     fn enlarged(&self) -> Vec<(usize, f64)> {
         with_stencil!(&self.inner, s => s.enlarged.clone())
@@ -339,7 +341,7 @@ fn support_of(inner: &Inner) -> f64 {
 /// support: the MLS support length h_mls (default 1.6 times the mean spacing of the bounding
 ///   box in 1-D and 2-D, 1.44 times in 3-D: how and why, in the docs of the Rust crate's
 ///   mlsph::operators); the kernel reaches 2 h_mls (3 h_mls for the quintic spline). With the
-///   default, a point whose support cannot fit the basis (LDLᵀ fails there, or it holds no
+///   default (and a solver other than 'jacobi'), a point whose support cannot fit the basis (LDLᵀ fails there, or it holds no
 ///   more neighbours than the basis has terms: a corner of a random cloud) gets a support of
 ///   its own, 1.25, 1.25², ... up to 1.25⁴ times larger; the stencil's `enlarged` lists them.
 ///   A support given here is used as given, for every point.

@@ -171,7 +171,8 @@ def test_the_default_support_grows_where_a_point_cannot_be_fitted():
         mlsph.stencil(pts, support=st.support)
     given = mlsph.stencil(pts, support=st.support, solver="auto")
     assert given.enlarged == [] and given.fallbacks >= 1
-    assert st.fallbacks == 0
+    auto = mlsph.stencil(pts, solver="auto")
+    assert auto.fallbacks == 0 and auto.enlarged == st.enlarged
     u, grad, hess = quadratic(pts)
     assert np.abs(st.gradient(u)[points] - grad[points]).max() < 1e-10
     assert np.abs(st.hessian(u)[points] - hess[points]).max() < 1e-8
