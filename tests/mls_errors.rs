@@ -5,7 +5,8 @@ use mlsph::basis::{Linear, Quadratic};
 use mlsph::kernel::{Kernel, WendlandC2};
 use mlsph::mls::{MlsStencil, StencilError};
 use mlsph::neighbors::NeighborList;
-use mlsph::solve::{Auto, Epsilon, Jacobi, Ldlt};
+use mlsph::operators::{StencilOptions, build_stencil};
+use mlsph::solve::{Auto, Epsilon, Jacobi, Ldlt, SolverKind};
 
 fn assert_all_finite<const N: usize>(alpha: &[[f64; N]]) {
     assert!(
@@ -192,6 +193,23 @@ fn bad_neighbourhoods() {
     ));
 }
 
+/// `build_stencil` of a 2D cloud with the order-2 basis, `solver` and `support` (`None`: the
+/// default).
+fn stencil2(
+    pts: &[[f64; 2]],
+    solver: SolverKind,
+    support: Option<f64>,
+) -> Result<MlsStencil<f64, 2, 5, Quadratic>, StencilError> {
+    build_stencil(
+        pts,
+        &StencilOptions {
+            solver,
+            support,
+            ..StencilOptions::default()
+        },
+    )
+}
+
 /// `u = 1 + 2x − y + 3x² − xy + 2y²`, its gradient and its Laplacian (10).
 fn quadratic(p: &[f64; 2]) -> (f64, [f64; 2]) {
     let [x, y] = *p;
@@ -204,9 +222,9 @@ fn quadratic(p: &[f64; 2]) -> (f64, [f64; 2]) {
 /// Uniform random clouds of 10 000 points (seeds 0–9, 74, 77 and 78): the default support of
 /// `build_stencil` (1.6 Δp) leaves now and then a point at a corner or an edge with too few
 /// neighbours. Given explicitly, that support makes LDLᵀ fail on three of these clouds (74,
-/// 77, 78: 8 of seeds 0–99), and on others (2, 7, 9) leaves points with no more neighbours than the 5 basis terms (an
-/// interpolation: on 100 such clouds their Laplacian was off by up to 85 for a true value
-/// of about 20, `examples/random_clouds`). The default gives those points, and only those, a
+/// 77, 78: 8 of seeds 0–99), and on others (2, 7, 9) leaves points with no more neighbours
+/// than the 5 basis terms (an interpolation: on 100 such clouds their Laplacian was off by up
+/// to 85 for a true value of about 20, `examples/random_clouds`). The default gives those points, and only those, a
 /// support of their own: every cloud builds, every row has more neighbours than basis terms
 /// in its own support, and every enlarged row is exact for a quadratic. The `auto` solver
 /// gives the same stencil (it enlarges the rows it would have taken to the pseudo-inverse).
@@ -216,31 +234,16 @@ fn quadratic(p: &[f64; 2]) -> (f64, [f64; 2]) {
 #[test]
 fn the_default_support_grows_where_a_point_cannot_be_fitted() {
     use mlsph::cloud::CloudKind;
-    use mlsph::operators::{
-        ENLARGE_FACTOR, ENLARGE_STEPS, StencilOptions, build_stencil, mean_spacing,
-    };
+    use mlsph::operators::{ENLARGE_FACTOR, ENLARGE_STEPS, mean_spacing};
     let (mut explicit_failures, mut thin_only) = (0, 0);
     for seed in (0..10).chain([74, 77, 78]) {
         let cloud = CloudKind::Random.build::<2>(100, seed);
         let pts = &cloud.points;
         let dp = mean_spacing(pts).unwrap();
-        let explicit = build_stencil::<f64, 2, 5, Quadratic>(
-            pts,
-            &StencilOptions {
-                support: Some(1.6 * dp),
-                ..StencilOptions::default()
-            },
-        );
+        let explicit = stencil2(pts, SolverKind::Ldlt, Some(1.6 * dp));
         let st: MlsStencil<f64, 2, 5, Quadratic> =
-            build_stencil(pts, &StencilOptions::default()).expect("the default builds");
-        let auto: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
-            pts,
-            &StencilOptions {
-                solver: mlsph::solve::SolverKind::Auto,
-                ..StencilOptions::default()
-            },
-        )
-        .unwrap();
+            stencil2(pts, SolverKind::Ldlt, None).expect("the default builds");
+        let auto: MlsStencil<f64, 2, 5, Quadratic> = stencil2(pts, SolverKind::Auto, None).unwrap();
         assert_eq!(
             auto.fallbacks, 0,
             "seed {seed}: every fallback row enlarged"
@@ -253,15 +256,8 @@ fn the_default_support_grows_where_a_point_cannot_be_fitted() {
         );
         // Only the points the default support cannot fit: those with no more than 5
         // neighbours in it, and those LDLT fails on (`auto`'s pseudo-inverse rows).
-        let given: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
-            pts,
-            &StencilOptions {
-                solver: mlsph::solve::SolverKind::Auto,
-                support: Some(1.6 * dp),
-                ..StencilOptions::default()
-            },
-        )
-        .unwrap();
+        let given: MlsStencil<f64, 2, 5, Quadratic> =
+            stencil2(pts, SolverKind::Auto, Some(1.6 * dp)).unwrap();
         let r = WendlandC2::radius(st.h);
         let thin: Vec<usize> = (0..pts.len())
             .filter(|&i| {
@@ -358,34 +354,18 @@ fn the_default_support_grows_where_a_point_cannot_be_fitted() {
 /// the error of the default support, naming the first point).
 #[test]
 fn the_enlargement_leaves_given_supports_and_degenerate_clouds_alone() {
-    use mlsph::operators::{StencilOptions, build_stencil};
-    use mlsph::solve::SolverKind;
     let line: Vec<[f64; 2]> = (0..50)
         .map(|k| [0.01 * k as f64, 0.01 * k as f64])
         .collect();
-    let err = build_stencil::<f64, 2, 5, Quadratic>(&line, &StencilOptions::default())
-        .expect_err("collinear points");
+    let err = stencil2(&line, SolverKind::Ldlt, None).expect_err("collinear points");
     assert!(
         matches!(err, StencilError::Singular { particle: 0, .. }),
         "{err:?}"
     );
-    let jacobi: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
-        &line,
-        &StencilOptions {
-            solver: SolverKind::Jacobi,
-            ..StencilOptions::default()
-        },
-    )
-    .unwrap();
+    let jacobi: MlsStencil<f64, 2, 5, Quadratic> =
+        stencil2(&line, SolverKind::Jacobi, None).unwrap();
     assert!(jacobi.enlarged.is_empty());
-    let auto: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
-        &line,
-        &StencilOptions {
-            solver: SolverKind::Auto,
-            ..StencilOptions::default()
-        },
-    )
-    .unwrap();
+    let auto: MlsStencil<f64, 2, 5, Quadratic> = stencil2(&line, SolverKind::Auto, None).unwrap();
     assert!(auto.enlarged.is_empty());
     assert_eq!(auto.fallbacks, line.len());
     // A point off a lattice's corner, with one neighbour in the default support: an error
@@ -394,18 +374,10 @@ fn the_enlargement_leaves_given_supports_and_degenerate_clouds_alone() {
         .map(|k| [(k % 10) as f64 * 0.1 + 0.05, (k / 10) as f64 * 0.1 + 0.05])
         .collect();
     pts.push([-0.2, -0.2]);
-    let st: MlsStencil<f64, 2, 5, Quadratic> =
-        build_stencil(&pts, &StencilOptions::default()).unwrap();
+    let st: MlsStencil<f64, 2, 5, Quadratic> = stencil2(&pts, SolverKind::Ldlt, None).unwrap();
     assert_eq!(st.enlarged.len(), 1, "{:?}", st.enlarged);
     assert_eq!(st.enlarged[0].0, 100);
-    let err = build_stencil::<f64, 2, 5, Quadratic>(
-        &pts,
-        &StencilOptions {
-            support: Some(st.h),
-            ..StencilOptions::default()
-        },
-    )
-    .expect_err("the point off the corner");
+    let err = stencil2(&pts, SolverKind::Ldlt, Some(st.h)).expect_err("the point off the corner");
     assert!(
         matches!(err, StencilError::Singular { particle: 100, .. }),
         "{err:?}"
@@ -414,14 +386,8 @@ fn the_enlargement_leaves_given_supports_and_degenerate_clouds_alone() {
     let lap = st.laplacian(100, &u).unwrap();
     // 1e-9 relative, as for the random clouds' enlarged rows (a one-sided neighbourhood).
     assert!((lap - 10.0).abs() < 1e-9 * 10.0, "{lap}");
-    let jacobi: MlsStencil<f64, 2, 5, Quadratic> = build_stencil(
-        &pts,
-        &StencilOptions {
-            solver: SolverKind::Jacobi,
-            ..StencilOptions::default()
-        },
-    )
-    .unwrap();
+    let jacobi: MlsStencil<f64, 2, 5, Quadratic> =
+        stencil2(&pts, SolverKind::Jacobi, None).unwrap();
     assert!(jacobi.enlarged.is_empty(), "jacobi's rows are left alone");
     assert_eq!(
         jacobi.row(100).0.len(),
