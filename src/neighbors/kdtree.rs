@@ -21,41 +21,25 @@ pub fn kd_tree_list<T: Real, const D: usize>(
     let n = points.len();
     check_count(n)?;
     check_radius(radius)?;
-    check_finite(points)?;
     if n == 0 {
         return Ok(NeighborList {
             offsets: vec![0],
             ..NeighborList::default()
         });
     }
-    let r2 = radius * radius;
-    let eps = T::MACHINE_EPSILON.f64().max(f64::EPSILON);
-    let r = radius.f64();
-    let query_r2 = r * r * (1.0 + 64.0 * eps);
-
-    let pts: Vec<[f64; D]> = points.iter().map(|p| p.map(|x| x.f64())).collect();
-    let tree: ImmutableKdTree<f64, D> =
-        ImmutableKdTree::new_from_slice(&pts).map_err(|e| NeighborError::KdTree(e.to_string()))?;
-
+    // (The tree checks the coordinates.)
+    let tree = PointTree::new(points)?;
     let target = chunk_target(n);
-    let chunks: Vec<(Vec<u32>, Vec<u32>)> = points
-        .par_chunks(target)
-        .zip(pts.par_chunks(target))
-        .map(|(ps, qs)| {
-            let mut counts = Vec::with_capacity(ps.len());
-            let mut idx = Vec::with_capacity(ps.len() * 48);
-            for (p, q) in ps.iter().zip(qs) {
+    let starts: Vec<usize> = (0..n).step_by(target).collect();
+    let chunks: Vec<(Vec<u32>, Vec<u32>)> = starts
+        .par_iter()
+        .map(|&a| {
+            let rows = a..(a + target).min(n);
+            let mut counts = Vec::with_capacity(rows.len());
+            let mut idx = Vec::with_capacity(rows.len() * 48);
+            for i in rows {
                 let start = idx.len();
-                tree.query(q)
-                    .within::<SquaredEuclidean<f64>>(query_r2)
-                    .unsorted()
-                    .visit(|hit| {
-                        let j = hit.item;
-                        if dist2(p, &points[j as usize]) < r2 {
-                            idx.push(j);
-                        }
-                    });
-                idx[start..].sort_unstable();
+                tree.push_within(points, i, radius, &mut idx);
                 counts.push((idx.len() - start) as u32);
             }
             (counts, idx)
@@ -79,24 +63,31 @@ impl<const D: usize> PointTree<D> {
     }
 
     /// The points closer than `radius` to point `i` (itself included), in increasing index:
-    /// the row `i` of [`kd_tree_list`] for `radius`, with its exact test `dist2 < radius²` in
-    /// `T`.
+    /// the row `i` of [`kd_tree_list`] for `radius`.
     pub(crate) fn within<T: Real>(&self, points: &[[T; D]], i: usize, radius: T) -> Vec<u32> {
+        let mut row = Vec::new();
+        self.push_within(points, i, radius, &mut row);
+        row
+    }
+
+    /// [`within`](Self::within) appended to `out`: the tree is queried in `f64` with a
+    /// slightly enlarged radius, and the candidates are kept by the exact test
+    /// `dist2 < radius²` in `T`, so that the row equals [`NeighborList::brute_force`]'s.
+    fn push_within<T: Real>(&self, points: &[[T; D]], i: usize, radius: T, out: &mut Vec<u32>) {
         let r2 = radius * radius;
         let eps = T::MACHINE_EPSILON.f64().max(f64::EPSILON);
         let r = radius.f64();
-        let mut row = Vec::new();
+        let start = out.len();
         self.tree
             .query(&self.pts[i])
             .within::<SquaredEuclidean<f64>>(r * r * (1.0 + 64.0 * eps))
             .unsorted()
             .visit(|hit| {
                 if dist2(&points[i], &points[hit.item as usize]) < r2 {
-                    row.push(hit.item);
+                    out.push(hit.item);
                 }
             });
-        row.sort_unstable();
-        row
+        out[start..].sort_unstable();
     }
 }
 
