@@ -16,7 +16,7 @@
 //! |---|---|---|---|
 //! | [`WendlandC2`] (the paper's ψ₃,₁) | `(1 − q/2)^4 (2q + 1)` | `2h` | `3/4, 7/(4π), 21/(16π)` |
 //! | [`CubicSpline`] (Monaghan–Lattanzio) | `1 − 3q²/2 + 3q³/4` (q<1), `(2 − q)³/4` (q<2) | `2h` | `2/3, 10/(7π), 1/π` |
-//! | [`WendlandC4`] | `(1 − q/2)^6 (35q²/12 + 3q + 1)` | `2h` | `27/32, 9/(4π), 495/(256π)` |
+//! | [`WendlandC4`] (ψ₄,₂) | `(1 − q/2)^6 (35q²/12 + 3q + 1)` | `2h` | `27/32, 9/(4π), 495/(256π)` |
 //! | [`QuinticSpline`] (Morris 1996) | `(3−q)⁵ − 6(2−q)⁵ + 15(1−q)⁵` (terms where positive) | `3h` | `1/120, 7/(478π), 1/(120π)` |
 //!
 //! The kernels are zero-sized types chosen by a generic parameter (`K: Kernel`). [`KernelKind`]
@@ -166,7 +166,8 @@ impl Kernel for CubicSpline {
     }
 }
 
-/// Wendland C4 (ψ₃,₂ form used in 2D/3D, applied in 1D too), support `2h`:
+/// Wendland C4 (ψ₄,₂ in Wendland's `ψ_{ℓ,k}`, `ℓ = ⌊d/2⌋ + k + 1`: positive definite up to 3D; used
+/// in 1D too), support `2h`:
 /// `w(q) = (1 − q/2)^6 (35q²/12 + 3q + 1)`, `f(q) = −(14/3)(1 − q/2)^5 (1 + 5q/2)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct WendlandC4;

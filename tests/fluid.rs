@@ -144,7 +144,7 @@ where
 /// limit (with this term: 0.02 %, +1.06 %). Direct MLS with its default diffusion is the
 /// `hydrostatic_tank_stays_at_rest_mls` test above: its free-surface corners keep moving at
 /// ~0.3–0.8 % of √(gH) with the viscosity factor 1/8, with or without diffusion, so it does not
-/// meet 0.1 % (see the closing note of issue 10).
+/// meet 0.1 %: that test holds it to the other tanks' 2 % and 5 % at 0.5 s.
 #[test]
 fn hydrostatic_tank_with_density_diffusion_stays_at_rest() {
     let mut p = tank(Method::MlsCorr);

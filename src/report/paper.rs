@@ -629,7 +629,8 @@ pub fn generate(inp: &PaperInputs, out: &Path) -> Result<PaperReport, String> {
          stays within 0.02 % of √(gH) and its bottom pressure within 0.05 %. The direct-MLS run above used {}.\n\
          - **Direct MLS: the viscosity.** The paper's direct MLS adds `α c_s h` to `ν` where `∇·v < 0`. Read \
          literally that is{} — about eight times the effective viscosity of SPH's artificial term, \
-         `α c h / (2(d + 2))` = `α c h / 8` in 2D (Monaghan 2005) — and the flow is visibly too viscous (a rounded, \
+         `α c h / (2(d + 2))` = `α c h / 8` in 2D (Monaghan 2005, for a term acting on every pair; SPH's acts on \
+         approaching pairs only) — and the flow is visibly too viscous (a rounded, \
          late front; a thick layer held at the wall). We read the formula as that effective viscosity and use \
          `mls_visc_factor = 1/8`{}; the literal reading (factor 1) is a sensitivity run.\n\
          - **Direct MLS: density diffusion.** At the factor 1/8 nothing damps direct MLS's density noise and the \

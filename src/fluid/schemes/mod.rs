@@ -22,7 +22,8 @@
 //! - **`mls`**: `dρ_i/dt = −ρ_i (∇·v)_i`, `dv_i/dt = −(∇P)_i/ρ_i + ν_i (∇²v)_i + g + f_LJ`, all
 //!   derivatives from order-2 MLS, with `ν_i = ν + k_ν α c_s h` where `(∇·v)_i < 0`, else `ν`
 //!   (`k_ν = mls_visc_factor`: 1 is the literal reading of the paper, whose `ν + α c_s h` is eight
-//!   times the effective viscosity `α c_s h/(2(d + 2))` of the artificial term in 2D; the default
+//!   times the effective viscosity `α c_s h/(2(d + 2))` of the artificial term in 2D, a figure for
+//!   a term acting on every pair where SPH's acts on approaching pairs only; the default
 //!   1/8 is that effective viscosity). The pressure gradient, see below.
 //!
 //! # The free surface in direct MLS
