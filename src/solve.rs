@@ -224,6 +224,16 @@ fn mat_vec<T: Real, const N: usize>(m: &[[T; N]; N], b: &[T; N]) -> [T; N] {
 
 #[inline(always)]
 fn check_finite<T: Real, const N: usize>(m: &[[T; N]; N]) -> Result<(), SolveError> {
+    // One test of the whole matrix without branches, then the search only on failure.
+    let mut ok = true;
+    for r in m {
+        for v in r {
+            ok &= v.is_finite();
+        }
+    }
+    if ok {
+        return Ok(());
+    }
     for (row, r) in m.iter().enumerate() {
         for (col, v) in r.iter().enumerate() {
             if !v.is_finite() {
@@ -237,24 +247,35 @@ fn check_finite<T: Real, const N: usize>(m: &[[T; N]; N]) -> Result<(), SolveErr
 /// LDLᵀ of a symmetric matrix (only the lower triangle of `m` is read). Fails when a pivot is
 /// below `eps` (this includes negative pivots). Inlined into its callers, so that the MLS
 /// rows run it in their vector copy (`crate::wide`) and interleave it with the solves.
+///
+/// The factorisation runs to the end whatever its pivots, and the first pivot below `eps` is
+/// reported afterwards: a loop without an early exit, which the compiler unrolls whole for the
+/// small `N` of the MLS matrices. A successful factor is the same, operation for operation, as
+/// with a stop at the failing pivot; after a failed one, the rest is discarded. With the stop
+/// inside the loop (before December 2026) the compiler kept the outer loop and its index
+/// arithmetic. Measured against it (2-core AMD EPYC, alternated builds, the same bits):
+/// `cargo bench --bench stencils` `order2_gradlap_ldlt_f64` 305–318 → 282–285 µs (three pairs),
+/// `order2_ldlt_f64_33nb` 399–407 → 392–398 µs; the paper case's interactions after 300 steps
+/// (`examples/phase_timing`, best of repeats, five pairs) 3.07–3.21 → 2.92–3.01 ms for
+/// `mls-corr`; `examples/step_ratio -- 300 300` (three pairs) `mls-corr` × `sph` medians
+/// 2.77–2.83 → 2.57–2.76, `mls` × `sph` 3.09–3.16 → 2.81–3.01. The check for non-finite
+/// entries is one branch-free pass too, searched only on failure.
 #[inline(always)]
 pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T, N>, SolveError> {
     check_finite(m)?;
     let mut l = [[T::zero(); N]; N];
     let mut d = [T::zero(); N];
     let mut d_inv = [T::zero(); N];
+    // The first failed pivot (`N`: none).
+    let mut failed = N;
     for j in 0..N {
         let mut dj = m[j][j];
         for k in 0..j {
             dj -= l[j][k] * l[j][k] * d[k];
         }
         // `!(dj >= eps)` also catches a NaN pivot.
-        if !(dj >= eps) {
-            return Err(SolveError::ZeroPivot {
-                index: j,
-                value: dj.f64(),
-                epsilon: eps.f64(),
-            });
+        if failed == N && !(dj >= eps) {
+            failed = j;
         }
         d[j] = dj;
         d_inv[j] = T::one() / dj;
@@ -265,6 +286,13 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
             }
             l[i][j] = s * d_inv[j];
         }
+    }
+    if failed < N {
+        return Err(SolveError::ZeroPivot {
+            index: failed,
+            value: d[failed].f64(),
+            epsilon: eps.f64(),
+        });
     }
     Ok(Factor::Ldlt { l, d_inv })
 }

@@ -210,6 +210,48 @@ fn non_finite_and_zero_matrices() {
     assert_eq!(p, [0.0; 5]);
 }
 
+/// LDLᵀ names the first pivot below ε and its value, whatever the pivots after it (the
+/// factorisation runs to the end and reports afterwards). The values are exact in binary:
+/// pivot 1 of the first matrix is `1 − (2/4)² · 4 = 0`, after which the factor holds infinities
+/// and NaN; the second's pivot 3 is −2 (a diagonal matrix), and its pivot 4 (0) is not the one
+/// named; the third's pivot 1 is 2⁻¹⁰, below ε = 10⁻².
+#[test]
+fn ldlt_names_the_first_failed_pivot() {
+    let mut m = [[0.0f64; 5]; 5];
+    m[0][0] = 4.0;
+    (m[1][0], m[0][1], m[1][1]) = (2.0, 2.0, 1.0);
+    (m[2][1], m[1][2], m[2][2]) = (3.0, 3.0, 5.0);
+    (m[3][3], m[4][4]) = (1.0, 1.0);
+    match Ldlt::factor(&m, 1e-12) {
+        Err(SolveError::ZeroPivot {
+            index,
+            value,
+            epsilon,
+        }) => {
+            assert_eq!((index, value, epsilon), (1, 0.0, 1e-12));
+        }
+        other => panic!("{other:?}"),
+    }
+    let d = |v: [f64; 5]| -> [[f64; 5]; 5] {
+        std::array::from_fn(|i| std::array::from_fn(|j| if i == j { v[i] } else { 0.0 }))
+    };
+    assert!(matches!(
+        Ldlt::factor(&d([1.0, 1.0, 1.0, -2.0, 0.0]), 1e-12),
+        Err(SolveError::ZeroPivot {
+            index: 3,
+            value: -2.0,
+            ..
+        })
+    ));
+    let tiny = (2.0f64).powi(-10);
+    assert!(matches!(
+        Ldlt::factor(&d([1.0, tiny, 1.0, 1.0, 1.0]), 1e-2),
+        Err(SolveError::ZeroPivot { index: 1, value, .. }) if value == tiny
+    ));
+    // Auto falls back on each of them.
+    assert!(Auto::factor(&m, 1e-12).unwrap().fell_back());
+}
+
 #[test]
 fn paper_epsilon_sits_in_the_paper_window() {
     for d_m in [2, 3, 5, 9] {
