@@ -249,33 +249,95 @@ fn check_finite<T: Real, const N: usize>(m: &[[T; N]; N]) -> Result<(), SolveErr
 /// rows run it in their vector copy (`crate::wide`) and interleave it with the solves.
 ///
 /// The factorisation runs to the end whatever its pivots, and the first pivot below `eps` is
-/// reported afterwards: a loop without an early exit, which the compiler unrolls whole for the
-/// small `N` of the MLS matrices. A successful factor is the same, operation for operation, as
-/// with a stop at the failing pivot; after a failed one, the rest is discarded. With the stop
-/// inside the loop (before December 2026) the compiler kept the outer loop and its index
-/// arithmetic. Measured against it (2-core AMD EPYC, alternated builds, the same bits):
-/// `cargo bench --bench stencils` `order2_gradlap_ldlt_f64` 305–318 → 282–285 µs (three pairs),
-/// `order2_ldlt_f64_33nb` 399–407 → 392–398 µs; the paper case's interactions after 300 steps
-/// (`examples/phase_timing`, best of repeats, five pairs) 3.07–3.21 → 2.92–3.01 ms for
-/// `mls-corr`; `examples/step_ratio -- 300 300` (three pairs) `mls-corr` × `sph` medians
-/// 2.77–2.83 → 2.57–2.76, `mls` × `sph` 3.09–3.16 → 2.81–3.01. The check for non-finite
-/// entries is one branch-free pass too, searched only on failure.
+/// reported afterwards; up to `N` = 10 it is written column by column, each column a function
+/// of its constant index, so that every loop in it has constant bounds. A successful factor is
+/// the same, operation for operation, as with a stop at the failing pivot; after a failed one,
+/// the rest is discarded. With the stop inside one loop over the columns (before December
+/// 2026) the compiler kept that loop, tested the inner trip counts at run time, and searched
+/// the matrix for non-finite entries with a branch per entry (now one branch-free pass, and
+/// the search only on failure). Measured against it (2-core AMD EPYC, alternated builds, the
+/// same bits in the dam break, 2D and 3D):
+///
+/// | | before | no stop in the loop | and the columns unrolled |
+/// |---|---|---|---|
+/// | `cargo bench --bench stencils`, `order2_gradlap_ldlt_f64` (µs) | 305–318 | 281–295 | 268–272 |
+/// | the same, `order2_ldlt_f64_33nb` (µs) | 399–407 | 382–398 | 373–383 |
+/// | `examples/phase_timing -- 300 mls-corr`, interactions (ms, best of repeats) | 3.07–3.21 | 2.81–3.01 | 2.76–2.81 |
+/// | `examples/step_ratio -- 300 300`, `mls-corr` × `sph` (medians) | 2.77–2.83 | 2.57–2.76 | |
+/// | the same, `mls` × `sph` | 3.09–3.16 | 2.81–3.01 | |
+///
+/// (Each column is three to five pairs of the two builds next to it; in two pairs the machine
+/// was busy, and the middle build's 3.73 ms and 375 µs are left out. The 3D order-2 stencil,
+/// `N` = 9, moved within the noise.)
 #[inline(always)]
 pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T, N>, SolveError> {
     check_finite(m)?;
-    let mut l = [[T::zero(); N]; N];
-    let mut d = [T::zero(); N];
-    let mut d_inv = [T::zero(); N];
-    // The first failed pivot (`N`: none).
-    let mut failed = N;
-    for j in 0..N {
+    let mut f = Columns {
+        l: [[T::zero(); N]; N],
+        d: [T::zero(); N],
+        d_inv: [T::zero(); N],
+        failed: N,
+    };
+    // Column by column, each a function of its constant index, so that every loop inside has
+    // constant bounds and is unrolled whole (as one loop over `j`, the compiler kept it a loop
+    // with the inner trip counts tested at run time).
+    macro_rules! columns {
+        ($($j:literal)*) => {
+            $(if $j < N {
+                f.column::<$j>(m, eps);
+            })*
+        };
+    }
+    if N <= 10 {
+        columns!(0 1 2 3 4 5 6 7 8 9);
+    } else {
+        for j in 0..N {
+            f.column_at(j, m, eps);
+        }
+    }
+    let Columns {
+        l,
+        d,
+        d_inv,
+        failed,
+    } = f;
+    if failed < N {
+        return Err(SolveError::ZeroPivot {
+            index: failed,
+            value: d[failed].f64(),
+            epsilon: eps.f64(),
+        });
+    }
+    Ok(Factor::Ldlt { l, d_inv })
+}
+
+/// The factor of [`ldlt`] as it is built, and its first failed pivot (`N`: none yet).
+struct Columns<T: Real, const N: usize> {
+    l: [[T; N]; N],
+    d: [T; N],
+    d_inv: [T; N],
+    failed: usize,
+}
+
+impl<T: Real, const N: usize> Columns<T, N> {
+    /// Column `J` (pivot `J` and the entries of `l` below it).
+    #[inline(always)]
+    fn column<const J: usize>(&mut self, m: &[[T; N]; N], eps: T) {
+        self.column_at(J, m, eps);
+    }
+
+    /// Column `j`: `D_jj = m_jj − Σ_{k<j} l_jk² D_kk`, then `l_ij = (m_ij − Σ_{k<j} l_ik l_jk
+    /// D_kk) / D_jj` for `i > j`. A pivot below `eps` (or NaN: `!(d ≥ eps)`) is recorded if it
+    /// is the first, and the column is finished anyway.
+    #[inline(always)]
+    fn column_at(&mut self, j: usize, m: &[[T; N]; N], eps: T) {
+        let (l, d, d_inv) = (&mut self.l, &mut self.d, &mut self.d_inv);
         let mut dj = m[j][j];
         for k in 0..j {
             dj -= l[j][k] * l[j][k] * d[k];
         }
-        // `!(dj >= eps)` also catches a NaN pivot.
-        if failed == N && !(dj >= eps) {
-            failed = j;
+        if self.failed == N && !(dj >= eps) {
+            self.failed = j;
         }
         d[j] = dj;
         d_inv[j] = T::one() / dj;
@@ -287,14 +349,6 @@ pub fn ldlt<T: Real, const N: usize>(m: &[[T; N]; N], eps: T) -> Result<Factor<T
             l[i][j] = s * d_inv[j];
         }
     }
-    if failed < N {
-        return Err(SolveError::ZeroPivot {
-            index: failed,
-            value: d[failed].f64(),
-            epsilon: eps.f64(),
-        });
-    }
-    Ok(Factor::Ldlt { l, d_inv })
 }
 
 /// Eigen-decomposition of a symmetric matrix by cyclic Jacobi rotations: returns the eigenvalues

@@ -95,6 +95,9 @@ fn solvers_match_faer_on_random_spd() {
     check_against_faer::<4>(3);
     check_against_faer::<5>(4);
     check_against_faer::<9>(5);
+    // Both paths of `ldlt`: the columns unrolled by a constant index (N ≤ 10) and the loop.
+    check_against_faer::<10>(6);
+    check_against_faer::<12>(7);
 }
 
 fn mat_mul<const N: usize>(a: &[[f64; N]; N], b: &[[f64; N]; N]) -> [[f64; N]; N] {
@@ -214,7 +217,8 @@ fn non_finite_and_zero_matrices() {
 /// factorisation runs to the end and reports afterwards). The values are exact in binary:
 /// pivot 1 of the first matrix is `1 − (2/4)² · 4 = 0`, after which the factor holds infinities
 /// and NaN; the second's pivot 3 is −2 (a diagonal matrix), and its pivot 4 (0) is not the one
-/// named; the third's pivot 1 is 2⁻¹⁰, below ε = 10⁻².
+/// named; the third's pivot 1 is 2⁻¹⁰, below ε = 10⁻²; a 12 × 12 diagonal matrix's pivot 7
+/// is −3, and its pivot 9 (0) is not the one named.
 #[test]
 fn ldlt_names_the_first_failed_pivot() {
     let mut m = [[0.0f64; 5]; 5];
@@ -250,6 +254,23 @@ fn ldlt_names_the_first_failed_pivot() {
     ));
     // Auto falls back on each of them.
     assert!(Auto::factor(&m, 1e-12).unwrap().fell_back());
+    // The same from the loop that factors matrices larger than 10 × 10.
+    let big: [[f64; 12]; 12] = std::array::from_fn(|i| {
+        std::array::from_fn(|j| match (i == j, i) {
+            (false, _) => 0.0,
+            (true, 7) => -3.0,
+            (true, 9) => 0.0,
+            (true, _) => 2.0,
+        })
+    });
+    assert!(matches!(
+        Ldlt::factor(&big, 1e-12),
+        Err(SolveError::ZeroPivot {
+            index: 7,
+            value: -3.0,
+            ..
+        })
+    ));
 }
 
 #[test]
