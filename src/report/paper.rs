@@ -873,6 +873,16 @@ fn distinct<'a>(items: impl IntoIterator<Item = &'a str>) -> Vec<&'a str> {
 
 /// The sensitivity runs under `root` as one table: a row per run, the crossing times of
 /// Tables 1–2 as columns, a `*` on each time more than 0.1 outside the experimental range.
+/// `p` as the report shows it: relative to the working folder where it lies under it (the
+/// runs' folders are given from the repository's root, and an absolute path of the machine
+/// that made them means nothing to a reader), else as given.
+fn shown_path(p: &Path) -> String {
+    let rel = std::env::current_dir()
+        .ok()
+        .and_then(|cwd| p.strip_prefix(cwd).ok().map(Path::to_path_buf));
+    rel.unwrap_or_else(|| p.to_path_buf()).display().to_string()
+}
+
 fn variants_section(root: &Path) -> Result<String, String> {
     let mut found: Vec<(String, Summary)> = vec![];
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(root)
@@ -908,7 +918,7 @@ fn variants_section(root: &Path) -> Result<String, String> {
         "`experiments/variants.sh` reruns the dam break with one setting changed at a time; each run's \
          configuration is `{}/<run>/config.toml`. Times as in Tables 1–2; `*`: more than 0.1 outside the \
          experimental range; —: not reached.\n",
-        root.display()
+        shown_path(root)
     );
     let mut head = String::from("| run | method | Δp (m) | walls | k_ν | diffusion | status |");
     let mut rule = String::from("|---|---|---|---|---|---|---|");
@@ -999,5 +1009,30 @@ mod legacy_tests {
         let before = v.clone();
         nest_legacy_params(&mut v);
         assert_eq!(v, before);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::shown_path;
+    use std::path::Path;
+
+    /// A folder under the working folder is shown relative to it; one elsewhere, and a relative
+    /// one, as given.
+    #[test]
+    fn the_report_shows_run_folders_without_the_machines_prefix() {
+        let cwd = std::env::current_dir().unwrap();
+        assert_eq!(
+            shown_path(&cwd.join("results").join("variants")),
+            Path::new("results").join("variants").display().to_string()
+        );
+        assert_eq!(
+            shown_path(Path::new("/elsewhere/results")),
+            "/elsewhere/results"
+        );
+        assert_eq!(
+            shown_path(Path::new("results/variants")),
+            "results/variants"
+        );
     }
 }
