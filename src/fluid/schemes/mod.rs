@@ -324,6 +324,18 @@
 //! about 4 instructions per cycle: the filter is bound by its instruction count, and what is
 //! left to save is the stores' quarter (the variants above).
 //!
+//! The loop as it is compiled there is not branch-free, as the source reads: the
+//! short-circuit `&&` of the support test became a branch on the distance (a profile of the
+//! copy, December 2026). Written with `&` instead, it compiles without that branch, and the
+//! `mls-corr` interactions took longer (`examples/phase_timing -- 300 mls-corr`, best of
+//! repeats, six alternated pairs: 2.65–2.71 against 2.51–2.70 ms; one pair on a busy moment,
+//! 3.10 against 2.70, left out). Probably the rows' cell order makes the branch mostly
+//! predictable, while without it each store's place waits for the comparisons before it. The
+//! source is kept as it was. Nor did gathering a block's positions first and forming its offsets
+//! `(x_j − x_i)/h` as one vector subtraction and product per coordinate (the assembly's
+//! gather, which the compiler does lane by lane) change the interactions (2.65–2.77 against
+//! 2.66–2.74 ms, six pairs).
+//!
 //! # Measured, not built: the solves of several particles in vector lanes
 //!
 //! Each particle's LDLᵀ and its three solves are a chain of five divisions and dependent
