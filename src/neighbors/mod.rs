@@ -15,7 +15,8 @@
 //! [`cell_list_unsorted`] (the fluid's) finds the same neighbour sets as [`cell_list`] but does
 //! not sort the rows: each holds the centre, then the larger indices, then the smaller ones,
 //! in search order (fixed, whatever the thread count), which saves sorting them and lets a
-//! pair-once loop read its pairs `j > i` as one run, whose length the list records per row ([`NeighborList::upper_len`], read by [`NeighborList::upper`]).
+//! pair-once loop read its pairs `j > i` as one run, whose length the list records per row
+//! ([`NeighborList::upper_len`], read by [`NeighborList::upper`]).
 //! [`cell_list_unsorted_into`] builds the same list over the memory of the last build
 //! ([`ListBuffers`]), as a time loop rebuilding it every few steps should.
 //!
